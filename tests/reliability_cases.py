@@ -146,10 +146,7 @@ ROBOT_CASES = [
 ROBOT_EDITS = [
     ("stage1", "catalyst", True),
     ("stage2", "catalyst", True),  # through Stage 1's key
-    pytest.param("stage2", "ill_centered", True, marks=known(
-        "stages/stage2.py keys only the robot's limits, but the ill_centered build reads the "
-        "URDF (dependent_joints in stages/opcet.py): after an edit of the robot file the old "
-        "trajectory is served from the cache"), id="stage2-ill_centered-True"),
+    ("stage2", "ill_centered", True),  # its targets sit on the joints M depends on
     ("stage2", "spread", False),
     ("stage2", "cubic", False),
     ("collect", "cubic", True),

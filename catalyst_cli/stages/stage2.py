@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import limits, plain, state_frame
+from catalyst_cli.stages.common import limits, plain, robot_section, state_frame
 from catalyst_cli.store.files import write_parquet
 
 
@@ -18,9 +18,14 @@ class Stage2(Stage):
     summary_fields = ("family", "w_s", "align_rmse", "align_rmse_target_init", "paper_align_rmse")
 
     def config(self, cfg):
-        # Only the limits matter here, not the robot files: a trajectory is pure kinematics.
-        return {"robot": {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")},
-                "trajectory": plain(cfg.trajectory), "seed": cfg.seed}
+        # A trajectory is pure kinematics: only the limits matter, except for an OPCET whose
+        # targets are placed without Stage 1 on the joints M depends on, which reads the URDF.
+        robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
+        t = cfg.trajectory
+        if (t.family == "opcet" and not t.uses_stage1 and not t.ill_joints
+                and max(t.lambda_mu, t.lambda_l2, t.lambda_nll) > 0):
+            robot = robot_section(cfg)
+        return {"robot": robot, "trajectory": plain(t), "seed": cfg.seed}
 
     def inputs(self, job: Job) -> dict[str, Job]:
         return {"stage1": job.upstream("stage1")} if job.cfg.trajectory.uses_stage1 else {}
