@@ -14,15 +14,6 @@ import pytest
 
 ROBOT = Path(__file__).resolve().parents[1] / "robots" / "yaw_pitch_pitch"
 
-# A stage-module bug this suite found; the test is expected to fail until it is fixed there.
-def known(reason: str):
-    return pytest.mark.xfail(strict=True, reason=reason)
-
-
-BUILDS_STAGE1_FIRST = known(
-    "stages/stage2.py has no check(): OPCET settings and rate-limit feasibility are only checked "
-    "inside the build, after Stage 1 was built and published")
-
 # (id, command, overrides, fragment the single error line must contain)
 OVERRIDES = [
     ("unknown-key", "stage1", ["stage1.nope=1"], "stage1.nope"),
@@ -72,11 +63,11 @@ OVERRIDES = [
     # (stage1.c_max=2 only makes the Stage 1 build these cases trigger cheaper)
     pytest.param("qd-too-small-opcet", "stage2",
                  ["stage1.c_max=2", "robot.qd_max=[0.01,0.01,0.01]"],
-                 "infeasible trajectory limits", marks=BUILDS_STAGE1_FIRST,
+                 "infeasible trajectory limits",
                  id="qd-too-small-opcet"),
     pytest.param("t-fin-not-multiple-of-dt", "stage2",
                  ["stage1.c_max=2", "trajectory.t_fin=4.0005"],
-                 "trajectory.t_fin", marks=BUILDS_STAGE1_FIRST, id="t-fin-not-multiple-of-dt"),
+                 "trajectory.t_fin", id="t-fin-not-multiple-of-dt"),
     ("syntax", "stage1", ["a=b=c=="], "mismatched input"),
     ("no-value", "stage1", ["stage1.c_max"], "stage1.c_max"),
     ("sweep-without-m", "stage1", ["stage1.c_max=1,2"], "-m/--multirun"),
@@ -175,18 +166,6 @@ def _rows(n):
 
 CUBIC = ("trajectory=cubic",)
 TABLE_CUBIC = ("table.datasets=[cubic]", "table.cases=[case1]", "table.figures=false")
-_SUMMARY = known("stages/train.py reads stage1's summary.c_star without checking it; a bad "
-                 "value ends as a ValueError/KeyError (exit 1) that does not name the artifact")
-_ROWS = known("stages/common.py read_states does not check the row count or the time column; "
-              "a one-row trajectory ends as an IndexError (exit 1)")
-_DTYPE = known("stages/common.py read_states does not check that the columns are numeric; a "
-               "text column ends as a TypeError (exit 1)")
-_SAMPLES = known("stages/table.py reads stage1 samples.parquet without naming its columns; a "
-                 "missing column ends as a KeyError (exit 1)")
-_TRAIN_ROWS = known("stages/train.py does not check that the dataset has at least C rows; "
-                    "the error comes from scikit-learn and does not name the dataset")
-_LIMITS = known("stages/collect.py does not check the trajectory against the robot's limits; "
-                "a trajectory past q_max ends as a simulation divergence (exit 1)")
 
 # (id, artifact stage, its overrides, file, edit, consumer, consumer overrides, fragment)
 # kind: "frame" edits a Parquet table, "arrays" an NPZ file, "summary" meta.json's summary.
@@ -198,13 +177,11 @@ HAND_EDITS = [
     ("trajectory-no-rows", "stage2", CUBIC, "trajectory.parquet", "frame", _rows(0),
      "collect", CUBIC, "trajectory.parquet"),
     pytest.param("trajectory-one-row", "stage2", CUBIC, "trajectory.parquet", "frame", _rows(1),
-                 "collect", CUBIC, "trajectory.parquet", marks=_ROWS, id="trajectory-one-row"),
+                 "collect", CUBIC, "trajectory.parquet", id="trajectory-one-row"),
     pytest.param("trajectory-text-column", "stage2", CUBIC, "trajectory.parquet", "frame",
-                 lambda df: df.assign(q1=df.q1.astype(str)), "collect", CUBIC, "q1",
-                 marks=_DTYPE, id="trajectory-text-column"),
+                 lambda df: df.assign(q1=df.q1.astype(str)), "collect", CUBIC, "q1", id="trajectory-text-column"),
     pytest.param("trajectory-past-limits", "stage2", CUBIC, "trajectory.parquet", "frame",
-                 lambda df: df.assign(q1=df.q1 * 5), "collect", CUBIC, "q_max",
-                 marks=_LIMITS, id="trajectory-past-limits"),
+                 lambda df: df.assign(q1=df.q1 * 5), "collect", CUBIC, "beyond robot.q_", id="trajectory-past-limits"),
     ("trajectory-time-reversed", "stage2", CUBIC, "trajectory.parquet", "frame",
      lambda df: df.assign(t=df.t[::-1].to_numpy()), "collect", CUBIC, "dt"),
     ("dataset-missing-column", "collect", CUBIC, "dataset.parquet", "frame", _drop("tau3"),
@@ -212,7 +189,7 @@ HAND_EDITS = [
     ("dataset-nan", "collect", CUBIC, "dataset.parquet", "frame", _nan("qdd1"),
      "train", CUBIC, "non-finite values in columns qdd1"),
     pytest.param("dataset-three-rows", "collect", CUBIC, "dataset.parquet", "frame", _rows(3),
-                 "train", CUBIC, "dataset.parquet", marks=_TRAIN_ROWS, id="dataset-three-rows"),
+                 "train", CUBIC, "dataset.parquet", id="dataset-three-rows"),
     ("model-nan-weights", "train", CUBIC, "model.npz", "arrays",
      lambda d: {**d, "weights": d["weights"] * np.nan}, "evaluate", CUBIC, "not finite"),
     ("model-missing-array", "train", CUBIC, "model.npz", "arrays",
@@ -230,16 +207,16 @@ HAND_EDITS = [
     ("metrics-missing-column", "evaluate", CUBIC, "metrics.parquet", "frame", _drop("c_fb_pct"),
      "table", TABLE_CUBIC, "missing columns c_fb_pct"),
     pytest.param("samples-missing-column", "stage1", (), "samples.parquet", "frame",
-                 _drop("M11"), "table", (), "samples.parquet", marks=_SAMPLES,
+                 _drop("M11"), "table", (), "samples.parquet",
                  id="samples-missing-column"),
     pytest.param("summary-c-star-zero", "stage1", (), "meta.json", "summary",
-                 lambda s: s.update(c_star=0), "train", CUBIC, "c_star", marks=_SUMMARY,
+                 lambda s: s.update(c_star=0), "train", CUBIC, "c_star",
                  id="summary-c-star-zero"),
     pytest.param("summary-c-star-text", "stage1", (), "meta.json", "summary",
-                 lambda s: s.update(c_star="abc"), "train", CUBIC, "c_star", marks=_SUMMARY,
+                 lambda s: s.update(c_star="abc"), "train", CUBIC, "c_star",
                  id="summary-c-star-text"),
     pytest.param("summary-c-star-missing", "stage1", (), "meta.json", "summary",
-                 lambda s: s.pop("c_star"), "train", CUBIC, "c_star", marks=_SUMMARY,
+                 lambda s: s.pop("c_star"), "train", CUBIC, "c_star",
                  id="summary-c-star-missing"),
 ]
 

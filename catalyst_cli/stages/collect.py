@@ -6,8 +6,8 @@ import numpy as np
 
 from catalyst_cli.config import resolve_path
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (cad_model, check_plant, plain, read_states, robot_section,
-                                        state_frame)
+from catalyst_cli.stages.common import (cad_model, check_plant, check_within_limits, plain,
+                                        read_states, robot_section, state_frame)
 from catalyst_cli.store.files import write_parquet
 
 
@@ -31,8 +31,9 @@ class Collect(Stage):
 
         cfg, p = ctx.cfg, plain(ctx.cfg.collect)
         nominal = cad_model(cfg)
-        t, ref = read_states(ctx.inputs["stage2"].path / "trajectory.parquet", nominal.dof,
-                             ("q", "qd", "qdd"))
+        path = ctx.inputs["stage2"].path / "trajectory.parquet"
+        t, ref = read_states(path, nominal.dof, ("q", "qd", "qdd"))
+        check_within_limits(path, cfg, ref)
         plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, p["tag"]]))
         dt = float(t[1] - t[0])

@@ -11,7 +11,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from catalyst_cli.config import resolve_path
 from catalyst_cli.errors import BadInput
-from catalyst_cli.store.files import read_parquet, sha256_file
+from catalyst_cli.store.files import CorruptArtifact, read_parquet, sha256_file
 
 
 def plain(node):
@@ -77,4 +77,36 @@ def read_states(path: Path, dof: int, names: tuple[str, ...]) -> tuple[np.ndarra
     """Read ``t`` and the (n, dof) blocks ``names`` from a Parquet table, checking columns."""
     columns = ["t"] + [c for n in names for c in joint_columns(n, dof)]
     frame = read_parquet(path, columns)
-    return frame["t"].to_numpy(), {n: frame[joint_columns(n, dof)].to_numpy() for n in names}
+    text = [c for c in columns if not pd.api.types.is_numeric_dtype(frame[c])]
+    if text:
+        raise CorruptArtifact(f"{path}: columns {', '.join(text)} are not numeric")
+    if len(frame) < 2:
+        raise CorruptArtifact(f"{path}: {len(frame)} row; a time series needs at least 2")
+    t = frame["t"].to_numpy(dtype=float)
+    dt = np.diff(t)
+    if dt.min() <= 0 or dt.max() - dt.min() > 1e-6 * dt.max():
+        raise CorruptArtifact(f"{path}: column t is not evenly spaced and increasing "
+                              f"(dt from {dt.min():.6g} to {dt.max():.6g} s)")
+    return t, {n: frame[joint_columns(n, dof)].to_numpy(dtype=float) for n in names}
+
+
+def check_within_limits(path: Path, cfg: DictConfig, blocks: dict[str, np.ndarray]) -> None:
+    """A reference trajectory stays inside the robot's range and rate limits (CorruptArtifact).
+
+    The tolerance (1e-6 of each limit) only absorbs round-off: every Stage 2 family meets the
+    limits with a margin.
+    """
+    lim = limits(cfg)
+    bounds = {"q": (lim["q_min"], lim["q_max"], "q_min", "q_max"),
+              "qd": (-lim["qd_max"], lim["qd_max"], "qd_max", "qd_max"),
+              "qdd": (-lim["qdd_max"], lim["qdd_max"], "qdd_max", "qdd_max")}
+    for name, x in blocks.items():
+        lo, hi, lo_name, hi_name = bounds[name]
+        tol = 1e-6 * np.maximum(np.abs(lo), np.abs(hi))
+        low, high = x.min(axis=0), x.max(axis=0)
+        for j in range(x.shape[1]):
+            for past, value, limit, key in ((low[j] < lo[j] - tol[j], low[j], lo[j], lo_name),
+                                            (high[j] > hi[j] + tol[j], high[j], hi[j], hi_name)):
+                if past:
+                    raise CorruptArtifact(f"{path}: {name}{j + 1} reaches {value:.6g}, beyond "
+                                          f"robot.{key}[{j}] = {limit:.6g}")

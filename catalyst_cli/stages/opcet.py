@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from catalyst_cli.core.opcet import optimize_opcet
+from catalyst_cli.core.opcet_basis import HarmonicBasis, output_grid
+from catalyst_cli.core.opcet_limits import check_limits, check_reach
 from catalyst_cli.core.opcet_settings import OpcetSettings
 from catalyst_cli.core.opcet_targets import align_rmse, ill_centered_targets
 from catalyst_cli.core.trajectories import Trajectory
@@ -15,6 +17,17 @@ from catalyst_cli.store.files import read_npz, write_npz
 # The paper's alignment RMSE (rad): Fig. 3(c) at w_s = 0.2, Fig. 6 for the w_s sweep.
 PAPER_ALIGN_RMSE = {0.0: 0.081, 0.2: 0.0674, 2.0: 0.144}
 ILL_CENTRED_TAG = 501  # seed space of the ill-centred targets: [seed, ILL_CENTRED_TAG]
+
+
+def check_opcet(cfg) -> None:
+    """The settings and the rate limits' reach over the range, before any upstream is built.
+
+    The targets' own reach is checked again inside the build, once Stage 1 has placed them.
+    """
+    settings = OpcetSettings(**plain(cfg.trajectory))
+    output_grid(settings.t_fin, settings.dt)
+    lim = check_limits(tuple(limits(cfg).values()))
+    check_reach(HarmonicBasis(settings.t_fin, settings.harmonic_k), lim, None, settings)
 
 
 def targets(ctx: BuildContext, settings: OpcetSettings):

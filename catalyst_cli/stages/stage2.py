@@ -27,6 +27,12 @@ class Stage2(Stage):
             robot = robot_section(cfg)
         return {"robot": robot, "trajectory": plain(t), "seed": cfg.seed}
 
+    def check(self, cfg):
+        if cfg.trajectory.family == "opcet":
+            from catalyst_cli.stages.opcet import check_opcet
+
+            check_opcet(cfg)
+
     def inputs(self, job: Job) -> dict[str, Job]:
         return {"stage1": job.upstream("stage1")} if job.cfg.trajectory.uses_stage1 else {}
 

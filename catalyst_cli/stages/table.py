@@ -99,9 +99,9 @@ class Table(Stage):
         out, inputs = ctx.out, ctx.inputs
         s1 = inputs["stage1"]
         psi = read_npz(s1.path / "psi.npz", ("weights", "means", "covariances", "m_entries"))
-        samples = read_parquet(s1.path / "samples.parquet")
         q_cols = [f"q{j}" for j in targeted]
         entries = [str(e) for e in psi["m_entries"]]
+        samples = read_parquet(s1.path / "samples.parquet", q_cols + entries)
         qs, Ms = samples[q_cols].to_numpy(), samples[entries].to_numpy()
         dq = len(q_cols)
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import read_states
-from catalyst_cli.store.files import read_json
+from catalyst_cli.store.files import CorruptArtifact
 
 
 class Train(Stage):
@@ -30,12 +30,12 @@ class Train(Stage):
 
         p = ctx.cfg.train
         dof = len(ctx.cfg.robot.q_min)
-        _, s = read_states(ctx.inputs["collect"].path / "dataset.parquet", dof,
-                           ("q", "qd", "qdd", "tau"))
+        dataset = ctx.inputs["collect"].path / "dataset.parquet"
+        _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
         X = np.hstack([s["q"], s["qd"], s["qdd"]])
-        C = p.n_components
-        if C is None:
-            C = read_json(ctx.inputs["stage1"].path / "meta.json")["summary"]["c_star"]
+        C = p.n_components if p.n_components is not None else stage1_c_star(ctx.inputs["stage1"])
+        if len(X) < C:
+            raise CorruptArtifact(f"{dataset}: {len(X)} rows cannot carry {C} components")
         model = PPLM(n_components=int(C), reg_covar=p.reg_covar, n_init=p.n_init,
                      max_iter=p.max_iter, tol=p.tol, random_state=ctx.cfg.seed, em=p.em,
                      standardize=p.standardize)
@@ -58,6 +58,15 @@ class Train(Stage):
             "train_nrmse_per_joint": [float(v) for v in per_joint],
             "n_rows": int(len(X)),
         }
+
+
+def stage1_c_star(stage1) -> int:
+    """C* from a Stage 1 artifact's summary, checked (it is the default component count)."""
+    c_star = (stage1.meta.get("summary") or {}).get("c_star")
+    if isinstance(c_star, bool) or not isinstance(c_star, int) or c_star < 1:
+        raise CorruptArtifact(f"{stage1.path / 'meta.json'}: summary.c_star must be a positive "
+                              f"integer, got {c_star!r}")
+    return c_star
 
 
 STAGE = Train()
