@@ -5,17 +5,19 @@ grid of cells over [-1.5, 1.5]^2 (three cells dropped at random), jittered by up
 covariances 0.1^2 I on the dependent joints q2, q3 of the 3-DoF arm; limits from
 conf/robot/yaw_pitch_pitch.yaml. Rows:
 
-- wall time of one OPCET optimisation (trajectory=catalyst, median of REPEATS, one BLAS thread),
-  against the 120 s budget;
-- wall time of trajectory=spread (no targets, every joint in one problem);
+- wall and CPU time of one OPCET optimisation (trajectory=catalyst, median of REPEATS seeds, one
+  BLAS thread), against the 120 s budget (CPU time is the steadier figure on a shared machine);
+- the same for trajectory=spread (no targets) and trajectory=ill_centered;
 - one loss-plus-gradient evaluation on the loss grid, FFT path against the dense design matrices
   (both measured here);
-- the Fig. 3(c) alignment RMSE, fresh EM and EM started at the targets, against the paper's 0.0674;
+- the Fig. 3(c) alignment RMSE, fresh EM and EM started at the targets, against the paper's 0.0674,
+  and the fresh-EM figure when the optimiser starts from random sines instead of the tour;
 - the final loss terms, and l_mu against its value at the start.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import time
 from pathlib import Path
@@ -24,10 +26,11 @@ import numpy as np
 import yaml
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.core.opcet import Limits, OpcetSettings, _FullGrid, _Problem, optimize_opcet
+from catalyst_cli.core.opcet import Limits, OpcetSettings, optimize_opcet
 from catalyst_cli.core.opcet_basis import HarmonicBasis, output_grid
 from catalyst_cli.core.opcet_losses import TargetMixture
-from catalyst_cli.core.opcet_targets import align_rmse
+from catalyst_cli.core.opcet_problem import FullGrid, GroupProblem
+from catalyst_cli.core.opcet_targets import align_rmse, ill_centered_setup
 
 ROOT = Path(__file__).resolve().parents[1]
 REPEATS = 2
@@ -62,10 +65,10 @@ def _row(name, value, unit, reference=None, ratio=None, note=""):
 
 def _eval_times(settings, lim, targets, n=50):
     basis = HarmonicBasis(settings.t_fin, settings.harmonic_k)
-    grid = _FullGrid(basis, output_grid(settings.t_fin, settings.dt))
+    grid = FullGrid(basis, output_grid(settings.t_fin, settings.dt))
     tgt = TargetMixture.build(targets[0], targets[1], targets[2], [0, 1])
     lim_dep = Limits(*(a[targets[3]] for a in lim))
-    problem = _Problem(basis, settings, lim_dep, tgt, grid)
+    problem = GroupProblem(basis, settings, lim_dep, tgt, grid)
     x = 0.01 * np.random.default_rng(0).standard_normal(2 * basis.n_z)
     out = {}
     for mode in ("fft", "dense"):
@@ -85,27 +88,40 @@ def run() -> list[dict]:
     cat, spread = _settings("catalyst"), _settings("spread")
     rows = []
     with threadpool_limits(1):
-        walls, res = [], None
-        for r in range(REPEATS):
-            res = optimize_opcet(cat, lim, targets, seed=r)
-            walls.append(res.wall_s)
-        wall = statistics.median(walls)
-        rows.append(_row("stage2.opcet_wall", wall, "s", f"budget {BUDGET_S:g} s", wall / BUDGET_S,
-                         f"trajectory=catalyst, {cat.n_starts} starts, {len(cat.harmonic_k)} harmonics, "
-                         f"27 targets, median of {REPEATS} seeds, 1 thread"))
-        res_sp = optimize_opcet(spread, lim, None, seed=0)
-        rows.append(_row("stage2.spread_wall", res_sp.wall_s, "s", f"budget {BUDGET_S:g} s",
-                         res_sp.wall_s / BUDGET_S, "trajectory=spread, one problem over every joint"))
+        runs = [optimize_opcet(cat, lim, targets, seed=r) for r in range(REPEATS)]
+        res = runs[0]
+        note = (f"{cat.n_starts} starts, {len(cat.harmonic_k)} harmonics, 27 targets, median of "
+                f"{REPEATS} seeds, 1 thread")
+        for kind in ("wall", "cpu"):
+            v = statistics.median(getattr(r, f"{kind}_s") for r in runs)
+            rows.append(_row(f"stage2.opcet_{kind}", v, "s", f"budget {BUDGET_S:g} s", v / BUDGET_S,
+                             f"trajectory=catalyst, {note}"))
+        ill = _settings("ill_centered")
+        ill_targets = ill_centered_setup(ill, lim.q_min, lim.q_max, np.random.default_rng(0),
+                                         dep_joints=targets[3])
+        for name, s, tg in (("spread", spread, None), ("ill_centered", ill, ill_targets)):
+            r = optimize_opcet(s, lim, tg, seed=0)
+            rows.append(_row(f"stage2.{name}_cpu", r.cpu_s, "s", f"budget {BUDGET_S:g} s",
+                             r.cpu_s / BUDGET_S, f"trajectory={name}, wall {r.wall_s:.1f} s, "
+                             f"repair scale {r.repair_scale:.4f}"))
         ev = _eval_times(cat, lim, targets)
         rows.append(_row("stage2.loss_eval_fft", ev["fft"] * 1e3, "ms", "dense design matrices",
                          ev["fft"] / ev["dense"], f"value + gradient on n_grid={cat.n_grid}, 2 joints"))
         al = align_rmse(res.q[:, targets[3]], targets[1], seed=0, n_init=cat.align_n_init,
                         max_samples=cat.align_max_samples)
+        # The same optimisation from random-phase 1/k sines instead of the tour start.
+        sines = optimize_opcet(dataclasses.replace(cat, start="sines"), lim, targets, seed=0)
+        al_sines = align_rmse(sines.q[:, targets[3]], targets[1], seed=0, n_init=cat.align_n_init,
+                              max_samples=cat.align_max_samples)
     rows.append(_row("stage2.align_rmse_fresh", al["align_rmse"], "rad", f"paper {PAPER_ALIGN}",
                      al["align_rmse"] / PAPER_ALIGN, f"fresh EM, k-means++ init, n_init={cat.align_n_init}"))
     rows.append(_row("stage2.align_rmse_target_init", al["align_rmse_target_init"], "rad",
                      f"paper {PAPER_ALIGN}", al["align_rmse_target_init"] / PAPER_ALIGN,
                      "EM initialised at the targets"))
+    rows.append(_row("stage2.align_rmse_fresh_sines_start", al_sines["align_rmse"], "rad",
+                     f"paper {PAPER_ALIGN}", al_sines["align_rmse"] / PAPER_ALIGN,
+                     f"start=sines instead of tour; target-init EM "
+                     f"{al_sines['align_rmse_target_init']:.4f} rad"))
     rows.append(_row("stage2.l_mu", res.losses["l_mu"], "rad^2", "l_mu at the start",
                      res.losses["l_mu"] / res.start_losses["l_mu"], "Eq. 9, full output grid"))
     for k in ("l_nll", "l_r", "l_vol", "l_iso", "l_decol", "total"):

@@ -90,6 +90,16 @@ def test_ls_and_lr_gradients(samples):
     assert np.count_nonzero(g) == 6
 
 
+def test_volume_gradient_with_fixed_joints(samples):
+    """l_vol of a block with earlier joints held fixed: value over the joint cov, gradient for the block."""
+    Q, QD, QDD = (a.copy() for a in samples)
+    fixed = (QD[:, :1], QDD[:, :1])
+    val, gd, gdd = volume_loss(QD[:, 1:], QDD[:, 1:], 1e-6, fixed)
+    assert val == pytest.approx(volume_loss(QD, QDD, 1e-6)[0])
+    _fd_check(lambda X: volume_loss(X, QDD[:, 1:], 1e-6, fixed)[0], QD[:, 1:].copy(), gd)
+    _fd_check(lambda X: volume_loss(QD[:, 1:], X, 1e-6, fixed)[0], QDD[:, 1:].copy(), gdd)
+
+
 def test_loss_values_against_direct_formulas(samples):
     """Eqs. 9-14 written out naively, sample by sample, against the vectorised terms."""
     Q, QD, QDD = samples
@@ -190,10 +200,14 @@ def test_catalyst_feasible_and_lowers_l_mu(tiny_catalyst):
 
 
 def test_tight_rate_limits_stay_feasible():
-    """Velocity limits that bind: every output sample still obeys them."""
+    """Rate limits that bind, and a row cap that stops the exchange early: every output sample
+    still obeys the limits (the final check repairs what the exchange left)."""
     lim = Limits(LIM.q_min, LIM.q_max, np.full(3, 0.8), np.full(3, 1.5))
     res = optimize_opcet(_tiny(), lim, _targets(), seed=1)
     _assert_feasible(res, lim)
+    capped = optimize_opcet(_tiny(max_rows=3), lim, _targets(), seed=1)
+    _assert_feasible(capped, lim)
+    assert capped.n_constraints <= 3 * 2       # two blocks (dependent joints, joint 1)
     assert max(res.margins["qd_per_joint"][0], res.margins["qdd_per_joint"][0]) < 0.05
 
 

@@ -17,7 +17,7 @@ phi (opcet_basis) with SLSQP, subject to the hard limits of Algorithm 2:
 The losses are evaluated on ``n_grid`` uniform samples of the period (FFT, opcet_basis.LossGrid).
 The output is the full T_s grid; it is checked and, should a limit still be exceeded, repaired by
 scaling phi down (which keeps the homogeneous end conditions); ``repair_scale`` records it.
-The dependent joints form one problem, every other joint its own (see ``_groups``). The variants
+The dependent joints form one problem, then every other joint its own (see ``_groups``). The variants
 trajectory=spread (all lambdas of l_m zero, no targets) and trajectory=ill_centered (targets from
 opcet_targets.ill_centered_setup) run this same code.
 """
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from catalyst_cli.core.opcet_basis import HarmonicBasis, output_grid
+from catalyst_cli.core.opcet_basis import HarmonicBasis, LossGrid, output_grid
 from catalyst_cli.core.opcet_limits import Limits, check_limits, check_reach
 from catalyst_cli.core.opcet_losses import TargetMixture, opcet_objective
 from catalyst_cli.core.opcet_problem import FullGrid, GroupProblem, feasible_scale
@@ -39,9 +39,6 @@ from catalyst_cli.core.opcet_starts import sines_start, tour_start
 from catalyst_cli.errors import BadInput
 
 __all__ = ["Limits", "OpcetResult", "OpcetSettings", "optimize_opcet"]
-
-DEBUG = False  # print one line per SLSQP round
-
 
 @dataclass
 class OpcetResult:
@@ -53,6 +50,9 @@ class OpcetResult:
     margins: smallest distance to each limit over the output, in units of the limit (qd, qdd: 1 -
     max|qd_i|/qd_max_i; q: the distance to the nearer bound over the half-range) and the end-
     condition residual ``end`` (max |q|, |qd|, |qdd| at t = 0 and T_fin).
+    wall_s / cpu_s: elapsed and process CPU time; n_iter: SLSQP iterations over all starts and
+    rounds; n_constraints: constraint rows of the winning starts; repair_scale: the factor the
+    final check scaled phi by (1.0: none needed).
     """
 
     t: np.ndarray
@@ -66,6 +66,7 @@ class OpcetResult:
     n_iter: int
     n_starts: int
     wall_s: float
+    cpu_s: float
     repair_scale: float
     start_objectives: list
     n_constraints: int
@@ -98,9 +99,6 @@ def _solve_start(problem: GroupProblem, Z0: np.ndarray):
         res = minimize(problem.fun, x, jac=True, method="SLSQP", constraints=con,
                        options={"maxiter": s.max_iter, "ftol": s.ftol})
         x, n_iter = res.x, n_iter + int(res.nit)
-        if problem.verbose:
-            print(f"round {rounds}: nit {res.nit} status {res.status} f {res.fun:.6g} "
-                  f"rows {problem.n_rows()} evals {problem.n_eval}")
         if rounds >= s.max_exchange or problem.add_rows(x.reshape(problem.dof, -1)) == 0:
             break
         rounds += 1
@@ -117,7 +115,7 @@ def optimize_opcet(settings: OpcetSettings, limits, targets=None, seed=0) -> Opc
         From Stage 1 this is the q-marginal of psi_opt. Needed whenever a lambda of l_m is non-zero.
     seed : int or numpy Generator; the starts draw from SeedSequence children of it.
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if not isinstance(settings, OpcetSettings):
         raise TypeError(f"settings must be OpcetSettings, got {type(settings).__name__}")
     lim = check_limits(limits)
@@ -141,67 +139,65 @@ def optimize_opcet(settings: OpcetSettings, limits, targets=None, seed=0) -> Opc
     else:
         seq = np.random.SeedSequence([int(seed), int(settings.seed_offset)])
     dof = len(lim.q_min)
-    Z = np.zeros((dof, basis.n_z))
+    Z, Z0 = np.zeros((dof, basis.n_z)), np.zeros((dof, basis.n_z))
     info = {"n_iter": 0, "objectives": [], "rows": 0, "rounds": 0}
-    repair = 1.0
-    terms, start_terms = [], []
+    repair, fixed = 1.0, None
+    loss_grid = LossGrid(basis, settings.n_grid)
     groups = _groups(dof, target)
     for (joints, tgt), g_seq in zip(groups, seq.spawn(len(groups))):
         lim_g = Limits(*(a[joints] for a in lim))
-        Z_g, Z0_g = _optimise_group(settings, basis, grid, lim_g, tgt, g_seq, info)
-        q, qd, qdd = grid.evaluate(basis.phi(Z0_g))
-        start_terms.append(opcet_objective(q, qd, qdd, settings.weights, lim_g.q_min, lim_g.q_max,
-                                           tgt)[1])
-        s_g = min(1.0, feasible_scale(grid, basis, Z_g, lim_g, settings.q_hard))
+        Z_g, Z0[joints] = _optimise_group(settings, basis, grid, lim_g, tgt, g_seq, info, fixed)
+        # Repair: scale down (the end conditions stay homogeneous) until every output sample keeps
+        # half the margin; after a converged exchange this is a no-op.
+        s_g = feasible_scale(grid, basis, Z_g, lim_g, settings.q_hard, 0.5 * settings.limit_margin)
         if s_g < 1.0:
-            Z_g = Z_g * s_g * (1 - 1e-12)
+            Z_g = Z_g * s_g
         repair = min(repair, s_g)
         Z[joints] = Z_g
-        q, qd, qdd = grid.evaluate(basis.phi(Z_g))
-        terms.append(opcet_objective(q, qd, qdd, settings.weights, lim_g.q_min, lim_g.q_max, tgt)[1])
+        _, QD, QDD = loss_grid.evaluate(Z_g)
+        fixed = (QD, QDD) if fixed is None else (np.hstack([fixed[0], QD]), np.hstack([fixed[1], QDD]))
     phi = basis.phi(Z)
     q, qd, qdd = grid.evaluate(phi)
-    losses, start_losses = _sum_terms(terms), _sum_terms(start_terms)
+    # The reported terms are Eq. 8 over the whole arm on the full output grid.
+    _, losses, _ = opcet_objective(q, qd, qdd, settings.weights, lim.q_min, lim.q_max, target)
+    _, start_losses, _ = opcet_objective(*grid.evaluate(basis.phi(Z0)), settings.weights,
+                                         lim.q_min, lim.q_max, target)
     return OpcetResult(
         t=t_out, q=q, qd=qd, qdd=qdd, phi=phi, omegas=basis.omegas, losses=losses,
         margins=_margins(q, qd, qdd, lim), n_iter=info["n_iter"], n_starts=len(info["objectives"]),
-        wall_s=time.perf_counter() - t0, repair_scale=float(repair),
-        start_objectives=info["objectives"], n_constraints=info["rows"],
-        exchange_rounds=info["rounds"], reach=reach, start_losses=start_losses)
-
-
-def _sum_terms(terms: list[dict]) -> dict:
-    """Each loss term summed over the groups (nan where no group has it)."""
-    return {k: float(np.nansum([t[k] for t in terms])) if any(np.isfinite(t[k]) for t in terms)
-            else float("nan") for k in terms[0]}
+        wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0,
+        repair_scale=float(min(repair, 1.0)), start_objectives=info["objectives"],
+        n_constraints=info["rows"], exchange_rounds=info["rounds"], reach=reach,
+        start_losses=start_losses)
 
 
 def _groups(dof: int, target: TargetMixture | None):
-    """The optimisation groups: (joint indices, target with group-local joint indices or None).
+    """The blocks solved one after the other: (joint indices, target with local indices or None).
 
-    The paper optimises the joint that M does not depend on with l_r and l_s alone (Sec. IV-B), so
-    the dependent joints (l_m + l_r + l_s) and the remaining joints (l_r + l_s) are two separate
-    problems, and cov(Z_va) of Eq. 12 is taken over the joints of each. Keeping every joint without
-    targets in one problem lets l_vol keep their velocities and accelerations mutually uncorrelated
-    (solved one by one they converge to near-copies of each other). Without targets (spread) all
-    joints form one problem.
+    The paper optimises the joint that M does not depend on with l_r and l_s alone (Sec. IV-B).
+    We solve the dependent joints first (l_m + l_r + l_s), then every other joint on its own
+    (l_r + l_s). l_vol (Eq. 12) of each block takes cov(Z_va) over the block's joints and all the
+    joints solved before it (held fixed), so the off-diagonal blocks of the arm's cov(Z_va) are
+    still optimised, while each SLSQP problem stays small: one problem over all joints is many times
+    slower once many rate limits are active, which is where the joints without targets end up.
+    Without targets (spread) every joint is its own block.
     """
     if target is None:
-        return [(np.arange(dof), None)]
+        return [(np.array([j]), None) for j in range(dof)]
     dep = target.dep_joints
     local = TargetMixture(target.weights, target.means, target.covariances, np.arange(len(dep)),
                           target.prec_chol, target.precisions, target.mu_prec)
     rest = np.setdiff1d(np.arange(dof), dep)
-    return [(dep, local)] + ([(rest, None)] if rest.size else [])
+    return [(dep, local)] + [(np.array([j]), None) for j in rest]
 
 
-def _optimise_group(settings, basis, grid, lim: Limits, target, seq, info) -> np.ndarray:
-    """Best of n_starts SLSQP runs for one group; returns Z (n_joints, n_z) and updates info."""
+def _optimise_group(settings, basis, grid, lim: Limits, target, seq, info, fixed):
+    """Best of n_starts SLSQP runs for one block; returns (Z, Z at its start), each (n_joints, n_z),
+    and updates info."""
     best = None
     n_starts = settings.n_starts if target is not None else settings.n_starts_free
     for child in seq.spawn(n_starts):
-        problem = GroupProblem(basis, settings, lim, target, grid)
-        problem.verbose = DEBUG
+        problem = GroupProblem(basis, settings, lim, target, grid, fixed)
         Z, obj, it, rounds, Z0 = _solve_start(problem, _start(problem, np.random.default_rng(child)))
         info["objectives"].append(obj)
         info["n_iter"] += it

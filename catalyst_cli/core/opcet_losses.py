@@ -108,21 +108,23 @@ def range_loss(Q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray):
     return float(np.sum(e_hi**2) + np.sum(e_lo**2)), g
 
 
-def volume_loss(QD: np.ndarray, QDD: np.ndarray, eps: float):
-    """l_vol (Eq. 12): -log det(cov(Z_va) + eps I) with Z_va = [qd, qdd] over ALL joints jointly.
+def volume_loss(QD: np.ndarray, QDD: np.ndarray, eps: float, fixed=None):
+    """l_vol (Eq. 12): -log det(cov(Z_va) + eps I) with Z_va = [qd, qdd] over all joints jointly.
 
-    QD, QDD : (n, dof). cov is the population covariance (divisor n), shape (2 dof, 2 dof).
+    QD, QDD : (n, dof). ``fixed`` : optional (FQD, FQDD), each (n, m), velocities and accelerations
+    of joints held fixed; they enter cov(Z_va) (then 2 (dof + m) square) but get no gradient.
+    cov is the population covariance (divisor n).
     Returns (value, grad_qd (n, dof), grad_qdd (n, dof)).
     """
     n, dof = QD.shape
-    Z = np.hstack([QD, QDD])
+    Z = np.hstack([QD, QDD] if fixed is None else [QD, QDD, fixed[0], fixed[1]])
     Zc = Z - Z.mean(axis=0)
-    M = Zc.T @ Zc / n + eps * np.eye(2 * dof)
+    M = Zc.T @ Zc / n + eps * np.eye(Z.shape[1])
     sign, logdet = np.linalg.slogdet(M)
     if sign <= 0:
         return np.inf, np.zeros_like(QD), np.zeros_like(QDD)
     gZ = -(2.0 / n) * Zc @ np.linalg.inv(M)
-    return float(-logdet), gZ[:, :dof], gZ[:, dof:]
+    return float(-logdet), gZ[:, :dof], gZ[:, dof:2 * dof]
 
 
 def isotropy_loss(QD: np.ndarray, QDD: np.ndarray, eps_iso: float):
@@ -185,12 +187,13 @@ TERM_NAMES = ("l_mu", "l_l2", "l_nll", "l_r", "l_vol", "l_iso", "l_decol")
 
 
 def opcet_objective(Q, QD, QDD, weights: LossWeights, q_min, q_max,
-                    target: TargetMixture | None):
+                    target: TargetMixture | None, fixed_va=None):
     """Eq. 8: l_m + w_r l_r + w_s l_s, on samples Q, QD, QDD, each (n, dof).
 
     l_m acts on the dependent joints only; every joint takes part in l_r and l_s (Sec. IV-B: the
     joint M does not depend on is optimised with l_r and l_s alone). Without a target, or with all
-    three lambdas zero, l_m is absent and its terms are reported as nan.
+    three lambdas zero, l_m is absent and its terms are reported as nan. ``fixed_va`` (FQD, FQDD)
+    adds joints held fixed to cov(Z_va) of l_vol (see volume_loss).
     Returns (total, terms: dict name -> value, (grad_q, grad_qd, grad_qdd) each (n, dof)).
     """
     Gq, Gqd, Gqdd = np.zeros_like(Q), np.zeros_like(QD), np.zeros_like(QDD)
@@ -212,7 +215,7 @@ def opcet_objective(Q, QD, QDD, weights: LossWeights, q_min, q_max,
     Gq += weights.w_r * g
 
     ws = weights.w_s
-    val, gd, gdd = volume_loss(QD, QDD, weights.eps)
+    val, gd, gdd = volume_loss(QD, QDD, weights.eps, fixed_va)
     terms["l_vol"] = val
     total += ws * val
     Gqd += ws * gd

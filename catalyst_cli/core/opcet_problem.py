@@ -58,8 +58,10 @@ class GroupProblem:
     SLSQP from pushing the trajectory through the limits between rows.
     """
 
-    def __init__(self, basis, settings: OpcetSettings, lim: Limits, target, grid: FullGrid):
+    def __init__(self, basis, settings: OpcetSettings, lim: Limits, target, grid: FullGrid,
+                 fixed_va=None):
         self.basis, self.settings, self.lim, self.target, self.grid = basis, settings, lim, target, grid
+        self.fixed_va = fixed_va     # (FQD, FQDD) on the loss grid of joints solved before, or None
         self.dof, self.n_z = len(lim.q_min), basis.n_z
         self.loss_grid = LossGrid(basis, settings.n_grid)
         self.weights = settings.weights
@@ -74,12 +76,12 @@ class GroupProblem:
         self.rows = {(o, j, side): set(t_con[:settings.n_con].tolist())
                      for o in self.orders for j in range(self.dof) for side in (1, -1)}
         self.n_eval = 0
-        self.verbose = False
 
     def fun(self, x):
         Z = x.reshape(self.dof, self.n_z)
         S = self.loss_grid.evaluate(Z)
-        total, _, G = opcet_objective(*S, self.weights, self.lim.q_min, self.lim.q_max, self.target)
+        total, _, G = opcet_objective(*S, self.weights, self.lim.q_min, self.lim.q_max, self.target,
+                                      self.fixed_va)
         G = list(G)
         rho = self.settings.guard / len(S[0])
         for o in self.orders:
@@ -112,7 +114,8 @@ class GroupProblem:
 
     def add_rows(self, Z, band: float | None = None) -> int:
         """Add the peaks of Z within add_band of a limit, if some sample is within half the margin
-        of one; with ``band`` given, add the peaks within that band unconditionally."""
+        of one; with ``band`` given, add the peaks within that band unconditionally. At most
+        max_rows rows in all, the peaks nearest their limit first. Returns how many were added."""
         out = self.grid.evaluate(self.basis.phi(Z))
         if band is not None:
             lo_add, hi_add = bounds(self.lim, self.settings.q_hard, band)
@@ -122,24 +125,32 @@ class GroupProblem:
                 np.all(out[o][:, j] <= self.hi_chk[o, j]) and np.all(out[o][:, j] >= self.lo_chk[o, j])
                 for o in self.orders for j in range(self.dof)):
             return 0
-        added = 0
+        cand = []                       # (closeness to the limit, key, time)
         for o in self.orders:
             for j in range(self.dof):
-                top, bot = peaks(out[o][:, j], lo_add[o, j], hi_add[o, j])
-                for side, idx in ((1, top), (-1, bot)):
+                f = out[o][:, j]
+                top, bot = peaks(f, lo_add[o, j], hi_add[o, j])
+                for side, idx, lim in ((1, top, self.hi[o, j]), (-1, bot, self.lo[o, j])):
                     rows = self.rows[(o, j, side)]
-                    before = len(rows)
-                    rows.update(self.grid.t[idx].tolist())
-                    added += len(rows) - before
-        return added
+                    for i in idx:
+                        if self.grid.t[i] not in rows:
+                            cand.append((f[i] / lim if lim != 0 else 0.0, (o, j, side), self.grid.t[i]))
+        room = self.settings.max_rows - self.n_rows()
+        cand.sort(key=lambda c: -c[0])
+        for _, key, t in cand[:max(room, 0)]:
+            self.rows[key].add(t)
+        return min(len(cand), max(room, 0))
 
 
-def feasible_scale(grid: FullGrid, basis, Z, lim: Limits, q_hard: bool = True) -> float:
-    """Largest s such that s * Z meets every limit on the full output grid."""
+def feasible_scale(grid: FullGrid, basis, Z, lim: Limits, q_hard: bool = True,
+                   margin: float = 0.0) -> float:
+    """Largest s such that s * Z keeps every output sample within (1 - margin) of each limit
+    (the range: within margin of its half-width from either bound)."""
     q, qd, qdd = grid.evaluate(basis.phi(Z))
-    s = [np.min(lim.qd_max / np.abs(qd).max(axis=0)), np.min(lim.qdd_max / np.abs(qdd).max(axis=0))]
-    if q_hard:
-        with np.errstate(divide="ignore"):
-            s += [np.min(np.where(q.max(0) > 0, lim.q_max / q.max(0), np.inf)),
-                  np.min(np.where(q.min(0) < 0, lim.q_min / q.min(0), np.inf))]
+    lo, hi = bounds(lim, q_hard, margin)
+    with np.errstate(divide="ignore"):
+        s = [np.min(hi[1] / np.abs(qd).max(axis=0)), np.min(hi[2] / np.abs(qdd).max(axis=0))]
+        if q_hard:
+            s += [np.min(np.where(q.max(0) > 0, hi[0] / q.max(0), np.inf)),
+                  np.min(np.where(q.min(0) < 0, lo[0] / q.min(0), np.inf))]
     return float(min(s))

@@ -31,7 +31,11 @@ class OpcetSettings:
     t_fin: float = 180.0
     dt: float = 0.001
     # Design frequencies w_j = 2 pi k_j / t_fin: k = harmonics if given, else
-    # first + step * arange(n_sinu) followed by harmonics_extra.
+    # first + step * arange(n_sinu) followed by harmonics_extra. The paper leaves w_des open. We
+    # chose a low band (to 0.33 Hz at 180 s) that carries the tour of the operating points, plus a
+    # few high harmonics that let l_s excite qd and qdd around each operating point without leaving
+    # it: with the low band alone the dependent joints' qdd std was ~0.3 rad/s^2 and the fresh-EM
+    # alignment 0.020 rad on synthetic targets, with the extra harmonics ~3 rad/s^2 and 0.010 rad.
     n_sinu: int = 60
     harmonic_first: int = 1
     harmonic_step: int = 1
@@ -39,12 +43,14 @@ class OpcetSettings:
     harmonics: list[float] = field(default_factory=list)
     # Optimisation grids: the losses on n_grid uniform samples of one period. The linear limit
     # constraints sit at the peaks of the full output grid within add_band (relative) of a limit,
-    # found at the start and after each SLSQP round (at most max_exchange extra rounds), plus
-    # n_con uniform samples; guard weighs the penalty that keeps the loss-grid samples inside the
-    # limits between rounds (zero on the feasible set). limit_margin: relative safety margin.
+    # found at the start and after each SLSQP round (at most max_exchange extra rounds, at most
+    # max_rows rows per block), plus n_con uniform samples; guard weighs the penalty that keeps
+    # the loss-grid samples inside the limits between rounds (zero on the feasible set).
+    # limit_margin: relative safety margin of the constraints.
     n_grid: int = 3600
     n_con: int = 0
     add_band: float = 0.05
+    max_rows: int = 600
     guard: float = 1e4
     max_exchange: int = 5
     limit_margin: float = 1e-3
@@ -56,10 +62,15 @@ class OpcetSettings:
     max_iter: int = 500
     ftol: float = 1e-6
     start_fill: float = 0.9
-    start: str = "tour"          # tour | sines (groups without targets always start from sines)
+    # Not in the paper: Eq. 8 is very non-convex, and from random sines the optimiser abandons some
+    # operating points (fresh-EM alignment ~0.35 rad); from a tour with equal dwell at each it does
+    # not (~0.01 rad). Blocks without targets always start from sines.
+    start: str = "tour"          # tour | sines
     tour_transit: float = 0.3    # tour start: fraction of the horizon spent moving between targets
     min_reach_fraction: float = 0.25
-    # Eq. 8 weights and regularisers.
+    # Eq. 8 weights and regularisers. w_s = 0.2 is the paper's; the lambdas are ours, picked on the
+    # fresh-EM alignment with synthetic targets (low band only, w_s = 0.2: lambda_nll = 1 gave
+    # 0.20 rad, 3 gave 0.020, 10 gave 0.032; lambda_mu 20-300 mattered little).
     lambda_mu: float = 20.0
     lambda_l2: float = 1.0
     lambda_nll: float = 3.0
@@ -74,7 +85,7 @@ class OpcetSettings:
     ill_centre_box: float = 0.5
     ill_spread: float = 0.2
     ill_sigma: float = 0.1
-    ill_joints: list[int] = field(default_factory=list)   # 1-based joints with targets; [] = all
+    ill_joints: list[int] = field(default_factory=list)   # 1-based; [] = the joints M depends on
     # Alignment check (Fig. 3(c)): EM restarts and the sample budget of the fit.
     align_n_init: int = 5
     align_max_samples: int = 20000
@@ -101,6 +112,8 @@ class OpcetSettings:
         if self.n_con < 0 or self.max_exchange < 0:
             raise BadInput(f"trajectory.n_con ({self.n_con}) and max_exchange ({self.max_exchange}) "
                            "must not be negative")
+        if self.max_rows < 1:
+            raise BadInput(f"trajectory.max_rows must be at least 1, got {self.max_rows}")
         if not 0 < self.add_band <= 1 or self.guard < 0:
             raise BadInput(f"trajectory.add_band ({self.add_band}) must lie in (0, 1] and guard "
                            f"({self.guard}) must not be negative")

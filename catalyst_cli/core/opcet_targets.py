@@ -41,18 +41,24 @@ def ill_centered_targets(q_min, q_max, n: int, rng: np.random.Generator, *,
     return np.full(n, 1.0 / n), means, covs
 
 
-def ill_centered_setup(settings, q_min, q_max, rng: np.random.Generator):
+def ill_centered_setup(settings, q_min, q_max, rng: np.random.Generator, dep_joints=None):
     """The target tuple for optimize_opcet under trajectory=ill_centered.
 
-    Without Stage 1 there is no knowledge of which joints M depends on, so by default every joint
-    carries targets (settings.ill_joints, 1-based, restricts them). Returns (weights (n,),
-    means (n, d), covariances (n, d, d), dep_joints (d,) 0-based).
+    The targets sit on settings.ill_joints (1-based) if given, else on dep_joints (0-based: the
+    joints M depends on, a property of the robot model), else on every joint, so that the variant
+    differs from the OPCET only in where its targets are. Returns (weights (n,), means (n, d),
+    covariances (n, d, d), dep_joints (d,) 0-based).
     """
     q_min, q_max = np.asarray(q_min, dtype=float), np.asarray(q_max, dtype=float)
-    joints = (np.asarray(settings.ill_joints, dtype=int) - 1 if settings.ill_joints
-              else np.arange(len(q_min)))
-    if np.any(joints >= len(q_min)):
-        raise ValueError(f"ill_joints {settings.ill_joints} name a joint beyond the {len(q_min)} joints")
+    if settings.ill_joints:
+        joints = np.asarray(settings.ill_joints, dtype=int) - 1
+    elif dep_joints is not None:
+        joints = np.asarray(dep_joints, dtype=int)
+    else:
+        joints = np.arange(len(q_min))
+    if np.any(joints >= len(q_min)) or np.any(joints < 0):
+        raise ValueError(f"target joints {(joints + 1).tolist()} (1-based) must lie within the "
+                         f"{len(q_min)} joints")
     w, mu, cov = ill_centered_targets(q_min[joints], q_max[joints], settings.ill_n_targets, rng,
                                       centre_box=settings.ill_centre_box, spread=settings.ill_spread,
                                       sigma=settings.ill_sigma)

@@ -18,6 +18,7 @@ harmonics: []
 n_grid: 3600            # loss samples over one period (0.05 s apart; a subset of the output grid)
 n_con: 0                # extra uniform constraint samples (0: only the peaks near a limit)
 add_band: 0.05          # exchange: add every output peak within this fraction of a limit
+max_rows: 600           # at most this many constraint rows per problem (nearest peaks first)
 guard: 10000.0          # penalty on loss-grid limit excess between exchange rounds (0 if feasible)
 max_exchange: 5         # extra SLSQP rounds after adding violated peaks
 limit_margin: 0.001     # constraints use (1 - margin) of each limit: every sample keeps >= margin/2
