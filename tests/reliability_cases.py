@@ -141,6 +141,20 @@ ROBOT_CASES = [
 ]
 
 
+# A hand edit of the URDF: (stage, trajectory, whether the stage's build reads the URDF, directly
+# or through an input, so that its key must change)
+ROBOT_EDITS = [
+    ("stage1", "catalyst", True),
+    ("stage2", "catalyst", True),  # through Stage 1's key
+    ("stage2", "ill_centered", True),  # its targets sit on the joints M depends on
+    ("stage2", "spread", False),
+    ("stage2", "cubic", False),
+    ("collect", "cubic", True),
+    ("train", "cubic", True),
+    ("evaluate", "cubic", True),
+]
+
+
 # -- hand-edited payloads: a proper artifact whose payload was changed and whose meta.json
 #    sha256 was rewritten to match (a buggy writer, or a hand edit) ------------------------------
 def _drop(col):
