@@ -167,9 +167,6 @@ def render(runs: dict) -> str:
         "",
         "## Known gaps",
         "",
-        "Cases the suite expects to fail until the stage module named is fixed (each is an",
-        "`xfail(strict=True)` test, so a fix shows up as a failure to remove the mark):",
-        "",
     ]
     reasons = []
     for case in [*OVERRIDES, *HAND_EDITS, *ROBOT_EDITS]:
@@ -177,7 +174,13 @@ def render(runs: dict) -> str:
             reason = mark.kwargs.get("reason")
             if reason and reason not in reasons:
                 reasons.append(reason)
-    lines += [f"- {r}" for r in reasons]
+    if reasons:
+        lines += ["Cases the suite expects to fail until the stage module named is fixed (each is "
+                  "an `xfail(strict=True)` test, so a fix shows up as a failure to remove the "
+                  "mark):", "", *[f"- {r}" for r in reasons]]
+    else:
+        lines += ["None: every bad input in the tables is refused cleanly. A gap found later is "
+                  "added as an `xfail(strict=True)` case naming the stage module to fix."]
     lines += [
         "",
         "## Limits of these checks",

@@ -1,5 +1,5 @@
 # Tiny OPCET sizes for tests (experiment=tiny, trajectory=catalyst).
-n_sinu: 4
+n_sinu: 8  # with fewer, qdd is nearly linear in q: the tiny PPLM then extrapolates wildly (seen: 312 N m feedforward, divergence)
 n_grid: 200
 n_starts: 1
 max_iter: 30
