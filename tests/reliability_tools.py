@@ -33,9 +33,8 @@ CHEAP = (TINY, "trajectory=cubic", "stage1.c_max=2", "table.datasets=[cubic]",
 LINE = re.compile(r"^(?P<stage>[a-z0-9]+) (?P<key>[0-9a-f]{16}) (?P<state>built|cached) "
                   r"(?P<seconds>\d+\.\d+)s (?P<path>\S+)$")
 # Payload content that is timing, not data, and so differs between two otherwise equal runs:
-# aic.parquet's fit_s column (seconds per C, by the interface), the CreationDate matplotlib
-# writes into every PDF, and REPORT.md's table of build times.
-_PDF_DATE = re.compile(rb"/CreationDate \(D:[0-9]{14}[^)]*\)")
+# aic.parquet's fit_s column (seconds per C, by the interface) and REPORT.md's table of build
+# times. (Figures are written without a PDF CreationDate, so they compare as they are.)
 _WALL_ROW = re.compile(r"^(\| \w+ \| `[0-9a-f]{16}` \| [^|]* \| )[0-9.]+( \|)$", re.M)
 _WALL_SUM = re.compile(r"^Total build time by stage .*$", re.M)
 
@@ -184,7 +183,7 @@ def sha256(path: Path) -> str:
 
 
 def fingerprint(path: Path) -> str:
-    """sha256 of a payload file with its timing content taken out (see _PDF_DATE above)."""
+    """sha256 of a payload file with its timing content taken out (see above)."""
     path = Path(path)
     if path.name == "aic.parquet":
         frame = pd.read_parquet(path).drop(columns=["fit_s"])
@@ -192,9 +191,7 @@ def fingerprint(path: Path) -> str:
         frame.to_parquet(buf, index=False)
         return hashlib.sha256(buf.getvalue()).hexdigest()
     data = path.read_bytes()
-    if path.suffix == ".pdf":
-        data = _PDF_DATE.sub(b"", data)
-    elif path.name == "REPORT.md":
+    if path.name == "REPORT.md":
         data = _WALL_SUM.sub("", _WALL_ROW.sub(r"\1-\2", data.decode())).encode()
     return hashlib.sha256(data).hexdigest()
 

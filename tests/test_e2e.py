@@ -106,6 +106,7 @@ def test_figures_are_non_empty_png_and_pdf(ref, figure):
     pdf = (ref.root / "report" / f"{figure}.pdf").read_bytes()
     assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 5000
     assert pdf.startswith(b"%PDF-") and len(pdf) > 2000
+    assert b"/CreationDate" not in pdf  # reruns give byte-identical figures
 
 
 def test_report_lists_every_artifact_key(ref, waves):

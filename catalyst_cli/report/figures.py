@@ -57,7 +57,7 @@ def save(fig: Figure, path) -> tuple[Path, Path]:
     path.parent.mkdir(parents=True, exist_ok=True)
     png, pdf = path.with_name(path.name + ".png"), path.with_name(path.name + ".pdf")
     fig.savefig(png, dpi=150)
-    fig.savefig(pdf, dpi=150)
+    fig.savefig(pdf, dpi=150, metadata={"CreationDate": None})  # byte-identical reruns
     return png, pdf
 
 

@@ -37,34 +37,16 @@ class Evaluate(Stage):
 
     def build(self, ctx: BuildContext) -> dict:
         from catalyst_cli.core.gmr import PPLM
-        from catalyst_cli.core.trajectories import references
-        from catalyst_cli.sim import Plant, PlantSpec, run_feedforward_tracking
 
-        cfg, case = ctx.cfg, plain(ctx.cfg.evaluate)
-        nominal = cad_model(cfg)
-        plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
+        case = plain(ctx.cfg.evaluate)
         model = PPLM.load(ctx.inputs["train"].path / "model.npz")
-        refs = references(case, limits(cfg), cfg.seed)
-        series, frames = {}, []
-        with ctx.reporter.task(f"evaluate: {case['name']}", len(refs)) as advance:
-            for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
-                tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
-                rng = np.random.default_rng(
-                    np.random.SeedSequence([cfg.seed, NOISE_TAG, case["tag"], r]))
-                out = run_feedforward_tracking(
-                    plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
-                    dt=float(t[1] - t[0]), rng=rng, range_margin=cfg.collect.range_margin)
-                # Torque error: the model at the measured states against the measured
-                # compensated torque tau_applied - C^ qd - g^ (Eq. 15).
-                tau_pred = model.predict(np.hstack([out["q"], out["qd"], out["qdd"]]))
-                arrays = dict(q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref, q=out["q"],
-                              qd=out["qd"], qdd=out["qdd"], tau_ff=tau_ff, tau_fb=out["tau_fb"],
-                              tau=out["tau"], tau_pred=tau_pred)
-                series[name] = arrays
-                frame = state_frame(t, **{k: arrays[k] for k in SERIES})
-                frame.insert(0, "reference", name)
-                frames.append(frame)
-                advance(1)
+        with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
+            series = track_references(ctx.cfg, model, advance)
+        frames = []
+        for name, arrays in series.items():
+            frame = state_frame(arrays["t"], **{k: arrays[k] for k in SERIES})
+            frame.insert(0, "reference", name)
+            frames.append(frame)
         write_parquet(pd.concat(frames, ignore_index=True), ctx.out / "series.parquet")
         rows = pd.DataFrame(metrics_from_series(series))
         write_parquet(rows, ctx.out / "metrics.parquet")
@@ -77,6 +59,35 @@ class Evaluate(Stage):
             "c_fb_pct": float(combined.c_fb_pct),
             "n_components": int(model.weights_.shape[0]),
         }
+
+
+def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, np.ndarray]]:
+    """Track each of the case's references with ``model`` as feedforward: name -> arrays.
+
+    The same true plant as `collect` (its unmodeled effects and noise, seeded per reference).
+    """
+    from catalyst_cli.core.trajectories import references
+    from catalyst_cli.sim import Plant, PlantSpec, run_feedforward_tracking
+
+    case = plain(cfg.evaluate)
+    nominal = cad_model(cfg)
+    plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
+    series = {}
+    for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(references(case, limits(cfg), cfg.seed),
+                                                          start=1):
+        tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
+        rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, case["tag"], r]))
+        out = run_feedforward_tracking(
+            plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
+            dt=float(t[1] - t[0]), rng=rng, range_margin=cfg.collect.range_margin)
+        # Torque error: the model at the measured states against the measured compensated
+        # torque tau_applied - C^ qd - g^ (Eq. 15).
+        tau_pred = model.predict(np.hstack([out["q"], out["qd"], out["qdd"]]))
+        series[name] = dict(t=t, q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref, q=out["q"],
+                            qd=out["qd"], qdd=out["qdd"], tau_ff=tau_ff, tau_fb=out["tau_fb"],
+                            tau=out["tau"], tau_pred=tau_pred)
+        advance(1)
+    return series
 
 
 def metrics_from_series(series: dict[str, dict[str, np.ndarray]]) -> list[dict]:

@@ -61,14 +61,18 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
 
 def publish_report(artifact: Path, dest: Path) -> Path:
     """Copy the table artifact's payload to ``outputs/report/`` (a view; the artifact is the
-    record). The copy is swapped in with renames, so a reader never sees half a report."""
+    record). The copy is swapped in with renames, so a reader never sees half a report; a lock
+    keeps two runs that finish together from swapping at once."""
+    from filelock import FileLock
+
     tmp = dest.parent / f".report-{uuid.uuid4().hex[:8]}"
     shutil.copytree(artifact, tmp)
-    if dest.exists():
-        old = dest.parent / f".report-old-{uuid.uuid4().hex[:8]}"
-        os.rename(dest, old)
-        os.rename(tmp, dest)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        os.rename(tmp, dest)
+    with FileLock(str(dest.parent / ".report.lock")):
+        if dest.exists():
+            old = dest.parent / f".report-old-{uuid.uuid4().hex[:8]}"
+            os.rename(dest, old)
+            os.rename(tmp, dest)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.rename(tmp, dest)
     return dest
