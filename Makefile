@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: help install test test-full lint bench reproduce-tables clean
+.PHONY: help install test test-full lint bench fit-stability reproduce-tables clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-18s %s\n", $$1, $$2}'
@@ -29,6 +29,9 @@ lint: $(STAMP)  ## ruff
 
 bench: $(STAMP)  ## benchmarks against references measured in the same run -> outputs/bench/bench.json
 	$(BIN)/python -m bench
+
+fit-stability: $(STAMP)  ## EM-initialisation spread of closed-loop results -> outputs/bench/fit_stability.json
+	$(BIN)/python -m bench.fit_stability
 
 reproduce-tables: $(STAMP)  ## the paper's Tables I and II and Figs. 3, 5, 6 -> outputs/report/
 	$(BIN)/catalyst reproduce
