@@ -15,7 +15,8 @@ from catalyst_cli.core.opcet_losses import (TargetMixture, decorrelation_loss, g
                                             volume_loss)
 from catalyst_cli.core.opcet_problem import FullGrid, GroupProblem
 from catalyst_cli.core.opcet_starts import tour_order
-from catalyst_cli.core.opcet_targets import align_rmse, ill_centered_setup, ill_centered_targets
+from catalyst_cli.core.opcet_targets import (align_rmse, alignment_floor, ill_centered_setup,
+                                             ill_centered_targets, mixture_samples)
 from catalyst_cli.errors import BadInput
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "trajectory"
@@ -280,6 +281,25 @@ def test_align_rmse_recovers_a_known_mixture():
     assert out["align_rmse"] < 0.02 and out["align_rmse_target_init"] < 0.02
     shifted = align_rmse(X, means + [0.3, 0.0], seed=0, n_init=2, max_samples=2000)
     assert shifted["align_rmse"] == pytest.approx(0.3, abs=0.02)
+
+
+def test_mixture_samples_stay_in_the_box_and_follow_the_weights():
+    means = np.array([[-0.5, 0.0], [0.5, 0.0]])
+    covs = np.stack([0.2**2 * np.eye(2)] * 2)
+    X = mixture_samples([0.8, 0.2], means, covs, [-1.0, -1.0], [1.0, 1.0], 5000,
+                        np.random.default_rng(0))
+    assert X.shape == (5000, 2) and np.all(np.abs(X) <= 1.0)
+    assert np.mean(X[:, 0] < 0) == pytest.approx(0.8, abs=0.03)
+
+
+def test_alignment_floor_is_low_for_compact_targets_and_high_for_overlapping_ones():
+    means = np.array([[-1.0, -1.0], [1.0, -1.0], [0.0, 1.0], [-1.0, 1.0]])
+    compact = alignment_floor(np.full(4, 0.25), means, np.stack([0.05**2 * np.eye(2)] * 4),
+                              [-1.5, -1.5], [1.5, 1.5], n_samples=2000, n_init=2)
+    broad = alignment_floor(np.full(4, 0.25), means, np.stack([0.8**2 * np.eye(2)] * 4),
+                            [-1.5, -1.5], [1.5, 1.5], n_samples=2000, n_init=2)
+    assert compact["align_rmse"] < 0.02
+    assert broad["align_rmse"] > 10 * compact["align_rmse"]
 
 
 @pytest.mark.parametrize("name", ["catalyst", "spread", "ill_centered"])

@@ -105,3 +105,42 @@ def align_rmse(q_dep: np.ndarray, target_means: np.ndarray, seed=0, *, n_init: i
             "align_rmse_target_init": _matched_rmse(guided.means, target_means),
             "means_fresh": fresh.means, "means_target_init": guided.means,
             "n_samples": int(X.shape[0])}
+
+
+def mixture_samples(weights, means, covariances, lo, hi, n: int,
+                    rng: np.random.Generator) -> np.ndarray:
+    """n draws from the mixture truncated to the box [lo, hi] (rejection), shape (n, d).
+
+    What the best possible training data for these targets looks like: the mixture's own
+    density inside the range of motion. ``align_rmse`` on it is the floor of the Fig. 3(c)
+    measure for these targets (see ``alignment_floor``).
+    """
+    w = np.asarray(weights, dtype=float)
+    means, covariances = np.asarray(means, dtype=float), np.asarray(covariances, dtype=float)
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    chol = np.linalg.cholesky(covariances)
+    out, have = [], 0
+    for _ in range(1000):
+        k = rng.choice(len(w), size=2 * n, p=w / w.sum())
+        x = means[k] + np.einsum("nij,nj->ni", chol[k], rng.standard_normal((2 * n, len(lo))))
+        x = x[np.all((x >= lo) & (x <= hi), axis=1)]
+        out.append(x)
+        have += len(x)
+        if have >= n:
+            return np.concatenate(out)[:n]
+    raise ValueError("the mixture puts (almost) no mass inside [lo, hi]")
+
+
+def alignment_floor(weights, means, covariances, lo, hi, seed=0, *, n_samples: int = 20000,
+                    n_init: int = 5) -> dict:
+    """``align_rmse`` of ``n_samples`` draws of the target mixture itself, inside the box.
+
+    The Fig. 3(c) RMSE a trajectory could reach if its samples were distributed exactly like the
+    targets' mixture: when this is already far from zero, EM does not recover the targets' means
+    from their own density (broad, overlapping components), and no trajectory can do better.
+    Returns dict with align_rmse and align_rmse_target_init, as ``align_rmse``.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 77]))
+    X = mixture_samples(weights, means, covariances, lo, hi, n_samples, rng)
+    al = align_rmse(X, means, seed=seed, n_init=n_init, max_samples=n_samples)
+    return {k: al[k] for k in ("align_rmse", "align_rmse_target_init")}

@@ -15,7 +15,8 @@ class Stage2(Stage):
     name = "stage2"
     version = 1
     reads = ("robot", "trajectory", "seed")
-    summary_fields = ("family", "w_s", "align_rmse", "align_rmse_target_init", "paper_align_rmse")
+    summary_fields = ("family", "w_s", "align_rmse", "align_rmse_target_init", "align_rmse_floor",
+                      "paper_align_rmse")
 
     def config(self, cfg):
         # A trajectory is pure kinematics: only the limits matter, except for an OPCET whose
