@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from joblib import Parallel, delayed
 from threadpoolctl import threadpool_limits
 
+from catalyst_cli.errors import RuntimeFailure
 from catalyst_cli.progress import Reporter
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.runner import Runner
@@ -27,9 +28,15 @@ class Outcome:
         return f"{self.job.stage} {self.key} {state} {self.seconds:.2f}s {self.path}"
 
 
-def run_one(job: Job, root: str, quiet: bool, force: bool = False) -> Outcome:
-    store = Store(root)
-    built = Runner(store, Reporter(quiet=quiet)).ensure(job, force=force)
+def run_one(job: Job, root: str, quiet: bool, force: bool = False,
+            expected_key: str | None = None) -> Outcome:
+    runner = Runner(Store(root), Reporter(quiet=quiet))
+    if expected_key is not None and runner.key(job) != expected_key:
+        # A worker composes the config from conf/ again: an edit there since the run started
+        # would otherwise build (and report) something other than what the run planned.
+        raise RuntimeFailure(f"conf/ changed while the run was in progress: {job.stage} now has "
+                             f"key {runner.key(job)}, planned {expected_key}; rerun the command")
+    built = runner.ensure(job, force=force)
     return Outcome(job, built.meta["key"], built.cached, built.seconds, str(built.path),
                    built.meta.get("summary", {}))
 
@@ -41,10 +48,11 @@ def run_many(jobs: list[Job], root: str, n_jobs: int, quiet: bool, force: bool =
         return []
     if len(jobs) == 1 or n_jobs == 1:
         return [run_one(j, root, quiet, force) for j in jobs]
+    planner = Runner(Store(root))
     return Parallel(n_jobs=min(n_jobs, len(jobs)), backend="loky")(
-        delayed(_limited)(j, root, force) for j in jobs)
+        delayed(_limited)(j, root, force, planner.key(j)) for j in jobs)
 
 
-def _limited(job: Job, root: str, force: bool) -> Outcome:
+def _limited(job: Job, root: str, force: bool, expected_key: str) -> Outcome:
     with threadpool_limits(limits=1):
-        return run_one(job, root, quiet=True, force=force)
+        return run_one(job, root, quiet=True, force=force, expected_key=expected_key)
