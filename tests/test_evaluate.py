@@ -44,3 +44,25 @@ def test_zero_model_leaves_everything_to_feedback(setup):
     share, per_joint = c_fb(out["tau_fb"], np.zeros_like(q))
     assert share == pytest.approx(100.0) and np.allclose(per_joint, 100.0)
     assert np.nanmax(nrmse(q, out["q"])) > 1e-3  # feedback alone tracks visibly worse
+
+
+class _Wild:
+    """A model whose feedforward is far beyond anything the arm can follow."""
+
+    def __init__(self, dof: int):
+        self.dof = dof
+
+    def predict(self, X):
+        return np.full((len(X), self.dof), 5e3)
+
+
+def test_a_diverging_feedforward_names_the_reference_and_its_torque(setup):
+    from catalyst_cli.sim import SimulationDiverged
+    from catalyst_cli.stages.evaluate import track_references
+
+    cfg = setup[0]
+    with pytest.raises(SimulationDiverged) as info:
+        track_references(cfg, _Wild(len(cfg.robot.q_min)))
+    message = str(info.value)
+    assert message.startswith("reference ") and "simulation diverged at t =" in message
+    assert "feedforward peaks at 5e+03" in message and "\n" not in message

@@ -40,8 +40,16 @@ class Evaluate(Stage):
 
         case = plain(ctx.cfg.evaluate)
         model = PPLM.load(ctx.inputs["train"].path / "model.npz")
+        from catalyst_cli.sim import SimulationDiverged
+
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
-            series = track_references(ctx.cfg, model, advance)
+            try:
+                series = track_references(ctx.cfg, model, advance)
+            except SimulationDiverged as exc:  # name the model: a reproduction runs many
+                raise SimulationDiverged(
+                    f"evaluate {case['name']}, trajectory={ctx.cfg.trajectory.name}, seed "
+                    f"{ctx.cfg.seed}: the PPLM of train/{ctx.inputs['train'].meta['key']} as "
+                    f"feedforward: {exc}") from exc
         frames = []
         for name, arrays in series.items():
             frame = state_frame(arrays["t"], **{k: arrays[k] for k in SERIES})
@@ -67,7 +75,7 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
     The same true plant as `collect` (its unmodeled effects and noise, seeded per reference).
     """
     from catalyst_cli.core.trajectories import references
-    from catalyst_cli.sim import Plant, PlantSpec, run_feedforward_tracking
+    from catalyst_cli.sim import Plant, PlantSpec, SimulationDiverged, run_feedforward_tracking
 
     case = plain(cfg.evaluate)
     nominal = cad_model(cfg)
@@ -77,9 +85,15 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
                                                           start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, case["tag"], r]))
-        out = run_feedforward_tracking(
-            plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
-            dt=float(t[1] - t[0]), rng=rng, range_margin=cfg.collect.range_margin)
+        try:
+            out = run_feedforward_tracking(
+                plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
+                dt=float(t[1] - t[0]), rng=rng, range_margin=cfg.collect.range_margin)
+        except SimulationDiverged as exc:
+            peak = np.abs(tau_ff).max(axis=0)
+            raise SimulationDiverged(
+                f"reference {name}: {exc} (feedforward peaks at "
+                f"{', '.join(f'{v:.3g}' for v in peak)} N m per joint)") from exc
         # Torque error: the model at the measured states against the measured compensated
         # torque tau_applied - C^ qd - g^ (Eq. 15).
         tau_pred = model.predict(np.hstack([out["q"], out["qd"], out["qdd"]]))
