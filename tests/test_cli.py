@@ -219,6 +219,7 @@ def test_runtime_failure_exits_1_and_publishes_nothing(chain, tmp_path):
     code, out, err = in_process(["collect", *CHEAP, *weak], root)
     assert code == 1 and error_lines(err) == err.strip().splitlines()
     assert "diverged" in err and "Traceback" not in err and out == ""
+    assert "collect trajectory=cubic, seed 0 (stage2/" in err  # which of many runs it was
     assert set(artifact_dirs(root)) == set(artifact_dirs(chain[0])) and temporaries(root) == []
 
 

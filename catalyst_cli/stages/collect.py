@@ -27,7 +27,7 @@ class Collect(Stage):
         return {"stage2": job.upstream("stage2")}
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.sim import Plant, PlantSpec, run_computed_torque
+        from catalyst_cli.sim import Plant, PlantSpec, SimulationDiverged, run_computed_torque
 
         cfg, p = ctx.cfg, plain(ctx.cfg.collect)
         nominal = cad_model(cfg)
@@ -38,9 +38,14 @@ class Collect(Stage):
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, p["tag"]]))
         dt = float(t[1] - t[0])
         with ctx.reporter.task(f"collect: {len(t)} steps at {1 / dt:.0f} Hz", None):
-            out = run_computed_torque(plant, nominal, ref["q"], ref["qd"], ref["qdd"],
-                                      kp=p["kp"], kd=p["kd"], dt=dt, rng=rng,
-                                      range_margin=p["range_margin"])
+            try:
+                out = run_computed_torque(plant, nominal, ref["q"], ref["qd"], ref["qdd"],
+                                          kp=p["kp"], kd=p["kd"], dt=dt, rng=rng,
+                                          range_margin=p["range_margin"])
+            except SimulationDiverged as exc:  # name the trajectory: a reproduction runs many
+                raise SimulationDiverged(
+                    f"collect trajectory={cfg.trajectory.name}, seed {cfg.seed} (stage2/"
+                    f"{ctx.inputs['stage2'].meta['key']}): {exc}") from exc
         frame = state_frame(t, q=out["q"], qd=out["qd"], qdd=out["qdd"], tau=out["tau"],
                             tau_applied=out["tau_applied"])
         write_parquet(frame, ctx.out / "dataset.parquet")
