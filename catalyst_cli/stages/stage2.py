@@ -11,6 +11,9 @@ from catalyst_cli.stages.common import limits, plain, robot_section, state_frame
 from catalyst_cli.store.files import write_parquet
 
 
+LOW_COVERAGE = 0.5  # a baseline covering less of a joint's range than this gets a warning
+
+
 class Stage2(Stage):
     name = "stage2"
     version = 1
@@ -49,6 +52,10 @@ class Stage2(Stage):
         else:
             traj = baselines.training_trajectory(plain(cfg.trajectory), limits(cfg), cfg.seed)
             summary = baselines.describe(traj, limits(cfg))
+            for j, c in enumerate(summary["coverage"], start=1):
+                if c < LOW_COVERAGE:  # e.g. a chirp whose end frequency the qdd limit caps
+                    ctx.reporter.warn(f"stage2 {cfg.trajectory.name}: joint {j} covers only "
+                                      f"{100 * c:.0f} % of its range (the rate limits shrink it)")
         t, q, qd, qdd = traj
         write_parquet(state_frame(t, q=q, qd=qd, qdd=qdd), ctx.out / "trajectory.parquet")
         return {"family": family, "name": cfg.trajectory.name, "rows": int(len(t)), **summary}
