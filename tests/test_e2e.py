@@ -18,6 +18,7 @@ import pytest
 from reliability_tools import (LINE, TINY, artifact_dirs, copy_store, run_cli, source_note,
                                temporaries)
 
+from catalyst_cli.config import compose
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.evaluate import SERIES, metrics_from_series
 from catalyst_cli.stages.runner import Runner
@@ -127,7 +128,7 @@ def test_report_folder_is_a_copy_of_the_table_artifact(ref):
 
 
 def test_metrics_recomputed_from_stored_series_equal_stored_metrics(ref, waves):
-    dof = 3
+    dof = len(compose((TINY,)).robot.q_min)
     for key in waves["evaluate"]:
         folder = ref.root / "evaluate" / key
         frame = pd.read_parquet(folder / "series.parquet")

@@ -1,0 +1,9 @@
+# A 4-DoF test arm: the paper's arm plus a wrist pitch joint (robots/yaw_pitch_pitch_pitch/README.md).
+# Paths are relative to the repository root.
+name: yaw_pitch_pitch_pitch
+urdf: robots/yaw_pitch_pitch_pitch/robot.urdf
+mjcf: robots/yaw_pitch_pitch_pitch/robot.xml
+q_min: [-1.5, -1.5, -1.5, -1.5]              # rad
+q_max: [1.5, 1.5, 1.5, 1.5]
+qd_max: [5.0, 5.0, 5.0, 5.0]                 # rad/s
+qdd_max: [30.0, 30.0, 30.0, 30.0]            # rad/s^2
