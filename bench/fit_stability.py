@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from catalyst_cli.config import with_overrides
 from catalyst_cli.core.gmr import PPLM
@@ -59,7 +58,7 @@ def main(argv=None) -> dict:
     _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
     X = np.hstack([s["q"], s["qd"], s["qdd"]])
     C = p.n_components or stage1_c_star(runner.ensure(job.upstream("stage1")))
-    n_init = args.n_init or p.n_init
+    n_init = p.n_init if args.n_init is None else args.n_init
     case_cfgs = {c: Job("evaluate", with_overrides(job.overrides, f"evaluate={c}")).cfg
                  for c in args.cases}
     runs = []
@@ -69,8 +68,7 @@ def main(argv=None) -> dict:
                      max_iter=p.max_iter, tol=p.tol, random_state=state, em=p.em,
                      standardize=p.standardize)
         start = time.perf_counter()
-        with threadpool_limits(limits=None):
-            model.fit(X, s["tau"])
+        model.fit(X, s["tau"])
         run = {"random_state": state, "loglik": float(model.loglik_),
                "fit_s": round(time.perf_counter() - start, 1), "cases": {}}
         for case, case_cfg in case_cfgs.items():

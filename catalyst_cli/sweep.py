@@ -32,10 +32,12 @@ def run_one(job: Job, root: str, quiet: bool, force: bool = False,
             expected_key: str | None = None) -> Outcome:
     runner = Runner(Store(root), Reporter(quiet=quiet))
     if expected_key is not None and runner.key(job) != expected_key:
-        # A worker composes the config from conf/ again: an edit there since the run started
-        # would otherwise build (and report) something other than what the run planned.
-        raise RuntimeFailure(f"conf/ changed while the run was in progress: {job.stage} now has "
-                             f"key {runner.key(job)}, planned {expected_key}; rerun the command")
+        # A worker composes the config from conf/ (and hashes the robot files) again: an edit
+        # since the run started would otherwise build something other than what was planned.
+        raise RuntimeFailure(
+            f"conf/ or a robot file changed while the run was in progress: {job.stage} "
+            f"{' '.join(job.overrides)} now has key {runner.key(job)}, planned {expected_key}; "
+            f"rerun the command")
     built = runner.ensure(job, force=force)
     return Outcome(job, built.meta["key"], built.cached, built.seconds, str(built.path),
                    built.meta.get("summary", {}))

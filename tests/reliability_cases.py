@@ -68,6 +68,8 @@ OVERRIDES = [
     pytest.param("t-fin-not-multiple-of-dt", "stage2",
                  ["stage1.c_max=2", "trajectory.t_fin=4.0005"],
                  "trajectory.t_fin", id="t-fin-not-multiple-of-dt"),
+    ("ill-joints-beyond-robot", "stage2", ["trajectory=ill_centered", "trajectory.ill_joints=[5]"],
+     "trajectory.ill_joints"),
     ("syntax", "stage1", ["a=b=c=="], "mismatched input"),
     ("no-value", "stage1", ["stage1.c_max"], "stage1.c_max"),
     ("sweep-without-m", "stage1", ["stage1.c_max=1,2"], "-m/--multirun"),

@@ -15,7 +15,7 @@ from catalyst_cli.core.opcet_losses import (TargetMixture, decorrelation_loss, g
                                             volume_loss)
 from catalyst_cli.core.opcet_problem import FullGrid, GroupProblem
 from catalyst_cli.core.opcet_starts import tour_order
-from catalyst_cli.core.opcet_targets import (align_rmse, alignment_floor, ill_centered_setup,
+from catalyst_cli.core.opcet_targets import (align_rmse, density_alignment, ill_centered_setup,
                                              ill_centered_targets, mixture_samples)
 from catalyst_cli.errors import BadInput
 
@@ -292,11 +292,11 @@ def test_mixture_samples_stay_in_the_box_and_follow_the_weights():
     assert np.mean(X[:, 0] < 0) == pytest.approx(0.8, abs=0.03)
 
 
-def test_alignment_floor_is_low_for_compact_targets_and_high_for_overlapping_ones():
+def test_density_alignment_is_low_for_compact_targets_and_high_for_overlapping_ones():
     means = np.array([[-1.0, -1.0], [1.0, -1.0], [0.0, 1.0], [-1.0, 1.0]])
-    compact = alignment_floor(np.full(4, 0.25), means, np.stack([0.05**2 * np.eye(2)] * 4),
+    compact = density_alignment(np.full(4, 0.25), means, np.stack([0.05**2 * np.eye(2)] * 4),
                               [-1.5, -1.5], [1.5, 1.5], n_samples=2000, n_init=2)
-    broad = alignment_floor(np.full(4, 0.25), means, np.stack([0.8**2 * np.eye(2)] * 4),
+    broad = density_alignment(np.full(4, 0.25), means, np.stack([0.8**2 * np.eye(2)] * 4),
                             [-1.5, -1.5], [1.5, 1.5], n_samples=2000, n_init=2)
     assert compact["align_rmse"] < 0.02
     assert broad["align_rmse"] > 10 * compact["align_rmse"]

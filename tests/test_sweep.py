@@ -15,7 +15,7 @@ JOB = Job("stage2", ("experiment=tiny", "trajectory=cubic"))
 
 
 def test_a_worker_refuses_a_key_other_than_the_planned_one(tmp_path):
-    with pytest.raises(RuntimeFailure, match="conf/ changed while the run was in progress"):
+    with pytest.raises(RuntimeFailure, match="conf/ or a robot file changed while the run was in progress"):
         run_one(JOB, str(tmp_path), quiet=True, expected_key="0" * 16)
     assert not (tmp_path / "stage2").exists() or not any((tmp_path / "stage2").iterdir())
 

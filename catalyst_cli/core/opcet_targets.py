@@ -12,6 +12,8 @@ from scipy.optimize import linear_sum_assignment
 
 from catalyst_cli.core.em import fit_gaussian_mixture
 
+DENSITY_TAG = 701  # seed space of density_alignment's draws: SeedSequence([seed, DENSITY_TAG])
+
 
 def ill_centered_targets(q_min, q_max, n: int, rng: np.random.Generator, *,
                          centre_box: float = 0.5, spread: float = 0.2, sigma: float = 0.1):
@@ -111,9 +113,8 @@ def mixture_samples(weights, means, covariances, lo, hi, n: int,
                     rng: np.random.Generator) -> np.ndarray:
     """n draws from the mixture truncated to the box [lo, hi] (rejection), shape (n, d).
 
-    What the best possible training data for these targets looks like: the mixture's own
-    density inside the range of motion. ``align_rmse`` on it is the floor of the Fig. 3(c)
-    measure for these targets (see ``alignment_floor``).
+    Training data distributed exactly like the targets' mixture, inside the range of motion:
+    ``density_alignment`` measures the Fig. 3(c) RMSE on it.
     """
     w = np.asarray(weights, dtype=float)
     means, covariances = np.asarray(means, dtype=float), np.asarray(covariances, dtype=float)
@@ -131,16 +132,18 @@ def mixture_samples(weights, means, covariances, lo, hi, n: int,
     raise ValueError("the mixture puts (almost) no mass inside [lo, hi]")
 
 
-def alignment_floor(weights, means, covariances, lo, hi, seed=0, *, n_samples: int = 20000,
-                    n_init: int = 5) -> dict:
+def density_alignment(weights, means, covariances, lo, hi, seed=0, *, n_samples: int = 20000,
+                      n_init: int = 5) -> dict:
     """``align_rmse`` of ``n_samples`` draws of the target mixture itself, inside the box.
 
-    The Fig. 3(c) RMSE a trajectory could reach if its samples were distributed exactly like the
-    targets' mixture: when this is already far from zero, EM does not recover the targets' means
-    from their own density (broad, overlapping components), and no trajectory can do better.
+    A density-matched reference for the Fig. 3(c) RMSE: what data distributed like the targets'
+    mixture scores. It is not a strict lower bound (a trajectory that lingers tightly at the means
+    can score below it), but when it is already far from zero, EM does not recover the targets'
+    means from their own density (broad, overlapping components) and a trajectory that merely
+    covers the mixture cannot do much better.
     Returns dict with align_rmse and align_rmse_target_init, as ``align_rmse``.
     """
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 77]))
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), DENSITY_TAG]))
     X = mixture_samples(weights, means, covariances, lo, hi, n_samples, rng)
     al = align_rmse(X, means, seed=seed, n_init=n_init, max_samples=n_samples)
     return {k: al[k] for k in ("align_rmse", "align_rmse_target_init")}

@@ -91,22 +91,26 @@ def read_states(path: Path, dof: int, names: tuple[str, ...]) -> tuple[np.ndarra
 
 
 def check_within_limits(path: Path, cfg: DictConfig, blocks: dict[str, np.ndarray]) -> None:
-    """A reference trajectory stays inside the robot's range and rate limits (CorruptArtifact).
+    """A reference trajectory stays inside the robot's rate limits and, up to
+    ``collect.range_margin`` (where the plant counts divergence), its range (CorruptArtifact).
 
-    The tolerance (1e-6 of each limit) only absorbs round-off: every Stage 2 family meets the
-    limits with a margin.
+    The rate tolerance (1e-6 of each limit) only absorbs round-off: every Stage 2 family meets
+    those limits with a margin. The range gets the margin because an OPCET with
+    ``trajectory.q_hard=false`` (the paper's soft l_r alone) may overshoot it slightly.
     """
     lim = limits(cfg)
-    bounds = {"q": (lim["q_min"], lim["q_max"], "q_min", "q_max"),
-              "qd": (-lim["qd_max"], lim["qd_max"], "qd_max", "qd_max"),
-              "qdd": (-lim["qdd_max"], lim["qdd_max"], "qdd_max", "qdd_max")}
+    margin = float(cfg.collect.range_margin)
+    bounds = {"q": (lim["q_min"], lim["q_max"], "q_min", "q_max", margin,
+                    f" by more than collect.range_margin = {margin:g}"),
+              "qd": (-lim["qd_max"], lim["qd_max"], "qd_max", "qd_max", 0.0, ""),
+              "qdd": (-lim["qdd_max"], lim["qdd_max"], "qdd_max", "qdd_max", 0.0, "")}
     for name, x in blocks.items():
-        lo, hi, lo_name, hi_name = bounds[name]
-        tol = 1e-6 * np.maximum(np.abs(lo), np.abs(hi))
+        lo, hi, lo_name, hi_name, slack, why = bounds[name]
+        tol = slack + 1e-6 * np.maximum(np.abs(lo), np.abs(hi))
         low, high = x.min(axis=0), x.max(axis=0)
         for j in range(x.shape[1]):
             for past, value, limit, key in ((low[j] < lo[j] - tol[j], low[j], lo[j], lo_name),
                                             (high[j] > hi[j] + tol[j], high[j], hi[j], hi_name)):
                 if past:
                     raise CorruptArtifact(f"{path}: {name}{j + 1} reaches {value:.6g}, beyond "
-                                          f"robot.{key}[{j}] = {limit:.6g}")
+                                          f"robot.{key}[{j}] = {limit:.6g}{why}")

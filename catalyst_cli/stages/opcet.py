@@ -8,8 +8,9 @@ from catalyst_cli.core.opcet import optimize_opcet
 from catalyst_cli.core.opcet_basis import HarmonicBasis, output_grid
 from catalyst_cli.core.opcet_limits import check_limits, check_reach
 from catalyst_cli.core.opcet_settings import OpcetSettings
-from catalyst_cli.core.opcet_targets import align_rmse, alignment_floor, ill_centered_targets
+from catalyst_cli.core.opcet_targets import align_rmse, density_alignment, ill_centered_targets
 from catalyst_cli.core.trajectories import Trajectory
+from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext
 from catalyst_cli.stages.common import cad_model, limits, plain
 from catalyst_cli.store.files import read_npz, write_npz
@@ -27,6 +28,10 @@ def check_opcet(cfg) -> None:
     settings = OpcetSettings(**plain(cfg.trajectory))
     output_grid(settings.t_fin, settings.dt)
     lim = check_limits(tuple(limits(cfg).values()))
+    dof = len(lim.q_min)
+    if any(j > dof for j in settings.ill_joints):
+        raise BadInput(f"trajectory.ill_joints {settings.ill_joints} names a joint beyond the "
+                       f"robot's {dof}")
     check_reach(HarmonicBasis(settings.t_fin, settings.harmonic_k), lim, None, settings)
 
 
@@ -78,17 +83,18 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
                         max_samples=settings.align_max_samples)
         write_npz(ctx.out / "alignment.npz", targets=means, fitted=al["means_fresh"],
                   fitted_target_init=al["means_target_init"], dep_joints=dep + 1)
-        floor = alignment_floor(target[0], means, target[2], lim["q_min"][dep], lim["q_max"][dep],
-                                seed=ctx.cfg.seed, n_samples=settings.align_max_samples,
-                                n_init=settings.align_n_init)
+        density = density_alignment(target[0], means, target[2], lim["q_min"][dep],
+                                    lim["q_max"][dep], seed=ctx.cfg.seed,
+                                    n_samples=settings.align_max_samples,
+                                    n_init=settings.align_n_init)
         paper = next((v for k, v in PAPER_ALIGN_RMSE.items() if np.isclose(k, settings.w_s)),
                      None) if settings.uses_stage1 else None
         summary.update(align_rmse=al["align_rmse"],
                        align_rmse_target_init=al["align_rmse_target_init"],
-                       paper_align_rmse=paper, align_rmse_floor=floor["align_rmse"],
-                       align_rmse_floor_target_init=floor["align_rmse_target_init"])
+                       paper_align_rmse=paper, align_rmse_density=density["align_rmse"],
+                       align_rmse_density_target_init=density["align_rmse_target_init"])
         ctx.reporter.info(f"stage2: align_rmse {al['align_rmse']:.4f} rad (fresh EM), "
                           f"{al['align_rmse_target_init']:.4f} rad (EM started at the targets); "
-                          f"paper {paper if paper is not None else 'n/a'}; the targets' own "
-                          f"density inside the range gives {floor['align_rmse']:.4f} rad")
+                          f"paper {paper if paper is not None else 'n/a'}; data distributed like the "
+                          f"targets' mixture gives {density['align_rmse']:.4f} rad")
     return Trajectory(res.t, res.q, res.qd, res.qdd), summary

@@ -18,7 +18,7 @@ class Stage2(Stage):
     name = "stage2"
     version = 1
     reads = ("robot", "trajectory", "seed")
-    summary_fields = ("family", "w_s", "align_rmse", "align_rmse_target_init", "align_rmse_floor",
+    summary_fields = ("family", "w_s", "align_rmse", "align_rmse_target_init", "align_rmse_density",
                       "paper_align_rmse")
 
     def config(self, cfg):
