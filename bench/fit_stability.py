@@ -21,13 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from catalyst_cli.config import with_overrides
-from catalyst_cli.core.gmr import PPLM
 from catalyst_cli.core.metrics import average_over_references
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.common import read_states
 from catalyst_cli.stages.evaluate import metrics_from_series, track_references
 from catalyst_cli.stages.runner import Runner
-from catalyst_cli.stages.train import stage1_c_star
+from catalyst_cli.stages.train import pplm_from_config, stage1_c_star
 from catalyst_cli.store import Store
 
 STATE_BASE = 1000  # EM random states STATE_BASE + i, apart from the seeds the pipeline uses
@@ -64,9 +63,7 @@ def main(argv=None) -> dict:
     runs = []
     for i in range(args.states):
         state = STATE_BASE + i
-        model = PPLM(n_components=int(C), reg_covar=p.reg_covar, n_init=n_init,
-                     max_iter=p.max_iter, tol=p.tol, random_state=state, em=p.em,
-                     standardize=p.standardize)
+        model = pplm_from_config(p, C, random_state=state, n_init=n_init)
         start = time.perf_counter()
         model.fit(X, s["tau"])
         run = {"random_state": state, "loglik": float(model.loglik_),

@@ -12,6 +12,8 @@ import time
 import uuid
 from pathlib import Path
 
+from filelock import FileLock
+
 from catalyst_cli.progress import Reporter
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.runner import Runner
@@ -63,8 +65,6 @@ def publish_report(artifact: Path, dest: Path) -> Path:
     """Copy the table artifact's payload to ``outputs/report/`` (a view; the artifact is the
     record). The copy is swapped in with renames, so a reader never sees half a report; a lock
     keeps two runs that finish together from swapping at once."""
-    from filelock import FileLock
-
     tmp = dest.parent / f".report-{uuid.uuid4().hex[:8]}"
     shutil.copytree(artifact, tmp)
     with FileLock(str(dest.parent / ".report.lock")):

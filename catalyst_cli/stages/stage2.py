@@ -25,11 +25,13 @@ class Stage2(Stage):
         # A trajectory is pure kinematics: only the limits matter, except for an OPCET whose
         # targets are placed without Stage 1 on the joints M depends on, which reads the URDF.
         robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
-        t = cfg.trajectory
-        if (t.family == "opcet" and not t.uses_stage1 and not t.ill_joints
-                and max(t.lambda_mu, t.lambda_l2, t.lambda_nll) > 0):
-            robot = robot_section(cfg)
-        return {"robot": robot, "trajectory": plain(t), "seed": cfg.seed}
+        t = plain(cfg.trajectory)
+        if t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
+            from catalyst_cli.core.opcet_settings import OpcetSettings
+
+            if OpcetSettings(**t).weights.uses_targets:
+                robot = robot_section(cfg)
+        return {"robot": robot, "trajectory": t, "seed": cfg.seed}
 
     def check(self, cfg):
         if cfg.trajectory.family == "opcet":

@@ -25,7 +25,6 @@ class Train(Stage):
         return deps
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.core.gmr import PPLM
         from catalyst_cli.core.metrics import nrmse
 
         p = ctx.cfg.train
@@ -36,9 +35,7 @@ class Train(Stage):
         C = p.n_components if p.n_components is not None else stage1_c_star(ctx.inputs["stage1"])
         if len(X) < C:
             raise CorruptArtifact(f"{dataset}: {len(X)} rows cannot carry {C} components")
-        model = PPLM(n_components=int(C), reg_covar=p.reg_covar, n_init=p.n_init,
-                     max_iter=p.max_iter, tol=p.tol, random_state=ctx.cfg.seed, em=p.em,
-                     standardize=p.standardize)
+        model = pplm_from_config(p, C, random_state=ctx.cfg.seed)
         start = time.perf_counter()
         with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None):
             model.fit(X, s["tau"])
@@ -58,6 +55,15 @@ class Train(Stage):
             "train_nrmse_per_joint": [float(v) for v in per_joint],
             "n_rows": int(len(X)),
         }
+
+
+def pplm_from_config(p, n_components: int, *, random_state: int, n_init: int | None = None):
+    """An unfitted PPLM as the train config ``p`` describes it (n_init overridable)."""
+    from catalyst_cli.core.gmr import PPLM
+
+    return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
+                n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter, tol=p.tol,
+                random_state=random_state, em=p.em, standardize=p.standardize)
 
 
 def stage1_c_star(stage1) -> int:
