@@ -23,8 +23,8 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.core import em_fast
-from catalyst_cli.core.em import fit_gaussian_mixture
+from catalyst_cli.core.mixture import _em_fast as em_fast
+from catalyst_cli.core.mixture.em import fit_gaussian_mixture
 
 C, REG, TOL, MAX_ITER, SEED = 27, 1e-6, 1e-3, 200, 0
 BUDGET_S = 330.0  # stay under ~6 minutes in all

@@ -20,8 +20,8 @@ import timeit
 
 import numpy as np
 
-from catalyst_cli.core.gaussian import log_gates, precision_cholesky
-from catalyst_cli.core.gmr import PPLM
+from catalyst_cli.core.mixture._gaussian import log_gates, precision_cholesky
+from catalyst_cli.core.mixture.gmr import PPLM
 
 N_ROWS = 180_001
 N_COMPONENTS = 27

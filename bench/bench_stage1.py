@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from catalyst_cli.core import stage1
+from catalyst_cli.core import centres as stage1
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "stage1" / "default.yaml"
 

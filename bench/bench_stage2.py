@@ -26,11 +26,11 @@ import numpy as np
 import yaml
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.core.opcet import Limits, OpcetSettings, optimize_opcet
-from catalyst_cli.core.opcet_basis import HarmonicBasis, output_grid
-from catalyst_cli.core.opcet_losses import TargetMixture
-from catalyst_cli.core.opcet_problem import FullGrid, GroupProblem
-from catalyst_cli.core.opcet_targets import align_rmse, ill_centered_setup
+from catalyst_cli.core.excitation.optimise import Limits, OpcetSettings, optimize_opcet
+from catalyst_cli.core.excitation._basis import HarmonicBasis, output_grid
+from catalyst_cli.core.excitation.losses import TargetMixture
+from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem
+from catalyst_cli.core.excitation.targets import align_rmse, ill_centered_setup
 
 ROOT = Path(__file__).resolve().parents[1]
 REPEATS = 2

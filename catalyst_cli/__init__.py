@@ -6,7 +6,7 @@ __all__ = ["PPLM", "__version__"]
 
 def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
     if name == "PPLM":
-        from catalyst_cli.core.gmr import PPLM
+        from catalyst_cli.core.mixture.gmr import PPLM
 
         return PPLM
     raise AttributeError(name)

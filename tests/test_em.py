@@ -16,8 +16,8 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.core import em_fast
-from catalyst_cli.core.em import fit_gaussian_mixture
+from catalyst_cli.core.mixture import _em_fast as em_fast
+from catalyst_cli.core.mixture.em import fit_gaussian_mixture
 
 LB_RTOL = 1e-10
 PARAM_RTOL = 1e-8

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import yaml
 
-from catalyst_cli.core.opcet import Limits, OpcetSettings, optimize_opcet
-from catalyst_cli.core.opcet_basis import HarmonicBasis, LossGrid, output_grid
-from catalyst_cli.core.opcet_losses import (TargetMixture, decorrelation_loss, gmm_losses,
+from catalyst_cli.core.excitation.optimise import Limits, OpcetSettings, optimize_opcet
+from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid, output_grid
+from catalyst_cli.core.excitation.losses import (TargetMixture, decorrelation_loss, gmm_losses,
                                             isotropy_loss, opcet_objective, range_loss,
                                             volume_loss)
-from catalyst_cli.core.opcet_problem import FullGrid, GroupProblem
-from catalyst_cli.core.opcet_starts import tour_order
-from catalyst_cli.core.opcet_targets import (align_rmse, density_alignment, ill_centered_setup,
+from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem
+from catalyst_cli.core.excitation._starts import tour_order
+from catalyst_cli.core.excitation.targets import (align_rmse, density_alignment, ill_centered_setup,
                                              ill_centered_targets, mixture_samples)
 from catalyst_cli.errors import BadInput
 

@@ -10,7 +10,7 @@ from numpy.testing import assert_allclose
 from sklearn.exceptions import NotFittedError
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from catalyst_cli.core.gmr import PPLM, FlooredCovarianceWarning
+from catalyst_cli.core.mixture.gmr import PPLM, FlooredCovarianceWarning
 
 
 def random_mixture(rng, C=4, dx=3, dy=2, col_scales=None):

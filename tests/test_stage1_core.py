@@ -10,9 +10,9 @@ import pytest
 from scipy.special import logsumexp
 from scipy.stats import multivariate_normal, norm
 
-from catalyst_cli.core import stage1
-from catalyst_cli.core import stage1_objective as obj
-from catalyst_cli.core.stage1_fit import loglik_regression
+from catalyst_cli.core import centres as stage1
+from catalyst_cli.core.centres import _objective as obj
+from catalyst_cli.core.centres._fit import loglik_regression
 
 
 def sine_example(n=256, seed=0):

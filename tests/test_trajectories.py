@@ -12,20 +12,20 @@ from scipy.signal import chirp as scipy_chirp
 from scipy.signal.windows import tukey
 
 from catalyst_cli.core import trajectories as tj
-from catalyst_cli.core.traj_chirp import (
+from catalyst_cli.core.trajectories.chirp import (
     METHODS,
     end_phase,
     instantaneous_frequency,
     snap_end_frequency,
     tukey_derivatives,
 )
-from catalyst_cli.core.traj_cubic import (
+from catalyst_cli.core.trajectories.cubic import (
     knot_times,
     pull_in_overshoots,
     rest_to_rest_spline,
     stratified_waypoints,
 )
-from catalyst_cli.core.traj_fourier import rest_null_space
+from catalyst_cli.core.trajectories.fourier import rest_null_space
 from catalyst_cli.errors import BadInput
 
 CONF = Path(__file__).resolve().parents[1] / "conf"

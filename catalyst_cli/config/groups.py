@@ -11,7 +11,7 @@ from typing import Any, Optional
 from omegaconf import DictConfig
 
 from catalyst_cli.config.schema import per_joint, require
-from catalyst_cli.core.opcet_settings import OpcetSettings
+from catalyst_cli.core.excitation import OpcetSettings
 
 
 

@@ -36,7 +36,7 @@ class Evaluate(Stage):
         return {"train": job.upstream("train")}
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.core.gmr import PPLM
+        from catalyst_cli.core.mixture.gmr import PPLM
 
         case = plain(ctx.cfg.evaluate)
         model = PPLM.load(ctx.inputs["train"].path / "model.npz")

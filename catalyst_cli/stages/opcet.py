@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.core.opcet import optimize_opcet
-from catalyst_cli.core.opcet_basis import HarmonicBasis, output_grid
-from catalyst_cli.core.opcet_limits import check_limits, check_reach
-from catalyst_cli.core.opcet_settings import OpcetSettings
-from catalyst_cli.core.opcet_targets import align_rmse, density_alignment, ill_centered_targets
+from catalyst_cli.core.excitation import (HarmonicBasis, OpcetSettings, check_limits, check_reach,
+                                          optimize_opcet, output_grid)
+from catalyst_cli.core.excitation.targets import align_rmse, density_alignment, ill_centered_targets
 from catalyst_cli.core.trajectories import Trajectory
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext

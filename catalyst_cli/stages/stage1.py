@@ -27,7 +27,7 @@ class Stage1(Stage):
         return cfg.stage1.seed
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.core import stage1 as s1
+        from catalyst_cli.core import centres as s1
 
         cfg, p = ctx.cfg, ctx.cfg.stage1
         model, lim = cad_model(cfg), limits(cfg)

@@ -27,7 +27,7 @@ class Stage2(Stage):
         robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
         t = plain(cfg.trajectory)
         if t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
-            from catalyst_cli.core.opcet_settings import OpcetSettings
+            from catalyst_cli.core.excitation import OpcetSettings
 
             if OpcetSettings(**t).weights.uses_targets:
                 robot = robot_section(cfg)

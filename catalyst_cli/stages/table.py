@@ -94,7 +94,7 @@ class Table(Stage):
 
     def _figures(self, ctx: BuildContext, targeted: list[int]) -> list[tuple[str, str]]:
         from catalyst_cli import report
-        from catalyst_cli.core.stage1 import gmr_mean
+        from catalyst_cli.core.centres import gmr_mean
 
         out, inputs = ctx.out, ctx.inputs
         s1 = inputs["stage1"]

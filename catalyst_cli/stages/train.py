@@ -59,7 +59,7 @@ class Train(Stage):
 
 def pplm_from_config(p, n_components: int, *, random_state: int, n_init: int | None = None):
     """An unfitted PPLM as the train config ``p`` describes it (n_init overridable)."""
-    from catalyst_cli.core.gmr import PPLM
+    from catalyst_cli.core.mixture.gmr import PPLM
 
     return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
                 n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter, tol=p.tol,

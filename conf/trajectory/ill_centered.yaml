@@ -1,5 +1,5 @@
 # ill-centred (paper Sec. IV-A.2): the OPCET with Stage 1 omitted. Its targets are drawn at
-# random, bunched around one centre (opcet_targets.ill_centered_targets), not placed by physics.
+# random, bunched around one centre (targets.ill_centered_targets), not placed by physics.
 name: ill_centered
 family: opcet
 uses_stage1: false      # targets: ill_centered_targets(q_min, q_max, ill_n_targets, rng, ...)

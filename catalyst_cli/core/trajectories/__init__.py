@@ -14,8 +14,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from catalyst_cli.core.traj_chirp import chirp
-from catalyst_cli.core.traj_common import (
+from catalyst_cli.core.trajectories.chirp import chirp
+from catalyst_cli.core.trajectories._common import (
     FAMILY_TAGS,
     JointLimits,
     Trajectory,
@@ -24,8 +24,8 @@ from catalyst_cli.core.traj_common import (
     family_rng,
     time_grid,
 )
-from catalyst_cli.core.traj_cubic import cubic
-from catalyst_cli.core.traj_fourier import fourier_reference
+from catalyst_cli.core.trajectories.cubic import cubic
+from catalyst_cli.core.trajectories.fourier import fourier_reference
 from catalyst_cli.errors import BadInput
 
 __all__ = [

@@ -20,9 +20,9 @@ import numpy as np
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_consistent_length, check_is_fitted, validate_data
 
-from catalyst_cli.core.em import fit_gaussian_mixture
-from catalyst_cli.core.gaussian import log_gates, precision_cholesky
-from catalyst_cli.core.gmr_io import (
+from catalyst_cli.core.mixture.em import fit_gaussian_mixture
+from catalyst_cli.core.mixture._gaussian import log_gates, precision_cholesky
+from catalyst_cli.core.mixture._gmr_io import (
     FlooredCovarianceWarning,
     check_finite,
     floor_input_blocks,
@@ -30,7 +30,7 @@ from catalyst_cli.core.gmr_io import (
     validate_arrays,
     write_model,
 )
-from catalyst_cli.core.gmr_kernel import GMRKernel
+from catalyst_cli.core.mixture._gmr_kernel import GMRKernel
 from catalyst_cli.errors import BadInput
 
 __all__ = ["PPLM", "FlooredCovarianceWarning"]

@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import linprog
 
-from catalyst_cli.core.opcet_basis import HarmonicBasis
+from catalyst_cli.core.excitation._basis import HarmonicBasis
 from catalyst_cli.errors import BadInput
 
 

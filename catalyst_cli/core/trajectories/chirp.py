@@ -19,7 +19,7 @@ from scipy.optimize import brentq
 from scipy.signal import chirp as scipy_chirp
 from scipy.signal.windows import tukey
 
-from catalyst_cli.core.traj_common import Trajectory, as_limits, fit_scale, time_grid
+from catalyst_cli.core.trajectories._common import Trajectory, as_limits, fit_scale, time_grid
 from catalyst_cli.errors import BadInput
 
 METHODS = ("linear", "quadratic", "logarithmic", "hyperbolic")

@@ -20,7 +20,7 @@ from joblib import Parallel, delayed
 from scipy.stats import qmc
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.core.stage1_fit import Stage1Fit, fit_one, gmr_predict, n_params
+from catalyst_cli.core.centres._fit import Stage1Fit, fit_one, gmr_predict, n_params
 from catalyst_cli.errors import BadInput
 
 __all__ = [

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.core.opcet_basis import HarmonicBasis
+from catalyst_cli.core.excitation._basis import HarmonicBasis
 
 
 def sines_start(basis: HarmonicBasis, n_joints: int, rng: np.random.Generator,

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from catalyst_cli.core.gaussian import log_gaussian, precision_cholesky
+from catalyst_cli.core.mixture._gaussian import log_gaussian, precision_cholesky
 
 
 @dataclass(frozen=True)

@@ -8,8 +8,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from catalyst_cli.core.opcet_basis import harmonic_indices
-from catalyst_cli.core.opcet_losses import LossWeights
+from catalyst_cli.core.excitation._basis import harmonic_indices
+from catalyst_cli.core.excitation.losses import LossWeights
 from catalyst_cli.errors import BadInput
 
 
@@ -80,7 +80,7 @@ class OpcetSettings:
     w_s: float = 0.2
     eps: float = 1e-6
     eps_iso: float = 1e-6
-    # ill_centered: synthetic targets in place of Stage 1 (see opcet_targets.ill_centered_targets).
+    # ill_centered: synthetic targets in place of Stage 1 (see targets.ill_centered_targets).
     ill_n_targets: int = 27
     ill_centre_box: float = 0.5
     ill_spread: float = 0.2

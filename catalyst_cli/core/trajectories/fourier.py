@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.core.traj_common import Trajectory, as_limits, fit_scale, time_grid
+from catalyst_cli.core.trajectories._common import Trajectory, as_limits, fit_scale, time_grid
 from catalyst_cli.errors import BadInput
 
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from catalyst_cli.core.gaussian import precision_cholesky
+from catalyst_cli.core.mixture._gaussian import precision_cholesky
 
 # Rows per block of the batch kernel: the feature block (K x rows) stays in cache, and the
 # Python overhead per block (about d + 10 numpy calls) is amortised.

@@ -1,7 +1,7 @@
 """Stage 2: the Operating-Point-Centred Excitation Trajectory (OPCET), paper Sec. III-2, Algorithm 2.
 
 ``optimize_opcet`` minimises Eq. 8, ``l_m + w_r l_r + w_s l_s``, over the multi-sine parameters
-phi (opcet_basis) with SLSQP, subject to the hard limits of Algorithm 2:
+phi (_basis) with SLSQP, subject to the hard limits of Algorithm 2:
 
 - q = qd = qdd = 0 at t = 0 and t = T_fin: met exactly by optimising in their null space;
 - |qd| <= qd_max and |qdd| <= qdd_max at every output sample: linear in phi, so linear inequality
@@ -9,17 +9,17 @@ phi (opcet_basis) with SLSQP, subject to the hard limits of Algorithm 2:
   the rows sit at the peaks of the output signal that come near a limit, and after each SLSQP round
   the peaks that crept within half the margin of a limit join the set and SLSQP runs again (an
   exchange method for this semi-infinite programme); a quadratic guard on the loss-grid samples
-  keeps the trajectory near the limits in between (opcet_problem.GroupProblem).
+  keeps the trajectory near the limits in between (_problem.GroupProblem).
 - q_min <= q <= q_max too (``q_hard``, default on). The paper handles the range only through the
   soft l_r; we make it hard as well because a robot cannot leave its range, while l_r still pushes
   the extremes out to the bounds as the paper intends.
 
-The losses are evaluated on ``n_grid`` uniform samples of the period (FFT, opcet_basis.LossGrid).
+The losses are evaluated on ``n_grid`` uniform samples of the period (FFT, _basis.LossGrid).
 The output is the full T_s grid; it is checked and, should a limit still be exceeded, repaired by
 scaling phi down (which keeps the homogeneous end conditions); ``repair_scale`` records it.
 The dependent joints form one problem, then every other joint its own (see ``_groups``). The variants
 trajectory=spread (all lambdas of l_m zero, no targets) and trajectory=ill_centered (targets from
-opcet_targets.ill_centered_setup) run this same code.
+targets.ill_centered_setup) run this same code.
 """
 
 from __future__ import annotations
@@ -30,12 +30,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from catalyst_cli.core.opcet_basis import HarmonicBasis, LossGrid, output_grid
-from catalyst_cli.core.opcet_limits import Limits, check_limits, check_reach
-from catalyst_cli.core.opcet_losses import TargetMixture, opcet_objective
-from catalyst_cli.core.opcet_problem import FullGrid, GroupProblem, feasible_scale
-from catalyst_cli.core.opcet_settings import OpcetSettings
-from catalyst_cli.core.opcet_starts import sines_start, tour_start
+from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid, output_grid
+from catalyst_cli.core.excitation._limits import Limits, check_limits, check_reach
+from catalyst_cli.core.excitation.losses import TargetMixture, opcet_objective
+from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem, feasible_scale
+from catalyst_cli.core.excitation._settings import OpcetSettings
+from catalyst_cli.core.excitation._starts import sines_start, tour_start
 from catalyst_cli.errors import BadInput
 
 __all__ = ["Limits", "OpcetResult", "OpcetSettings", "optimize_opcet"]

@@ -1,7 +1,7 @@
 """Stage 1 fit for one number of components C (paper Algorithm 1, steps 1-2, and AIC(C)).
 
 Step 1 initialises psi by EM on [q, vec_u M]; step 2 minimises Eq. 7 over psi (see
-`stage1_objective`); then psi is rebuilt into a valid joint GMM and AIC(C) is computed with two
+`_objective`); then psi is rebuilt into a valid joint GMM and AIC(C) is computed with two
 readings of the likelihood L.
 """
 
@@ -13,10 +13,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import linalg
 
-from catalyst_cli.core import stage1_objective as obj
-from catalyst_cli.core.em import fit_gaussian_mixture
-from catalyst_cli.core.gaussian import LOG_2PI, log_gates, precision_cholesky
-from catalyst_cli.core.stage1_minimise import Problem, minimise_lbfgs, minimise_lm
+from catalyst_cli.core.centres import _objective as obj
+from catalyst_cli.core.mixture.em import fit_gaussian_mixture
+from catalyst_cli.core.mixture._gaussian import LOG_2PI, log_gates, precision_cholesky
+from catalyst_cli.core.centres._minimise import Problem, minimise_lbfgs, minimise_lm
 
 MINIMISERS = {"lm": minimise_lm, "lbfgs": minimise_lbfgs}
 # Gate standard deviations, in z-scored units: at least this fraction of the sample spacing, at
@@ -140,7 +140,7 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
     seed : int or numpy SeedSequence (EM initialisation). reg_covar: EM diagonal loading and the
     floor on the residual covariances, both in standardised units. l_tol: stop when the relative
     improvement of e falls below l_tol; max_iter caps the iterations. method: "lm" or "lbfgs"
-    (see `stage1_minimise`). bound_means keeps mu_k^q inside the box spanned by q. em_max_iter
+    (see `_minimise`). bound_means keeps mu_k^q inside the box spanned by q. em_max_iter
     and em_engine go to `fit_gaussian_mixture` (both engines give the same iterates).
     """
     t0, c0 = time.perf_counter(), time.process_time()

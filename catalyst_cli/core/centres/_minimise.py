@@ -1,6 +1,6 @@
 """Minimisers of the Stage 1 cost (Eq. 7) over the gate parameters theta.
 
-Both work on the variable-projection cost of `stage1_objective` (the local models always at their
+Both work on the variable-projection cost of `_objective` (the local models always at their
 closed-form least-squares optimum) and both stop when the relative improvement of e falls below
 l_tol (Algorithm 1's "while Delta e > l_tol"), or after max_iter iterations.
 
@@ -22,7 +22,7 @@ import numpy as np
 from scipy import linalg
 from scipy.optimize import minimize
 
-from catalyst_cli.core import stage1_objective as obj
+from catalyst_cli.core.centres import _objective as obj
 
 # L-BFGS: relative improvement measured over this many iterations (a quasi-Newton step can stall
 # briefly and then make progress again, so one iteration is too short a window).

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from catalyst_cli.core.em import fit_gaussian_mixture
+from catalyst_cli.core.mixture.em import fit_gaussian_mixture
 
 DENSITY_TAG = 701  # seed space of density_alignment's draws: SeedSequence([seed, DENSITY_TAG])
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.core.opcet_basis import HarmonicBasis, LossGrid
-from catalyst_cli.core.opcet_limits import Limits
-from catalyst_cli.core.opcet_losses import opcet_objective
-from catalyst_cli.core.opcet_settings import OpcetSettings
+from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
+from catalyst_cli.core.excitation._limits import Limits
+from catalyst_cli.core.excitation.losses import opcet_objective
+from catalyst_cli.core.excitation._settings import OpcetSettings
 
 
 class FullGrid:

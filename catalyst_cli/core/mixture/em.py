@@ -1,7 +1,7 @@
 """EM for full-covariance Gaussian mixtures.
 
 `fit_gaussian_mixture` is the one entry point the rest of the package uses. ``engine="sklearn"``
-runs scikit-learn's ``GaussianMixture``; ``engine="fast"`` runs `em_fast`, the same algorithm
+runs scikit-learn's ``GaussianMixture``; ``engine="fast"`` runs `_em_fast`, the same algorithm
 (same k-means initialisation, iterates, stopping rule and choice among starts) several times
 faster.
 """
@@ -78,7 +78,7 @@ def fit_gaussian_mixture(
                              f"{(n_components, Z.shape[1])}")
     seed = _int_seed(random_state)
     if engine == "fast":
-        from catalyst_cli.core import em_fast
+        from catalyst_cli.core.mixture import _em_fast as em_fast
 
         res = em_fast.fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
                           max_iter=max_iter, tol=tol, n_init=n_init, random_state=seed,

@@ -24,7 +24,7 @@ import numpy as np
 from scipy import linalg
 from scipy.special import logsumexp, softmax
 
-from catalyst_cli.core.gaussian import precision_cholesky
+from catalyst_cli.core.mixture._gaussian import precision_cholesky
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,13 @@
+"""Stage 2 (Algorithm 2): the Operating-Point-Centred Excitation Trajectory (OPCET) and its losses.
+
+`optimize_opcet` minimises Eq. 8 under the hard limits; `losses` holds Eqs. 9-14; `targets`
+the ill-centred targets and the Fig. 3(c) alignment measure.
+"""
+
+from catalyst_cli.core.excitation._basis import HarmonicBasis, output_grid
+from catalyst_cli.core.excitation._limits import Limits, check_limits, check_reach
+from catalyst_cli.core.excitation._settings import OpcetSettings
+from catalyst_cli.core.excitation.optimise import OpcetResult, optimize_opcet
+
+__all__ = ["HarmonicBasis", "Limits", "OpcetResult", "OpcetSettings", "check_limits",
+           "check_reach", "optimize_opcet", "output_grid"]
