@@ -1,7 +1,7 @@
 """catalyst: CATALYST training-data generation for GMM/GMR models of manipulator dynamics."""
 
 __version__ = "0.1.0"
-__all__ = ["PPLM", "__version__"]
+__all__ = ["Feedforward", "PPLM", "__version__"]
 
 
 def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
@@ -9,4 +9,8 @@ def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
         from catalyst_cli.core.mixture.gmr import PPLM
 
         return PPLM
+    if name == "Feedforward":
+        from catalyst_cli.feedforward import Feedforward
+
+        return Feedforward
     raise AttributeError(name)

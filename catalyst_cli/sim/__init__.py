@@ -8,14 +8,17 @@ from catalyst_cli.sim.control import (
     run_computed_torque,
     run_feedforward_tracking,
 )
+from catalyst_cli.sim.feedforward import RigidBodyBias, column_units
 from catalyst_cli.sim.plant import Plant, PlantSpec
 from catalyst_cli.sim.robot import RobotModel, dependent_joints
 
 __all__ = [
     "Plant",
     "PlantSpec",
+    "RigidBodyBias",
     "RobotModel",
     "SimulationDiverged",
+    "column_units",
     "dependent_joints",
     "run_computed_torque",
     "run_feedforward_tracking",

@@ -7,13 +7,18 @@ import time
 import numpy as np
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import read_states
-from catalyst_cli.store.files import CorruptArtifact
+from catalyst_cli.stages.common import cad_model, read_states
+from catalyst_cli.store.files import CorruptArtifact, write_npz
+
+# What model.npz's prediction means (its `output` string): a controller adds the CAD terms.
+MODEL_OUTPUT = ("Eq. 6 compensated torque tau_applied - C^(q, qd) qd - g^(q) = M(q) qdd + N per "
+                "joint; add the CAD Coriolis/centrifugal and gravity terms (catalyst_cli."
+                "Feedforward) for the torque to apply")
 
 
 class Train(Stage):
     name = "train"
-    version = 1
+    version = 2  # 2: model.npz carries robot, joint_names, units and output
     reads = ("train", "seed")
     summary_fields = ("n_components", "train_nrmse", "loglik", "fit_s")
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
@@ -40,7 +45,7 @@ class Train(Stage):
         with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None):
             model.fit(X, s["tau"])
         fit_s = time.perf_counter() - start
-        model.save(ctx.out / "model.npz")
+        write_npz(ctx.out / "model.npz", **model.to_arrays(model_metadata(ctx.cfg)))
         per_joint = nrmse(s["tau"], model.predict(X))
         for k in getattr(model, "floored_components_", []) or []:
             ctx.reporter.warn(f"train: covariance of component {k} was floored (near-singular)")
@@ -55,6 +60,15 @@ class Train(Stage):
             "train_nrmse_per_joint": [float(v) for v in per_joint],
             "n_rows": int(len(X)),
         }
+
+
+def model_metadata(cfg) -> dict:
+    """model.npz's robot, joint_names, units and output for the robot of ``cfg``."""
+    from catalyst_cli.sim import column_units
+
+    robot = cad_model(cfg)
+    return {"robot": cfg.robot.name, "joint_names": robot.joint_names,
+            "units": column_units(robot), "output": MODEL_OUTPUT}
 
 
 def pplm_from_config(p, n_components: int, *, random_state: int, n_init: int | None = None):

@@ -1,7 +1,14 @@
 """Checking, flooring, reading and writing the arrays of a GMR model (the train `model.npz`).
 
-The file holds exactly ``weights (C,)``, ``means (C, D)``, ``covariances (C, D, D)`` and the scalar
-``n_inputs``, in physical units, over ``[x, y]`` with x the first ``n_inputs`` columns. No pickle.
+The file holds ``weights (C,)``, ``means (C, D)``, ``covariances (C, D, D)`` and the scalar
+``n_inputs``, in physical units, over ``[x, y]`` with x the first ``n_inputs`` columns, and
+optionally the metadata strings ``robot`` (scalar), ``joint_names (dof,)``, ``units (D,)`` (the
+unit of each column of [x, y]) and ``output`` (scalar: what the prediction means). Files written
+before the metadata existed hold only the four arrays and still load. No pickle.
+
+Writing: `model_arrays` gives the file's arrays; the artifact store writes them with its own
+atomic, fsynced NPZ writer (core/ never writes artifacts). `write_model` is the plain writer
+behind `PPLM.save` for files outside the store.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ import numpy as np
 from catalyst_cli.errors import BadInput
 
 MODEL_KEYS = ("weights", "means", "covariances", "n_inputs")
+METADATA_KEYS = ("robot", "joint_names", "units", "output")
 _SIMPLEX_TOL = 1e-6  # |sum(weights) - 1|; loose enough for weights written as float32 elsewhere
 _SYMMETRY_TOL = 1e-10  # max |S - S^T| relative to max |S|, per component
 
@@ -127,27 +135,66 @@ def floor_input_blocks(cov: np.ndarray, n_inputs: int, eig_floor: float, source:
     return cov, floored
 
 
-def write_model(path, weights, means, covariances, n_inputs: int) -> None:
-    """Write model.npz (no pickle) at exactly `path`."""
+def model_arrays(weights, means, covariances, n_inputs: int, metadata=None) -> dict:
+    """The arrays of a model.npz: the mixture plus the metadata strings given (see module doc).
+
+    metadata : mapping with any of ``robot`` (str), ``joint_names`` (list of str), ``units``
+    (list of D str) and ``output`` (str); ValueError for another key or a wrong shape.
+    """
+    arrays = {"weights": weights, "means": means, "covariances": covariances,
+              "n_inputs": np.int64(n_inputs)}
+    meta = dict(metadata or {})
+    unknown = sorted(set(meta) - set(METADATA_KEYS))
+    if unknown:
+        raise ValueError(f"model metadata {unknown} unknown; expected some of {METADATA_KEYS}")
+    for name, value in meta.items():
+        arrays[name] = np.asarray(value, dtype=np.str_)
+    _check_metadata(arrays, np.shape(means)[1], "model metadata", ValueError)
+    return arrays
+
+
+def _check_metadata(arrays, D: int, source: str, error=BadInput) -> dict:
+    """The metadata entries of `arrays` as plain Python values, checked for kind and shape."""
+    out = {}
+    for name in METADATA_KEYS:
+        if name not in arrays:
+            continue
+        a = np.asarray(arrays[name])
+        scalar = name in ("robot", "output")
+        if a.dtype.kind != "U" or a.ndim != (0 if scalar else 1):
+            raise error(f"{source}: {name} must be {'a string' if scalar else 'a list of strings'}"
+                        f", got dtype {a.dtype} and shape {a.shape}")
+        if name == "units" and D and a.shape != (D,):  # D = 0: means invalid, named later
+            raise error(f"{source}: units must give one unit per column of [x, y] ({D}), "
+                        f"got {a.shape[0]}")
+        out[name] = str(a) if scalar else [str(v) for v in a]
+    return out
+
+
+def write_model(path, arrays: dict) -> None:
+    """Write the arrays of `model_arrays` as model.npz (no pickle) at exactly `path`."""
     with open(Path(path), "wb") as fh:
-        np.savez(fh, weights=weights, means=means, covariances=covariances,
-                 n_inputs=np.int64(n_inputs))
+        np.savez(fh, **arrays)
 
 
 def read_model(path):
-    """Read the four arrays of a model.npz; BadInput naming the file if unreadable or off-schema."""
+    """Read a model.npz: (arrays, metadata, source). The four mixture arrays are required, the
+    metadata optional (older files lack it); BadInput naming the file if unreadable or
+    off-schema."""
     source = f"model file {path}"
     try:
         with np.load(Path(path), allow_pickle=False) as data:
-            keys = sorted(data.files)
-            if keys != sorted(MODEL_KEYS):
-                missing = sorted(set(MODEL_KEYS) - set(keys))
-                extra = sorted(set(keys) - set(MODEL_KEYS))
-                raise BadInput(f"{source}: expected arrays {list(MODEL_KEYS)}; "
-                               f"missing {missing}, unexpected {extra}")
-            arrays = {k: data[k] for k in MODEL_KEYS}
+            keys = set(data.files)
+            missing = sorted(set(MODEL_KEYS) - keys)
+            extra = sorted(keys - set(MODEL_KEYS) - set(METADATA_KEYS))
+            if missing or extra:
+                raise BadInput(f"{source}: expected arrays {list(MODEL_KEYS)} (and optionally "
+                               f"{list(METADATA_KEYS)}); missing {missing}, unexpected {extra}")
+            arrays = {k: data[k] for k in data.files}
     except BadInput:
         raise
     except Exception as exc:  # missing, not a zip, truncated, pickled objects ...
         raise BadInput(f"cannot read {source}: {exc}") from exc
-    return arrays, source
+    D = np.shape(arrays["means"])[1] if np.ndim(arrays["means"]) == 2 else 0
+    metadata = _check_metadata(arrays, D, source)
+    return {k: arrays[k] for k in MODEL_KEYS}, metadata, source

@@ -26,6 +26,7 @@ from catalyst_cli.core.mixture._gmr_io import (
     FlooredCovarianceWarning,
     check_finite,
     floor_input_blocks,
+    model_arrays,
     read_model,
     validate_arrays,
     write_model,
@@ -62,7 +63,9 @@ class PPLM(RegressorMixin, BaseEstimator):
     A_ (C, dy, dx), B_ (C, dy): the local linear models of Eq. 4; loglik_: mean log-likelihood
     per training sample of the fitted mixture (physical units); n_iter_, converged_: of the EM
     run that won; floored_components_: components whose input block was floored.
-    ``loglik_``, ``n_iter_`` and ``converged_`` exist only after `fit`, not after `load`.
+    ``loglik_``, ``n_iter_`` and ``converged_`` exist only after `fit`, not after `load`;
+    ``metadata_`` (robot, joint_names, units, output: whatever the file carries, {} for older
+    files) only after `load` and `from_arrays`.
     """
 
     # Choice: n_init=1 is the default of both scikit-learn's GaussianMixture and MATLAB's
@@ -213,16 +216,24 @@ class PPLM(RegressorMixin, BaseEstimator):
         return kernel.predict(X, return_gates=True)[1]
 
     # ------------------------------------------------------------------ io
-    def save(self, path):
-        """Write model.npz at `path`: weights, means, covariances, n_inputs (physical units)."""
+    def to_arrays(self, metadata=None) -> dict:
+        """The arrays of model.npz: weights, means, covariances, n_inputs (physical units) and
+        the metadata given (robot, joint_names, units, output; see `_gmr_io`)."""
         check_is_fitted(self)
-        write_model(path, self.weights_, self.means_, self.covariances_, self.n_inputs_)
+        return model_arrays(self.weights_, self.means_, self.covariances_, self.n_inputs_,
+                            metadata)
+
+    def save(self, path, metadata=None):
+        """Write model.npz at `path` (a plain write; the artifact store writes `to_arrays`)."""
+        write_model(path, self.to_arrays(metadata))
 
     @classmethod
     def load(cls, path, **params):
         """A fitted PPLM from a model.npz; BadInput (a ValueError) naming the file if invalid."""
-        arrays, source = read_model(path)
-        return cls._from_checked(arrays, source, params)
+        arrays, metadata, source = read_model(path)
+        model = cls._from_checked(arrays, source, params)
+        model.metadata_ = metadata
+        return model
 
     @classmethod
     def from_arrays(cls, weights, means, covariances, n_inputs, **params):
@@ -239,4 +250,5 @@ class PPLM(RegressorMixin, BaseEstimator):
         model._check_params()
         model._install(w, mu, cov, dx, source)
         model.n_features_in_ = dx
+        model.metadata_ = {}
         return model

@@ -1,0 +1,102 @@
+"""The full feedforward torque a controller applies: the PPLM's Eq. 6 torque plus the CAD terms.
+
+`PPLM.predict` alone returns the Eq. 6 torque, τ − Ĉ(q, q̇)q̇ − ĝ(q) = M(q)q̈ + N: the data it
+learnt from had the nominal Coriolis, centrifugal and gravity terms removed (collect records
+τ = τ_applied − Ĉq̇ − ĝ). A controller must add them back::
+
+    from catalyst_cli import Feedforward
+    ff = Feedforward.load("outputs/train/<key>/model.npz", robot="yaw_pitch_pitch")
+    tau = ff(q, qd, qdd)            # (dof,) each -> (dof,), one state per control period
+
+The CAD terms come from the robot's URDF (conf/robot/<name>.yaml) through sim/; the model file's
+robot, joint names and units must match that robot.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from catalyst_cli.errors import BadInput
+
+
+class Feedforward:
+    """τ_FF(q, q̇, q̈) = PPLM([q, q̇, q̈]) + Ĉ(q, q̇)q̇ + ĝ(q) for one robot.
+
+    Parameters
+    ----------
+    model : a fitted PPLM over [q, q̇, q̈] -> τ (n_inputs = 3·dof, n_outputs = dof).
+    robot_model : sim.RobotModel, the robot's CAD (URDF) model.
+    robot : str, the robot's name (conf/robot/<robot>.yaml).
+    source : str, how messages name the model (e.g. its file).
+
+    Raises BadInput when the model's dimensions or its metadata (robot, joint_names, units)
+    do not match the robot.
+    """
+
+    def __init__(self, model, robot_model, robot: str, source: str = "the model"):
+        from catalyst_cli.sim import RigidBodyBias, column_units
+
+        dof = robot_model.dof
+        if model.n_inputs_ != 3 * dof or model.n_outputs_ != dof:
+            raise BadInput(f"{source} maps {model.n_inputs_} inputs to {model.n_outputs_} "
+                           f"outputs; robot {robot!r} ({dof} joints) needs {3 * dof} -> {dof}")
+        meta = getattr(model, "metadata_", {}) or {}
+        expected = {"robot": robot, "joint_names": list(robot_model.joint_names),
+                    "units": column_units(robot_model)}
+        for name, want in expected.items():
+            if name in meta and meta[name] != want:
+                raise BadInput(f"{source} has {name} {meta[name]!r}, but robot {robot!r} has "
+                               f"{want!r}")
+        if "robot" not in meta:
+            warnings.warn(f"{source} carries no robot metadata (written by an older version); "
+                          f"only its dimensions were checked against robot {robot!r}",
+                          UserWarning, stacklevel=3)
+        self.model, self.robot_model, self.robot, self.dof = model, robot_model, robot, dof
+        self._bias = RigidBodyBias(robot_model)
+        self._x = np.empty(3 * dof)
+
+    @classmethod
+    def load(cls, model_path, robot: str | None = None) -> "Feedforward":
+        """From a train `model.npz` and a robot name (default: the robot the file names)."""
+        from catalyst_cli.config import compose, resolve_path
+        from catalyst_cli.core.mixture.gmr import PPLM
+        from catalyst_cli.sim import RobotModel
+
+        model = PPLM.load(model_path)
+        name = robot if robot is not None else model.metadata_.get("robot")
+        if name is None:
+            raise BadInput(f"model file {model_path} names no robot; pass robot=NAME")
+        cfg = compose((f"robot={name}",))
+        robot_model = RobotModel.from_file(resolve_path(cfg.robot.urdf))
+        if robot_model.dof != len(cfg.robot.q_min):
+            raise BadInput(f"robot {name}: its URDF has {robot_model.dof} joints but "
+                           f"robot.q_min lists {len(cfg.robot.q_min)}")
+        return cls(model, robot_model, name, source=f"model file {model_path}")
+
+    def __call__(self, q, qd, qdd) -> np.ndarray:
+        """The feedforward torque: q, q̇, q̈ of shape (dof,) -> (dof,), or (n, dof) -> (n, dof)."""
+        return self.pplm(q, qd, qdd) + self.bias(q, qd)
+
+    def pplm(self, q, qd, qdd) -> np.ndarray:
+        """The PPLM's Eq. 6 torque alone (what `PPLM.predict` returns), same shapes as a call."""
+        q, qd, qdd = (np.asarray(a, dtype=np.float64) for a in (q, qd, qdd))
+        if q.ndim == 2:
+            return self.model.predict(np.hstack([q, qd, qdd]))
+        d, x = self.dof, self._x
+        if not q.shape == qd.shape == qdd.shape == (d,):
+            raise ValueError(f"q, qd, qdd must each have shape ({d},); got {q.shape}, "
+                             f"{qd.shape}, {qdd.shape}")
+        x[:d], x[d : 2 * d], x[2 * d :] = q, qd, qdd
+        return self.model.predict_one(x)  # checks finiteness
+
+    def bias(self, q, qd) -> np.ndarray:
+        """The CAD terms Ĉ(q, q̇)q̇ + ĝ(q): (dof,) -> (dof,), or (n, dof) -> (n, dof)."""
+        q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
+        if q.ndim == 2:
+            return self.robot_model.bias(q, qd)
+        if not (q.shape == qd.shape == (self.dof,) and np.isfinite(q.sum() + qd.sum())):
+            raise ValueError(f"q and qd must be finite with shape ({self.dof},); got {q.shape}, "
+                             f"{qd.shape}")
+        return self._bias(q, qd)
