@@ -104,6 +104,49 @@ def gc(dry_run: bool = typer.Option(False, "--dry-run"), debug: bool = DEBUG) ->
         typer.echo(f"{'would remove' if dry_run else 'removed'} {path} ({why})")
 
 
+# -- Real robots: a trajectory out to the hardware, logged data back in -------------------------
+# (stages/export.py, stages/imported.py)
+@app.command("export")
+def export(overrides: Optional[List[str]] = OVERRIDES,
+           fmt: str = typer.Option("csv", "--format", help="csv or parquet."),
+           out: Optional[str] = typer.Option(None, "--out", help="File, or folder for the "
+                                             "default name trajectory-<name>-<key>.<format>."),
+           quiet: bool = QUIET, debug: bool = DEBUG) -> None:
+    """A training trajectory (Stage 2, built if missing) at its sampling rate, units in the
+    column names, for a real robot's controller to play back."""
+    from catalyst_cli.commands import validated_job
+    from catalyst_cli.stages.export import check_format, export_trajectory
+    from catalyst_cli.store import Store
+
+    check_format(fmt)
+    job = validated_job("stage2", tuple(overrides or ()))
+    built, path, info = export_trajectory(Store(), job, fmt, out, Reporter(quiet=quiet))
+    typer.echo(f"stage2 {built.meta['key']} {'cached' if built.cached else 'built'} "
+               f"{built.seconds:.2f}s {built.path}")
+    typer.echo(f"exported trajectory={info['name']}: {info['rows']} rows at "
+               f"{info['rate_hz']:.6g} Hz ({info['duration_s']:.6g} s) -> {path}")
+
+
+@app.command("import-dataset")
+def import_dataset(path: str = typer.Argument(..., help="Parquet file with dataset.parquet's "
+                                              "columns: t, q<j>, qd<j>, qdd<j>, tau<j> and/or "
+                                              "tau_applied<j>."),
+                   robot: Optional[str] = typer.Option(None, "--robot",
+                                                       help="conf/robot/<NAME>.yaml."),
+                   quiet: bool = QUIET, debug: bool = DEBUG) -> None:
+    """Register logged hardware data as a collect artifact; train on it with dataset=<id>."""
+    from catalyst_cli.stages.imported import import_dataset as run
+    from catalyst_cli.store import Store
+
+    ident, built, overrides = run(Store(), path, robot, Reporter(quiet=quiet))
+    summary = built.meta["summary"]
+    typer.echo(f"dataset {ident}: {summary['rows']} rows at {summary['rate_hz']:.6g} Hz from "
+               f"{summary['source']}")
+    typer.echo(f"train on it with: catalyst train {' '.join(overrides)}")
+    typer.echo(f"collect {built.meta['key']} {'cached' if built.cached else 'built'} "
+               f"{built.seconds:.2f}s {built.path}")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv

@@ -32,6 +32,9 @@ def _job(stage: str, overrides: tuple[str, ...]) -> Job:
     return job
 
 
+validated_job = _job  # the public name, for the export command (cli.py)
+
+
 def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: bool,
               reporter: Reporter) -> list[Outcome]:
     store = Store()

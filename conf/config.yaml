@@ -16,3 +16,4 @@ defaults:
 seed: 0            # one run: trajectory optimiser starts, baseline draws, plant noise, EM init
 seeds: [0, 1, 2]   # the reproduction (tables, `catalyst reproduce`) runs every seed
 n_jobs: 2          # joblib workers for sweeps, the Stage 1 sweep over C and the reproduction
+dataset: null      # an imported dataset's id (catalyst import-dataset): collect reads it, not the plant

@@ -6,6 +6,7 @@ object (so the range checks in ``__post_init__`` run). Each message names the fu
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -84,6 +85,7 @@ class RootConfig:
     seed: int = 0
     seeds: list[int] = field(default_factory=lambda: [0])
     n_jobs: int = 2
+    dataset: Optional[str] = None  # an imported dataset's id (catalyst import-dataset)
 
     def __post_init__(self):
         require(self.seed >= 0, "seed", self.seed, "must be >= 0")
@@ -91,6 +93,9 @@ class RootConfig:
                 "must be a non-empty list of seeds >= 0")
         require(len(set(self.seeds)) == len(self.seeds), "seeds", self.seeds, "has duplicates")
         require(self.n_jobs >= 1, "n_jobs", self.n_jobs, "must be >= 1")
+        require(self.dataset is None or re.fullmatch(r"[0-9a-f]{16}", self.dataset) is not None,
+                "dataset", self.dataset, "must be the 16 hex digits import-dataset printed "
+                "(quote it, dataset='...', if the shell or Hydra read it as a number)")
 
 
 SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table": TableConfig}

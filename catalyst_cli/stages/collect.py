@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from catalyst_cli.config import resolve_path
+from catalyst_cli.stages import imported
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import (cad_model, check_plant, check_within_limits, plain,
                                         read_states, robot_section, state_frame)
@@ -17,16 +18,28 @@ class Collect(Stage):
     reads = ("robot", "plant", "collect", "seed")
     summary_fields = ("rows", "tracking_rms_max", "tau_range")
 
+    # `dataset=<id>` selects logged data registered by import-dataset (stages/imported.py)
+    # instead of a simulated run: no trajectory, plant or seed then enters the key.
     def config(self, cfg):
+        if cfg.dataset is not None:
+            return imported.config(cfg)
         return {**super().config(cfg), "robot": robot_section(cfg)}
 
     def check(self, cfg):
-        check_plant(cfg)
+        if cfg.dataset is None:
+            check_plant(cfg)
+        else:
+            cad_model(cfg)
 
     def inputs(self, job: Job) -> dict[str, Job]:
-        return {"stage2": job.upstream("stage2")}
+        return {} if job.cfg.dataset is not None else {"stage2": job.upstream("stage2")}
+
+    def seed(self, cfg):
+        return None if cfg.dataset is not None else super().seed(cfg)
 
     def build(self, ctx: BuildContext) -> dict:
+        if ctx.cfg.dataset is not None:
+            return imported.build(ctx)
         from catalyst_cli.sim import Plant, PlantSpec, SimulationDiverged, run_computed_torque
 
         cfg, p = ctx.cfg, plain(ctx.cfg.collect)

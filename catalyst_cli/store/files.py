@@ -31,6 +31,11 @@ def write_parquet(frame: pd.DataFrame, path: Path) -> None:
     _fsync(path)
 
 
+def write_csv(frame: pd.DataFrame, path: Path) -> None:
+    frame.to_csv(path, index=False, float_format="%.17g")  # every float round-trips exactly
+    _fsync(path)
+
+
 def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True) -> pd.DataFrame:
     """Read a Parquet table, checking that `columns` are present and numeric columns are finite."""
     try:
