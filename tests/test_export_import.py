@@ -163,3 +163,10 @@ def test_train_on_an_unregistered_dataset_is_bad_input(tmp_path):
     assert code == 2 and "import-dataset" in err, err
     code, _, err = in_process(["train", *CHEAP, "dataset=nothex"], tmp_path / "s")
     assert code == 2 and "16 hex digits" in err, err
+
+
+@pytest.mark.parametrize("command", ["table", "reproduce"])
+def test_table_and_reproduce_refuse_an_imported_dataset(command, tmp_path):
+    code, _, err = in_process([command, CHEAP[0], "dataset=0123456789abcdef"], tmp_path / "s")
+    assert code == 2 and "selects one imported log" in err, err
+    assert not (tmp_path / "s").exists() or not any((tmp_path / "s").rglob("meta.json"))

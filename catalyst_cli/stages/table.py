@@ -11,6 +11,7 @@ import re
 import numpy as np
 import pandas as pd
 
+from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import read_states
 from catalyst_cli.store.files import read_npz, read_parquet, write_parquet
@@ -27,6 +28,9 @@ class Table(Stage):
 
     def inputs(self, job: Job) -> dict[str, Job]:
         cfg = job.cfg
+        if cfg.dataset is not None:  # it would stand in for every dataset of the table
+            raise BadInput(f"dataset={cfg.dataset} selects one imported log; the table compares "
+                           "simulated datasets, so run train and evaluate on it instead")
         first = cfg.seeds[0]
         deps = {"stage1": job.upstream("stage1")}
         for d in cfg.table.datasets:
