@@ -50,9 +50,16 @@ for _name, _doc in [
 
 
 @app.command()
-def reproduce(overrides: Optional[List[str]] = OVERRIDES, force: bool = FORCE,
-              quiet: bool = QUIET, debug: bool = DEBUG) -> None:
-    """Every stage the tables need, for every seed, then the tables, figures and outputs/report/."""
+def reproduce(overrides: Optional[List[str]] = OVERRIDES, force: bool = typer.Option(
+        False, "--force", help="Rebuild every artifact the report needs, upstream ones included "
+        "(not only the table)."), quiet: bool = QUIET, debug: bool = DEBUG) -> None:
+    """Every stage the tables need, for every seed, then the tables, figures and the report in
+    outputs/report/<experiment>-<robot>-<table key>/ (outputs/report/latest: the newest).
+
+    seed=S runs one seed, seeds=0,1 several; trajectory.K=V changes every training dataset whose
+    trajectory has K (trajectory.w_s: the OPCETs). trajectory= and evaluate= are refused (exit 2):
+    reproduce sets both itself; choose with table.datasets=[...] and table.cases=[...].
+    """
     from catalyst_cli.commands import reproduce as run
 
     run(tuple(overrides or ()), force=force, reporter=Reporter(quiet=quiet))
@@ -96,12 +103,60 @@ def show(key: str, as_json: bool = typer.Option(False, "--json"), debug: bool = 
 
 
 @app.command()
-def gc(dry_run: bool = typer.Option(False, "--dry-run"), debug: bool = DEBUG) -> None:
-    """Remove temporary leftovers and artifacts no config reaches."""
+def status(stage: Optional[str] = typer.Argument(
+        None, help="The stage to plan for (default: the table, i.e. what reproduce needs)."),
+        overrides: Optional[List[str]] = OVERRIDES, debug: bool = DEBUG) -> None:
+    """What a command would build, reuse, or rebuild because code changed, without building.
+
+    One line per artifact it needs, upstream first: stage, key, state (cached | build |
+    rebuild (code changed) | ...), and the overrides that artifact adds; then the counts.
+    """
+    from catalyst_cli.commands import artifact_status
+
+    if stage is not None and "=" in stage:  # `catalyst status seed=3`: overrides, no stage
+        overrides, stage = [stage, *(overrides or [])], None
+    rows = artifact_status(stage, tuple(overrides or ()))
+    for r in rows:
+        typer.echo(f"{r['stage']:<9} {r['key']}  {r['state']:<24} {r['overrides']}".rstrip())
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["state"]] = counts.get(r["state"], 0) + 1
+    typer.echo(", ".join(f"{n} {state}" for state, n in counts.items()))
+
+
+@app.command()
+def path(stage: str, overrides: Optional[List[str]] = OVERRIDES, debug: bool = DEBUG) -> None:
+    """The folder of STAGE's artifact for these overrides, whether or not it is built yet
+    (stdout: the path; stderr says when it is not built or damaged)."""
+    from catalyst_cli.commands import artifact_path
+
+    folder, state = artifact_path(stage, tuple(overrides or ()))
+    typer.echo(str(folder))
+    if state == "missing":
+        typer.echo(f"note: not built yet; `catalyst {stage}` with these overrides builds it",
+                   err=True)
+    elif state != "ok":
+        typer.echo(f"note: damaged ({state}); `catalyst {stage}` with these overrides rebuilds "
+                   f"it", err=True)
+
+
+@app.command()
+def gc(dry_run: bool = typer.Option(False, "--dry-run"), old_code: bool = typer.Option(
+        False, "--old-code", help="Also remove the artifacts that other code built."),
+        debug: bool = DEBUG) -> None:
+    """Remove temporary leftovers, damaged, stale and orphaned artifacts. Artifacts that other
+    code built are listed apart and removed only with --old-code."""
     from catalyst_cli.commands import collect_garbage
 
-    for path, why in collect_garbage(dry_run=dry_run):
-        typer.echo(f"{'would remove' if dry_run else 'removed'} {path} ({why})")
+    found = collect_garbage(dry_run=dry_run, old_code=old_code)
+    for path_, why, removed in found:
+        if removed:
+            typer.echo(f"{'would remove' if dry_run else 'removed'} {path_} ({why})")
+    kept = [(p, why) for p, why, removed in found if not removed]
+    if kept:
+        typer.echo(f"built by other code, kept ({len(kept)}; --old-code removes them):")
+        for path_, why in kept:
+            typer.echo(f"  {path_} ({why})")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,8 +10,9 @@ from catalyst_cli.errors import BadInput
 from catalyst_cli.progress import Reporter
 from catalyst_cli.stages import STAGES
 from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.stages.runner import Runner, stage_code
 from catalyst_cli.store import Store, artifact_key
+from catalyst_cli.store.code import library_versions
 from catalyst_cli.sweep import Outcome, run_many, run_one
 
 
@@ -107,37 +108,114 @@ def show_meta(key: str) -> dict:
     return store.verify(folder.parent.name, key)
 
 
-def collect_garbage(dry_run: bool) -> list[tuple[str, str]]:
-    """Leftover temporary folders, damaged artifacts, and artifacts no config reaches any more:
-    those whose recorded config and inputs no longer give their key (a stage's schema changed)
-    or whose inputs are gone."""
+def _target(stage: str | None, overrides: tuple[str, ...]) -> Job:
+    """The job of ``catalyst STAGE OVERRIDES``; without a stage, the table reproduce builds."""
+    if stage is None:
+        from catalyst_cli.stages.reproduce import report_overrides
+
+        return _job("table", report_overrides(overrides))
+    return _job(stage, overrides)
+
+
+def artifact_status(stage: str | None, overrides: tuple[str, ...]) -> list[dict]:
+    """Every artifact the command would need, upstream first, each with its state (nothing is
+    built): ``cached``, ``build`` (a config never built), ``rebuild (code changed)`` (the same
+    config was built by other code), ``rebuild (library versions changed)``, ``rebuild
+    (upstream code changed)`` (same config and code, but an input is rebuilt), or ``rebuild
+    (damaged: ...)``."""
+    from catalyst_cli.stages.reproduce import ORDER, plan
+
+    store = Store()
+    target = _target(stage, overrides)
+    runner = Runner(store)
+    base = set(target.overrides)
+    waves = plan(runner, target)
+    recorded: dict[str, list[dict]] = {}
+    rows = []
+    for st in ORDER:
+        for key, job in waves[st].items():
+            rows.append({"stage": st, "key": key, "state": _state(store, runner, job, recorded),
+                         "overrides": " ".join(o for o in job.overrides if o not in base)})
+    return rows
+
+
+def _state(store: Store, runner: Runner, job: Job, recorded: dict[str, list[dict]]) -> str:
+    keys = runner.keys(job)
+    status = store.status(job.stage, keys.key)
+    if status == "ok":
+        return "cached"
+    if status != "missing":
+        return f"rebuild (damaged: {status})"
+    if job.stage not in recorded:  # each stage's meta.json files are read once
+        recorded[job.stage] = store.recorded(job.stage)
+    same = [m for m in recorded[job.stage] if m.get("config_key") == keys.config_key]
+    if not same:
+        return "build"
+    if any(m.get("code") != keys.code for m in same):
+        return "rebuild (code changed)"
+    if any(m.get("libs") != library_versions() for m in same):
+        return "rebuild (library versions changed)"
+    return "rebuild (upstream code changed)"
+
+
+def artifact_path(stage: str, overrides: tuple[str, ...]) -> tuple[Path, str]:
+    """The folder ``catalyst STAGE OVERRIDES`` builds or reads, and whether it holds a valid
+    artifact there (``ok``), none (``missing``) or a damaged one."""
+    store = Store()
+    job = _job(stage, overrides)
+    key = Runner(store).key(job)
+    return store.path(stage, key), store.status(stage, key)
+
+
+def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, str, bool]]:
+    """(path, why, removed) for everything gc finds: leftover temporary folders, damaged
+    artifacts, stale ones (their key no longer follows from what their meta.json records: the
+    stage's schema changed), orphans (an input is gone), and artifacts built by other code.
+
+    Keys are not recomputed from today's code: each artifact's stored code hash and library
+    versions are compared with today's. Artifacts of other code are kept unless ``old_code``
+    (an edit must never cost a store as a side effect); ``removed`` says which were (or, with
+    ``dry_run``, would be) removed.
+    """
     store = Store()
     out = [(p, "temporary leftover") for p in store.leftovers()]
-    # `reproduce` copies the report through .report-* folders next to report/; a run killed
-    # there leaves one behind (see stages/reproduce.py publish_report).
+    # Older versions copied the report through .report-* folders in the store root.
     reports = [p for p in sorted(store.root.glob(".report-*")) if p.is_dir()]
     out += [(p, "temporary leftover") for p in reports]
     metas = store.metas()
     present = {(m["stage"], m["key"]) for m in metas if "error" not in m}
+    code = {name: stage_code(spec) for name, spec in STAGES.items()}
+    old = []
     for meta in metas:
         folder = store.path(meta["stage"], meta["key"])
         if "error" in meta:
             out.append((folder, meta["error"]))
         elif meta["stage"] not in STAGES:
             out.append((folder, "unknown stage"))
+        elif "code" not in meta or "config_key" not in meta:
+            old.append((folder, "built by other code: before code entered the keys"))
         elif artifact_key(meta["stage"], STAGES[meta["stage"]].version, meta["config"],
-                          meta["inputs"]) != meta["key"]:
+                          meta["inputs"], code=meta["code"], libs=meta.get("libs")
+                          ) != meta["key"]:
             out.append((folder, "stale: its stage's schema changed"))
+        elif meta["code"] != code[meta["stage"]]:
+            old.append((folder, f"built by other code: {meta['stage']} code {meta['code']}, "
+                                f"now {code[meta['stage']]}"))
+        elif meta.get("libs") != library_versions():
+            old.append((folder, f"built by other code: library versions {meta.get('libs')}"))
         elif any((_input_stage(name), key) not in present for name, key in meta["inputs"].items()
                  if _input_stage(name)):
             out.append((folder, "orphan: an input is gone"))
+    found = [(p, why, True) for p, why in out] + [(p, why, old_code) for p, why in old]
     if not dry_run:
-        for folder, _ in out:
+        for folder, _, remove in found:
+            if not remove:
+                continue
             if folder in reports:
                 shutil.rmtree(folder, ignore_errors=True)
             else:
                 store.remove(folder)
-    return [(str(p), why) for p, why in out]
+    return [(str(p), why, remove) for p, why, remove in found]
 
 
 def _input_stage(name: str) -> str | None:

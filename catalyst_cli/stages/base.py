@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import functools
+import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from catalyst_cli.config import compose, with_overrides
+from catalyst_cli.config import CONF_DIR, PROJECT_ROOT, compose, parse, with_overrides
 from catalyst_cli.errors import RuntimeFailure
 
 if TYPE_CHECKING:
@@ -29,6 +32,26 @@ class Job:
 
     def upstream(self, stage: str, *extra: str) -> "Job":
         return Job(stage, with_overrides(self.overrides, *extra) if extra else self.overrides)
+
+    def on_dataset(self, stage: str, dataset: str, *extra: str) -> tuple["Job", set[str]]:
+        """The upstream job of ``stage`` on training dataset ``dataset`` (``trajectory=dataset``),
+        and the ``trajectory.K`` overrides left out of it.
+
+        A ``trajectory.K=V`` override is kept where that dataset's trajectory config has K and
+        left out where it does not, so ``trajectory.w_s=2.0`` reaches the OPCETs (catalyst,
+        spread, ill_centered) and not chirp or cubic, which have no w_s.
+        """
+        select = f"trajectory={dataset}"
+        parsed = parse(self.overrides)
+        own = [o for o in parsed if o.get_key_element().lstrip("+~").startswith("trajectory.")]
+        if not own:
+            return self.upstream(stage, select, *extra), set()
+        rest = tuple(o.input_line for o in parsed if o not in own)
+        fields = compose(rest + (select,)).trajectory
+        kept = [o.input_line for o in own
+                if o.get_key_element().lstrip("+~").split(".")[1] in fields]
+        dropped = {o.input_line for o in own} - set(kept)
+        return Job(stage, with_overrides(rest + tuple(kept), select, *extra)), dropped
 
 
 @dataclass
@@ -70,3 +93,36 @@ class Stage:
 
     def build(self, ctx: BuildContext) -> dict:
         raise RuntimeFailure(f"stage {self.name} is not implemented yet")
+
+
+def experiment_name(overrides) -> str:
+    """The experiment a run composes: its last ``experiment=`` override, else conf's default."""
+    chosen = [o.value() for o in parse(overrides) if o.get_key_element() == "experiment"]
+    return str(chosen[-1]) if chosen else _default_experiment()
+
+
+@functools.lru_cache(maxsize=1)
+def _default_experiment() -> str:
+    defaults = yaml.safe_load((CONF_DIR / "config.yaml").read_text()).get("defaults", [])
+    return next((str(d["experiment"]) for d in defaults if isinstance(d, dict)
+                 and "experiment" in d), "none")
+
+
+@functools.lru_cache(maxsize=1)
+def git_state() -> dict:
+    """{"commit": HEAD or None, "dirty": whether tracked or untracked files differ from it}.
+
+    ``dirty`` is None when there is no git checkout (an installed package).
+    """
+    commit = _git("rev-parse", "HEAD")
+    status = _git("status", "--porcelain") if commit else None
+    return {"commit": commit or None, "dirty": None if status is None else bool(status.strip())}
+
+
+def _git(*args: str) -> str | None:
+    try:
+        res = subprocess.run(["git", "-C", str(PROJECT_ROOT), *args], capture_output=True,
+                             text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return res.stdout.strip() if res.returncode == 0 else None

@@ -2,25 +2,64 @@
 
 Artifacts of one stage do not depend on each other, so each stage's missing artifacts are built
 as one parallel wave (joblib, ``n_jobs`` workers); upstream waves finish first.
+
+Overrides mean what a user means by them (``report_overrides``): ``seed=3`` is a one-seed run,
+``seeds=0,1`` is the list of seeds, ``trajectory.K=V`` changes every training dataset whose
+trajectory has K; those it cannot honour (``trajectory=``, ``evaluate=``, other sweeps) are refused
+with exit 2 rather than ignored.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
 import time
-import uuid
-from pathlib import Path
 
-from filelock import FileLock
-
+from catalyst_cli.config import parse
+from catalyst_cli.errors import BadInput
 from catalyst_cli.progress import Reporter
-from catalyst_cli.stages.base import Job
+from catalyst_cli.stages.base import Job, experiment_name
 from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.sweep import run_many
 
 ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "table")
+# Groups reproduce sets itself for every artifact; choosing one would be ignored, so it is refused.
+SET_BY_REPRODUCE = {
+    "trajectory": "reproduce trains on every dataset of table.datasets; choose them with "
+                  "table.datasets=[catalyst,cubic], or build one dataset's chain with "
+                  "`catalyst evaluate trajectory=NAME`",
+    "evaluate": "reproduce evaluates every case of table.cases; choose them with "
+                "table.cases=[case1]",
+}
+
+
+def report_overrides(overrides) -> tuple[str, ...]:
+    """The overrides of the table job that ``reproduce`` builds, as the user means them.
+
+    ``seed=S`` becomes ``seeds=[S]`` (the table reads ``seeds``; each chain gets its own
+    ``seed``); ``seeds=0,1`` or ``seeds=range(3)`` (a sweep in Hydra's grammar) becomes
+    ``seeds=[0,1]``. BadInput for what reproduce would ignore: ``trajectory=`` and ``evaluate=``
+    (it sets both per artifact), any other sweep, ``seed`` together with ``seeds``.
+    """
+    out, seed_keys = [], []
+    for o in parse(overrides):
+        key = o.get_key_element().lstrip("+~")
+        if key in SET_BY_REPRODUCE:
+            raise BadInput(f"{o.input_line!r} would be ignored: {SET_BY_REPRODUCE[key]}")
+        if key in ("seed", "seeds"):
+            seed_keys.append(o.input_line)
+        if key == "seeds" and o.is_sweep_override():
+            out.append(f"seeds=[{','.join(o.sweep_string_iterator())}]")
+        elif o.is_sweep_override():
+            raise BadInput(f"{o.input_line!r} is a sweep; reproduce runs one configuration (sweep "
+                           f"a stage with `catalyst STAGE -m {o.input_line}`)")
+        elif key == "seed":
+            out.append(f"seeds=[{o.value()}]")  # one-seed run
+        else:
+            out.append(o.input_line)
+    if len(seed_keys) > 1:
+        raise BadInput(f"{' and '.join(map(repr, seed_keys))}: give the seeds once (seed=S for "
+                       f"one seed, seeds=[0,1] for several)")
+    return tuple(out)
 
 
 def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
@@ -38,41 +77,33 @@ def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
 
 
 def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter: Reporter):
-    target = Job("table", overrides)
+    """Build every artifact the report needs (all of them again with ``force``), then publish
+    the report to ``<root>/report/<experiment>-<robot>-<table key>/`` and ``report/latest``."""
+    target = Job("table", report_overrides(overrides))
     n_jobs = target.cfg.n_jobs
     runner = Runner(store, reporter)
     waves = plan(runner, target)
     start = time.perf_counter()
     for stage in ORDER[:-1]:
-        missing = [j for k, j in waves[stage].items() if store.status(stage, k) != "ok"]
+        missing = [j for k, j in waves[stage].items() if force or store.status(stage, k) != "ok"]
         have = len(waves[stage]) - len(missing)
         reporter.info(f"{stage}: {len(waves[stage])} artifacts, {have} cached, "
                       f"building {len(missing)}")
         t0 = time.perf_counter()
-        for outcome in run_many(missing, str(store.root), n_jobs, reporter.quiet):
+        for outcome in run_many(missing, str(store.root), n_jobs, reporter.quiet, force):
             reporter.info(f"  {outcome.line()}")
         if missing:
             reporter.info(f"  {stage} wave: {time.perf_counter() - t0:.1f}s")
     built = runner.ensure(target, force=force)
-    report = publish_report(built.path, store.root / "report")
+    report = publish_report(store, built, target)
     state = "cached" if built.cached else "built"
     print(f"report {report}")
     print(f"table {built.meta['key']} {state} {time.perf_counter() - start:.2f}s {built.path}")
     return built
 
 
-def publish_report(artifact: Path, dest: Path) -> Path:
-    """Copy the table artifact's payload to ``outputs/report/`` (a view; the artifact is the
-    record). The copy is swapped in with renames, so a reader never sees half a report; a lock
-    keeps two runs that finish together from swapping at once."""
-    tmp = dest.parent / f".report-{uuid.uuid4().hex[:8]}"
-    shutil.copytree(artifact, tmp)
-    with FileLock(str(dest.parent / ".report.lock")):
-        if dest.exists():
-            old = dest.parent / f".report-old-{uuid.uuid4().hex[:8]}"
-            os.rename(dest, old)
-            os.rename(tmp, dest)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.rename(tmp, dest)
-    return dest
+def publish_report(store: Store, built, target: Job):
+    """Publish the table artifact as ``report/<experiment>-<robot>-<table key>/`` (the store
+    copies it and repoints ``report/latest``), so a tiny run never replaces the paper's report."""
+    name = f"{experiment_name(target.overrides)}-{target.cfg.robot.name}-{built.meta['key']}"
+    return store.publish_report(built.path, name)

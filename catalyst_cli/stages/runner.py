@@ -5,39 +5,59 @@ from __future__ import annotations
 import datetime as dt
 import functools
 import platform
-import subprocess
 import time
+from dataclasses import dataclass
 from importlib import metadata
 
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.config import PROJECT_ROOT
 from catalyst_cli.progress import SILENT, Reporter
-from catalyst_cli.stages.base import BuildContext, Job, Stage
+from catalyst_cli.stages.base import BuildContext, Job, Stage, git_state
 from catalyst_cli.store import Built, Store, artifact_key
+from catalyst_cli.store.code import code_hash, library_versions
 
 VERSIONED = ("catalyst-cli", "numpy", "scipy", "scikit-learn", "pandas", "pyarrow", "mujoco",
              "hydra-core", "omegaconf", "joblib")
+
+
+@dataclass(frozen=True)
+class Keys:
+    """A job's key and its config key (the key without code and library versions)."""
+
+    key: str
+    config_key: str
+    code: str
 
 
 class Runner:
     def __init__(self, store: Store, reporter: Reporter = SILENT):
         self.store = store
         self.reporter = reporter
-        self._keys: dict[Job, str] = {}
+        self._keys: dict[Job, Keys] = {}
 
     def stage(self, name: str) -> Stage:
         from catalyst_cli.stages import STAGES
 
         return STAGES[name]
 
-    def key(self, job: Job) -> str:
+    def keys(self, job: Job) -> Keys:
+        """Key, config key and code hash of ``job``; each job and module is hashed once."""
         if job not in self._keys:
             stage = self.stage(job.stage)
-            cfg = job.cfg
-            inputs = {n: self.key(j) for n, j in stage.inputs(job).items()}
-            self._keys[job] = artifact_key(stage.name, stage.version, stage.config(cfg), inputs)
+            config = stage.config(job.cfg)
+            ups = {n: self.keys(j) for n, j in stage.inputs(job).items()}
+            code = stage_code(stage)
+            self._keys[job] = Keys(
+                key=artifact_key(stage.name, stage.version, config,
+                                 {n: k.key for n, k in ups.items()}, code=code,
+                                 libs=library_versions()),
+                config_key=artifact_key(stage.name, stage.version, config,
+                                        {n: k.config_key for n, k in ups.items()}),
+                code=code)
         return self._keys[job]
+
+    def key(self, job: Job) -> str:
+        return self.keys(job).key
 
     def ensure(self, job: Job, force: bool = False) -> Built:
         """The artifact of ``job``, building missing upstream artifacts first.
@@ -45,7 +65,8 @@ class Runner:
         ``force`` rebuilds this stage only; upstream artifacts are reused when valid.
         """
         stage = self.stage(job.stage)
-        key = self.key(job)
+        keys = self.keys(job)
+        key = keys.key
         if not force:
             status = self.store.status(stage.name, key)
             if status == "ok":
@@ -64,7 +85,10 @@ class Runner:
                 "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                 "wall_s": round(time.perf_counter() - start, 3),
                 "versions": versions(),
-                "git": git_commit(),
+                "git": git_state(),
+                "code": keys.code,
+                "libs": library_versions(),
+                "config_key": keys.config_key,
                 "seed": stage.seed(cfg),
                 "summary": summary,
                 **ctx.extra_meta,
@@ -88,11 +112,6 @@ def versions() -> dict[str, str]:
     return out
 
 
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str | None:
-    try:
-        res = subprocess.run(["git", "-C", str(PROJECT_ROOT), "rev-parse", "HEAD"],
-                             capture_output=True, text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return res.stdout.strip() or None if res.returncode == 0 else None
+def stage_code(stage: Stage) -> str:
+    """The code hash of ``stage``: its module's import closure within the project."""
+    return code_hash(type(stage).__module__)

@@ -11,11 +11,14 @@ import re
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.stages.base import BuildContext, Job, Stage
+from catalyst_cli.errors import BadInput
+from catalyst_cli.stages.base import BuildContext, Job, Stage, experiment_name, git_state
 from catalyst_cli.stages.common import read_states
-from catalyst_cli.store.files import read_npz, read_parquet, write_parquet
+from catalyst_cli.store import catalog
 
-METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct")
+# The paper's columns and verdicts are shown only for the paper's arm, recognised by the robot
+# config's `name` (conf/robot/yaw_pitch_pitch.yaml): a robot of one's own has a name of its own.
+PAPER_ROBOT = "yaw_pitch_pitch"
 
 
 class Table(Stage):
@@ -25,15 +28,24 @@ class Table(Stage):
     summary_fields = ("catalyst_case1_torque", "catalyst_case2_torque", "c_star")
     printed = "tables.md"
 
+    def config(self, cfg):
+        # the robot's name decides whether the paper's columns and verdicts appear
+        return {**super().config(cfg), "robot": cfg.robot.name}
+
     def inputs(self, job: Job) -> dict[str, Job]:
         cfg = job.cfg
         first = cfg.seeds[0]
         deps = {"stage1": job.upstream("stage1")}
+        unused = None
         for d in cfg.table.datasets:
             for c in cfg.table.cases:
                 for s in cfg.seeds:
-                    deps[f"evaluate:{d}:{c}:{s}"] = job.upstream(
-                        "evaluate", f"trajectory={d}", f"evaluate={c}", f"seed={s}")
+                    deps[f"evaluate:{d}:{c}:{s}"], dropped = job.on_dataset(
+                        "evaluate", d, f"evaluate={c}", f"seed={s}")
+                    unused = dropped if unused is None else unused & dropped
+        if unused:
+            raise BadInput(f"{', '.join(sorted(unused))}: no dataset of table.datasets "
+                           f"({', '.join(cfg.table.datasets)}) has this trajectory key")
         if cfg.table.figures:
             deps["stage2:catalyst"] = job.upstream("stage2", "trajectory=catalyst",
                                                    f"seed={first}")
@@ -53,12 +65,13 @@ class Table(Stage):
             if not name.startswith("evaluate:"):
                 continue
             _, dataset, case, seed = name.split(":")
-            frame = read_parquet(built.path / "metrics.parquet", METRIC_COLUMNS)
+            frame = catalog.load(built.path, "evaluate.metrics")
             frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed)))
             if case == cfg.table.cases[0]:
                 n_components.setdefault(dataset, []).append(built.meta["summary"]["n_components"])
         metrics = pd.concat(frames, ignore_index=True)
-        write_parquet(metrics, out / "metrics_all.parquet")
+        catalog.save(out, "table.metrics_all", metrics)
+        paper_arm = cfg.robot.name == PAPER_ROBOT
         summary = report.summarise(metrics, targeted)
         n_seeds = len(cfg.seeds)
         d = cfg.table.decimals
@@ -66,29 +79,34 @@ class Table(Stage):
         for case in cfg.table.cases:
             n = _table_number(case, cfg.table.cases)
             table = report.main_table(summary, case)
-            table.to_csv(out / f"table{n}.csv", index=False)
+            if not paper_arm:  # the paper's numbers are for its arm, not for this robot
+                table = table.drop(columns=[c for c in table.columns if c.startswith("paper_")])
+            catalog.save(out, "table.table_csv", table, n=n)
             md = report.to_markdown(table, case, d, n_seeds=n_seeds, targeted_joints=targeted)
-            (out / f"table{n}.md").write_text(md + "\n")
-            (out / f"table{n}.tex").write_text(
-                report.to_latex(table, case, d, n_seeds=n_seeds, targeted_joints=targeted) + "\n")
+            catalog.save(out, "table.table_md", md + "\n", n=n)
+            catalog.save(out, "table.table_tex", report.to_latex(
+                table, case, d, n_seeds=n_seeds, targeted_joints=targeted) + "\n", n=n)
             sections.append(md)
             row = table[table.dataset == "catalyst"]
             if len(row):
                 headline[f"catalyst_{case}_torque"] = float(row.torque_error.iloc[0])
         per_joint = report.per_joint_table(metrics)
-        per_joint.to_csv(out / "per_joint.csv", index=False)
+        catalog.save(out, "table.per_joint_csv", per_joint)
         per_joint_md = report.per_joint_markdown(per_joint, targeted, d)
-        (out / "per_joint.md").write_text(per_joint_md + "\n")
-        items = report.verdicts(summary, targeted)
-        verdict_md = report.render_verdicts(items)
-        (out / "verdicts.md").write_text(verdict_md + "\n")
+        catalog.save(out, "table.per_joint_md", per_joint_md + "\n")
+        items = report.verdicts(summary, targeted) if paper_arm else []
+        verdict_md = (report.render_verdicts(items) if paper_arm else
+                      f"None: the paper's claims are about its arm (robot {PAPER_ROBOT}); this "
+                      f"report is for robot {cfg.robot.name}.")
+        catalog.save(out, "table.verdicts", verdict_md + "\n")
         c_note = report.c_used_note(n_components, s1["c_star"], s1["c_star_on_boundary"],
                                     s1["c_range"])
         captions = self._figures(ctx, targeted) if cfg.table.figures else []
         text = "\n\n".join([*sections, "Per joint:\n\n" + per_joint_md, c_note,
                             "Verdicts:\n\n" + verdict_md])
-        (out / "tables.md").write_text(text + "\n")  # what `catalyst table` prints
-        (out / "REPORT.md").write_text(_report(text, captions, _artifacts(ctx)))
+        catalog.save(out, "table.tables", text + "\n")  # what `catalyst table` prints
+        catalog.save(out, "table.report",
+                     _report(_provenance(ctx), text, captions, _artifacts(ctx)))
         return {**headline, "c_star": s1["c_star"], "n_seeds": n_seeds,
                 "verdicts": {v["claim"]: v["ours"] for v in items}}
 
@@ -98,10 +116,10 @@ class Table(Stage):
 
         out, inputs = ctx.out, ctx.inputs
         s1 = inputs["stage1"]
-        psi = read_npz(s1.path / "psi.npz", ("weights", "means", "covariances", "m_entries"))
+        psi = catalog.load(s1.path, "stage1.psi")
         q_cols = [f"q{j}" for j in targeted]
         entries = [str(e) for e in psi["m_entries"]]
-        samples = read_parquet(s1.path / "samples.parquet", q_cols + entries)
+        samples = catalog.load(s1.path, "stage1.samples", extra=tuple(q_cols + entries))
         qs, Ms = samples[q_cols].to_numpy(), samples[entries].to_numpy()
         dq = len(q_cols)
 
@@ -111,14 +129,14 @@ class Table(Stage):
         captions = [("fig3a", report.fig3a(qs, Ms, entries, predict, psi["means"][:, :dq],
                                            s1.meta["summary"]["rmse"], out / "fig3a",
                                            q_names=q_cols))]
-        aic = read_parquet(s1.path / "aic.parquet")
+        aic = catalog.load(s1.path, "stage1.aic")
         captions.append(("fig5", report.fig5(aic.C.to_numpy(), aic.aic_joint.to_numpy(),
                                              aic.aic_regression.to_numpy(),
                                              s1.meta["summary"]["aic_criterion"],
                                              s1.meta["summary"]["c_star"], out / "fig5")))
         opcet = inputs["stage2:catalyst"]
         dof = len(ctx.cfg.robot.q_min)
-        t, traj = read_states(opcet.path / "trajectory.parquet", dof, ("q",))
+        t, traj = read_states(catalog.path(opcet.path, "stage2.trajectory"), dof, ("q",))
         captions.append(("fig3b", report.fig3b(t, traj["q"], ctx.cfg.robot.q_min,
                                                ctx.cfg.robot.q_max, out / "fig3b")))
         al = _alignment(opcet)
@@ -128,7 +146,7 @@ class Table(Stage):
         panels = []
         for w in ctx.cfg.table.fig6_w_s:
             built = inputs[f"stage2:w_s={w}"]
-            _, tr = read_states(built.path / "trajectory.parquet", dof, ("q",))
+            _, tr = read_states(catalog.path(built.path, "stage2.trajectory"), dof, ("q",))
             a = _alignment(built)
             panels.append({"w_s": float(w), "q_dep": tr["q"][:, np.asarray(targeted) - 1],
                            "targets": a["targets"], "fitted": a["fitted"], "rmse": a["rmse"]})
@@ -137,7 +155,7 @@ class Table(Stage):
 
 
 def _alignment(built) -> dict:
-    arrays = read_npz(built.path / "alignment.npz", ("targets", "fitted", "fitted_target_init"))
+    arrays = catalog.load(built.path, "stage2.alignment")
     s = built.meta["summary"]
     return {**arrays, "rmse": s["align_rmse"], "rmse_target_init": s["align_rmse_target_init"]}
 
@@ -163,8 +181,22 @@ def _artifacts(ctx: BuildContext) -> list[dict]:
     return sorted(rows, key=lambda r: (order.get(r["stage"], 9), r["key"]))
 
 
-def _report(text: str, captions: list[tuple[str, str]], artifacts: list[dict]) -> str:
-    lines = ["# CATALYST reproduction report", "", text, ""]
+def _provenance(ctx: BuildContext) -> list[str]:
+    """What the report came from: the run that built this table artifact."""
+    cfg, git = ctx.cfg, git_state()
+    dirty = {None: "unknown (no git checkout)", True: "yes (uncommitted changes)",
+             False: "no"}[git["dirty"]]
+    paper = "yes" if cfg.robot.name == PAPER_ROBOT else "no: no paper columns or verdicts"
+    return [f"- Experiment: `{experiment_name(ctx.job.overrides)}`",
+            f"- Robot: `{cfg.robot.name}` (the paper's arm: {paper})",
+            f"- Seeds: {', '.join(str(s) for s in cfg.seeds)}",
+            f"- Overrides: {' '.join(f'`{o}`' for o in ctx.job.overrides) or '(none)'}",
+            f"- Commit: `{git['commit'] or 'unknown'}`; dirty: {dirty}"]
+
+
+def _report(provenance: list[str], text: str, captions: list[tuple[str, str]],
+            artifacts: list[dict]) -> str:
+    lines = ["# CATALYST reproduction report", "", *provenance, "", text, ""]
     if captions:
         lines += ["## Figures", ""]
         for name, caption in captions:

@@ -1,15 +1,21 @@
 """The content-addressed artifact store: ``<root>/<stage>/<key>/`` with ``meta.json`` and payload.
 
 Writes are atomic: a build fills a temporary folder in the same store, ``meta.json`` goes in last,
-and one ``rename`` publishes it. A per-key file lock makes concurrent processes build a key once;
+and one ``rename`` publishes it (a rebuild swaps the new folder with the old one in one step, so a
+reader never finds neither). A per-key file lock makes concurrent processes build a key once;
 the others wait and then read the result. A published artifact is trusted only after its files
-match the sha256 sums in its ``meta.json``.
+match the sha256 sums in its ``meta.json``. The reports ``reproduce`` publishes live in
+``<root>/report/`` (see ``publish_report``).
 """
 
 from __future__ import annotations
 
+import ctypes
+import errno
+import json
 import os
 import shutil
+import socket
 import time
 import uuid
 from dataclasses import dataclass
@@ -18,14 +24,21 @@ from typing import Callable
 
 from filelock import FileLock, Timeout
 
+from catalyst_cli.errors import RuntimeFailure
 from catalyst_cli.store.files import CorruptArtifact, read_json, sha256_file, write_json
 
 META = "meta.json"
 TMP_PREFIX = ".tmp-"
 TRASH_PREFIX = ".trash-"
 LOCKS = ".locks"
+REPORTS = "report"  # <root>/report/<name>/ holds published reports, not artifacts
+LATEST = "latest"
 REQUIRED_META = ("stage", "key", "inputs", "config", "created", "wall_s", "versions", "git",
                  "seed", "files", "summary")
+
+
+class LockTimeout(RuntimeFailure):
+    """Another process held an artifact's lock for longer than the store waits (exit 1)."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +66,21 @@ class Store:
         folder = self.root / stage / LOCKS
         folder.mkdir(parents=True, exist_ok=True)
         return FileLock(str(folder / f"{key}.lock"), timeout=self.lock_timeout)
+
+    def _holding(self, lock: FileLock, what: str):
+        """Acquire ``lock``, record who holds it beside it, and raise LockTimeout on timeout."""
+        owner = Path(f"{lock.lock_file}.owner")
+        try:
+            lock.acquire()
+        except Timeout as exc:
+            raise LockTimeout(f"timed out after {self.lock_timeout:g} s waiting for the lock "
+                              f"{lock.lock_file} ({what}); {_owner_text(owner)}") from exc
+        try:
+            owner.write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                                         "since": time.strftime("%Y-%m-%dT%H:%M:%S")}))
+        except OSError:  # the note only improves a message
+            pass
+        return _Held(lock, owner)
 
     # -- reading -------------------------------------------------------------------------------
     def verify(self, stage: str, key: str) -> dict:
@@ -97,10 +125,15 @@ class Store:
         except CorruptArtifact as exc:
             return str(exc)
 
+    def stages(self) -> list[str]:
+        """The stage folders under the root (not report/, not hidden folders)."""
+        return sorted(p.name for p in self.root.glob("*")
+                      if p.is_dir() and p.name != REPORTS and not p.name.startswith("."))
+
     def metas(self, stage: str | None = None) -> list[dict]:
         """Every published artifact's meta (damaged ones are listed with an 'error' field)."""
         out = []
-        stages = [stage] if stage else sorted(p.name for p in self.root.glob("*") if p.is_dir())
+        stages = [stage] if stage else self.stages()
         for st in stages:
             for folder in sorted((self.root / st).glob("*")):
                 if not folder.is_dir() or folder.name.startswith("."):
@@ -112,8 +145,23 @@ class Store:
         return out
 
     def find(self, key: str) -> Path | None:
-        hits = [p for p in self.root.glob(f"*/{key}") if p.is_dir()]
+        hits = [self.root / st / key for st in self.stages() if (self.root / st / key).is_dir()]
         return hits[0] if hits else None
+
+    def recorded(self, stage: str) -> list[dict]:
+        """The meta.json of every artifact of ``stage`` as recorded, without checksums (fast:
+        for planning and status, never for trusting a payload). Unreadable ones are skipped."""
+        out = []
+        for meta_path in sorted((self.root / stage).glob(f"*/{META}")):
+            if meta_path.parent.name.startswith("."):
+                continue
+            try:
+                meta = read_json(meta_path)
+            except CorruptArtifact:
+                continue
+            if isinstance(meta, dict):
+                out.append(meta)
+        return out
 
     # -- writing -------------------------------------------------------------------------------
     def build(self, stage: str, key: str, make: Callable[[Path], dict],
@@ -127,15 +175,12 @@ class Store:
         cached = None if force else self._cached(stage, key, on_corrupt)
         if cached is not None:
             return Built(self.path(stage, key), True, time.perf_counter() - start, cached)
-        try:
-            with self.lock(stage, key):
-                # another process may have built it meanwhile
-                cached = None if force else self._cached(stage, key, on_corrupt, locked=True)
-                if cached is not None:
-                    return Built(self.path(stage, key), True, time.perf_counter() - start, cached)
-                meta = self._publish(stage, key, make)
-        except Timeout as exc:
-            raise CorruptArtifact(f"timed out waiting for another run building {stage}/{key}") from exc
+        with self._holding(self.lock(stage, key), f"another run building {stage}/{key}"):
+            # another process may have built it meanwhile
+            cached = None if force else self._cached(stage, key, on_corrupt, locked=True)
+            if cached is not None:
+                return Built(self.path(stage, key), True, time.perf_counter() - start, cached)
+            meta = self._publish(stage, key, make)
         return Built(self.path(stage, key), False, time.perf_counter() - start, meta)
 
     def _cached(self, stage, key, on_corrupt, locked: bool = False) -> dict | None:
@@ -159,11 +204,8 @@ class Store:
             meta["files"] = {p.name: sha256_file(p) for p in sorted(tmp.iterdir()) if p.is_file()}
             meta = {"stage": stage, "key": key, **meta}
             write_json(tmp / META, meta)
-            if final.exists():  # only --force or a damaged copy gets here: replace, don't merge
-                self._discard(final)
             self._verified.discard((stage, key))
-            os.rename(tmp, final)
-            _fsync_dir(final.parent)
+            swap_in(tmp, final)  # only --force or a damaged copy finds one there: replace it
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -175,12 +217,42 @@ class Store:
         os.rename(folder, trash)
         shutil.rmtree(trash, ignore_errors=True)
 
+    # -- reports ---------------------------------------------------------------------------------
+    def publish_report(self, artifact: Path, name: str) -> Path:
+        """Copy a table artifact's folder to ``<root>/report/<name>/`` and point
+        ``<root>/report/latest`` at it (a view; the artifact is the record).
+
+        The copy is swapped in whole and the link replaced in one rename, so a reader sees the
+        old report or the new one, never half of one; a lock keeps two runs that finish
+        together from swapping at once.
+        """
+        reports = self.root / REPORTS
+        reports.mkdir(parents=True, exist_ok=True)
+        with self._holding(self.lock(REPORTS, REPORTS), "another run publishing a report"):
+            _move_flat_report(reports)
+            tmp = reports / f"{TMP_PREFIX}{REPORTS}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+            shutil.copytree(artifact, tmp)
+            try:
+                swap_in(tmp, reports / name)
+            except BaseException:
+                shutil.rmtree(tmp, ignore_errors=True)
+                raise
+            link = reports / f".{LATEST}-{uuid.uuid4().hex[:8]}"
+            os.symlink(name, link)
+            os.replace(link, reports / LATEST)
+            _fsync_dir(reports)
+        return reports / name
+
     # -- cleaning ------------------------------------------------------------------------------
     def leftovers(self) -> list[Path]:
         """Temporary and trash folders that no live build owns (their key's lock is free)."""
         out = []
         for folder in sorted(self.root.glob(f"*/{TMP_PREFIX}*")) + sorted(
-                self.root.glob(f"*/{TRASH_PREFIX}*")):
+                self.root.glob(f"*/{TRASH_PREFIX}*")) + sorted(
+                (self.root / REPORTS).glob(f".{LATEST}-*")):
+            if folder.name.startswith(f".{LATEST}-"):  # a link a killed publish left
+                out.append(folder)
+                continue
             key = folder.name.split("-")[1]
             lock = self.lock(folder.parent.name, key)
             try:
@@ -192,10 +264,90 @@ class Store:
         return out
 
     def remove(self, folder: Path) -> None:
-        if folder.name.startswith((TMP_PREFIX, TRASH_PREFIX)):
+        if folder.is_symlink():
+            folder.unlink()
+        elif folder.name.startswith((TMP_PREFIX, TRASH_PREFIX)):
             shutil.rmtree(folder, ignore_errors=True)
         else:
             self._discard(folder)
+
+
+@dataclass
+class _Held:
+    lock: FileLock
+    owner: Path
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.owner.unlink(missing_ok=True)
+        self.lock.release()
+
+
+def _owner_text(owner: Path) -> str:
+    try:
+        who = json.loads(owner.read_text())
+        return (f"held by process {who['pid']} on {who['host']} since {who['since']}; wait for it "
+                f"to finish, or end it if it is stuck")
+    except (OSError, ValueError, KeyError, TypeError):
+        return "the process holding it is not known; wait for it, or end it if it is stuck"
+
+
+def swap_in(new: Path, final: Path) -> None:
+    """Publish folder ``new`` at ``final``, replacing any folder there in one step.
+
+    With an old copy present, Linux's renameat2(RENAME_EXCHANGE) swaps the two atomically and
+    the old copy (now at ``new``) is discarded after. Where the exchange is not available
+    (another OS or file system) the old copy is renamed aside first, which leaves ``final``
+    missing for the instant between two renames.
+    """
+    if final.exists() and not _exchange(new, final):
+        aside = final.parent / f"{TRASH_PREFIX}{final.name}-{uuid.uuid4().hex[:8]}"
+        os.rename(final, aside)
+        os.rename(new, final)
+        shutil.rmtree(aside, ignore_errors=True)
+    elif final.exists():
+        trash = final.parent / f"{TRASH_PREFIX}{final.name}-{uuid.uuid4().hex[:8]}"
+        os.rename(new, trash)  # `new` now holds the old copy
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        os.rename(new, final)
+    _fsync_dir(final.parent)
+
+
+_AT_FDCWD, _RENAME_EXCHANGE = -100, 2
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux renameat2); False when the system cannot."""
+    try:
+        renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
+    except (AttributeError, OSError):
+        return False
+    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _move_flat_report(reports: Path) -> None:
+    """An older version copied the report straight into report/: move it into a folder of its
+    own (``previous-<table key>``) so that the new layout does not mix with it."""
+    meta_path = reports / META
+    if not meta_path.is_file():
+        return
+    try:
+        key = read_json(meta_path).get("key", "unknown")
+    except CorruptArtifact:
+        key = "unknown"
+    dest = reports / f"previous-{key}"
+    dest.mkdir(exist_ok=True)
+    for item in list(reports.iterdir()):
+        if item.is_file() and not item.is_symlink() and not item.name.startswith("."):
+            os.rename(item, dest / item.name)
 
 
 def _fsync_dir(path: Path) -> None:

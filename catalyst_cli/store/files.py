@@ -28,7 +28,7 @@ def sha256_file(path: Path) -> str:
 
 def write_parquet(frame: pd.DataFrame, path: Path) -> None:
     frame.to_parquet(path, index=False, engine="pyarrow")
-    _fsync(path)
+    fsync_file(path)
 
 
 def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True) -> pd.DataFrame:
@@ -53,7 +53,7 @@ def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True
 def write_npz(path: Path, **arrays: np.ndarray) -> None:
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)
-    _fsync(path)
+    fsync_file(path)
 
 
 def read_npz(path: Path, names: Iterable[str] = (), *, finite: bool = True
@@ -81,7 +81,7 @@ def write_json(path: Path, obj) -> None:
         json.dump(_finite(obj), fh, indent=2, sort_keys=True, allow_nan=False,
                   default=_json_default)
         fh.write("\n")
-    _fsync(path)
+    fsync_file(path)
 
 
 def read_json(path: Path) -> dict:
@@ -112,7 +112,8 @@ def _json_default(obj):
     raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
 
 
-def _fsync(path: Path) -> None:
+def fsync_file(path: Path) -> None:
+    """Flush a written file to disk (every payload write ends with this)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)

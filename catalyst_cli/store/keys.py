@@ -1,4 +1,5 @@
-"""Content keys: a stable hash of what a stage reads (DVC-style: declared config and inputs only)."""
+"""Content keys: a stable hash of what produced an artifact (DVC-style: declared config and
+inputs, plus the code the stage runs and the versions of the libraries that change numbers)."""
 
 from __future__ import annotations
 
@@ -15,11 +16,19 @@ def canonical_json(obj: Any) -> str:
     return json.dumps(_normalise(obj), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def artifact_key(stage: str, version: int, config: dict, inputs: dict[str, str]) -> str:
-    """First 16 hex digits of sha256 over the stage, its schema version, config read and input keys."""
-    payload = canonical_json({"stage": stage, "version": version, "config": config,
-                              "inputs": inputs})
-    return hashlib.sha256(payload.encode()).hexdigest()[:KEY_LENGTH]
+def artifact_key(stage: str, version: int, config: dict, inputs: dict[str, str], *,
+                 code: str | None = None, libs: dict | None = None) -> str:
+    """First 16 hex digits of sha256 over the stage, its schema version, the config it reads and
+    its input keys, and, when given, its code hash and library versions.
+
+    Without ``code`` and ``libs`` (and with the inputs' config keys as ``inputs``) this is the
+    artifact's *config key*: what it would be if no code or library ever changed. The store
+    records both, so a command can tell "code changed" from "new config".
+    """
+    payload = {"stage": stage, "version": version, "config": config, "inputs": inputs}
+    if code is not None:
+        payload.update(code=code, libs=libs or {})
+    return hashlib.sha256(canonical_json(payload).encode()).hexdigest()[:KEY_LENGTH]
 
 
 def _normalise(obj: Any) -> Any:

@@ -1,0 +1,143 @@
+"""The catalogue: every artifact's file names, formats and schemas in one place.
+
+As a Kedro data catalog does, a stage names a dataset (``"table.table_csv"``) and the catalogue
+knows its file, how to write it (with the store's fsync) and what a reader checks on load. The
+schemas are written down once for people in docs/interface.md; a test keeps the two in step.
+
+    save(ctx.out, "table.per_joint_csv", frame)
+    frame = load(built.path, "evaluate.metrics")
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from catalyst_cli.store.files import (CorruptArtifact, fsync_file, read_npz, read_parquet,
+                                      write_npz, write_parquet)
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """One payload file of an artifact.
+
+    ``file`` may hold ``{fields}`` (``table{n}.csv``); ``required`` lists the columns or arrays a
+    load checks (fixed names only: per-joint columns are checked by the stage that knows the dof).
+    """
+
+    stage: str
+    file: str
+    format: str  # parquet | npz | csv | text
+    schema: str
+    required: tuple[str, ...] = ()
+
+
+METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct")
+
+CATALOG: dict[str, Dataset] = {
+    "stage1.psi": Dataset("stage1", "psi.npz", "npz",
+                          "weights (C,), means (C, d), covariances (C, d, d), q_joints, m_entries",
+                          ("weights", "means", "covariances", "q_joints", "m_entries")),
+    "stage1.samples": Dataset("stage1", "samples.parquet", "parquet",
+                              "q<j> for each joint M depends on; M<i><j> for i <= j"),
+    "stage1.aic": Dataset("stage1", "aic.parquet", "parquet",
+                          "C, aic, aic_joint, aic_regression, loglik, n_params, e_em, e, rmse, "
+                          "fit_s, loglik_joint, loglik_regression, n_iter",
+                          ("C", "aic", "aic_joint", "aic_regression")),
+    "stage2.trajectory": Dataset("stage2", "trajectory.parquet", "parquet",
+                                 "t, q1..qn, qd1..qdn, qdd1..qddn", ("t",)),
+    "stage2.alignment": Dataset("stage2", "alignment.npz", "npz",
+                                "targets, fitted, fitted_target_init, dep_joints (OPCETs with "
+                                "targets only)", ("targets", "fitted", "fitted_target_init")),
+    "collect.dataset": Dataset("collect", "dataset.parquet", "parquet",
+                               "t, q*, qd*, qdd*, tau* (Eq. 6), tau_applied*", ("t",)),
+    "train.model": Dataset("train", "model.npz", "npz",
+                           "weights (C,), means (C, D), covariances (C, D, D), n_inputs",
+                           ("weights", "means", "covariances", "n_inputs")),
+    "evaluate.series": Dataset("evaluate", "series.parquet", "parquet",
+                               "reference, t, q_ref*, qd_ref*, qdd_ref*, q*, qd*, qdd*, tau_ff*, "
+                               "tau_fb*, tau*, tau_pred*", ("reference", "t")),
+    "evaluate.metrics": Dataset("evaluate", "metrics.parquet", "parquet",
+                                ", ".join(METRIC_COLUMNS) + " (joint 0 = all joints combined)",
+                                METRIC_COLUMNS),
+    "table.metrics_all": Dataset("table", "metrics_all.parquet", "parquet",
+                                 ", ".join(METRIC_COLUMNS) + ", dataset, case, seed",
+                                 METRIC_COLUMNS + ("dataset", "case", "seed")),
+    "table.table_csv": Dataset("table", "table{n}.csv", "csv",
+                               "dataset, torque_error, tracking_error, fb_torque_pct, then _std "
+                               "columns when several seeds ran, torque_error_targeted (+ _std), "
+                               "then paper_torque_error, paper_tracking_error, "
+                               "paper_fb_torque_pct (the paper's arm only)",
+                               ("dataset", "torque_error", "tracking_error", "fb_torque_pct")),
+    "table.table_md": Dataset("table", "table{n}.md", "text", "Table n as Markdown"),
+    "table.table_tex": Dataset("table", "table{n}.tex", "text", "Table n as a LaTeX tabular"),
+    "table.per_joint_csv": Dataset("table", "per_joint.csv", "csv",
+                                   "case, dataset, joint, torque_nrmse, c_fb_pct (+ _std)",
+                                   ("dataset", "case", "joint")),
+    "table.per_joint_md": Dataset("table", "per_joint.md", "text", "the per-joint table"),
+    "table.verdicts": Dataset("table", "verdicts.md", "text",
+                              "the paper's claims against ours (the paper's arm only)"),
+    "table.tables": Dataset("table", "tables.md", "text", "what `catalyst table` prints"),
+    "table.report": Dataset("table", "REPORT.md", "text",
+                            "provenance, tables, figures, artifacts with build times"),
+}
+
+
+def entry(name: str) -> Dataset:
+    try:
+        return CATALOG[name]
+    except KeyError:
+        raise KeyError(f"no dataset {name!r} in the catalogue") from None
+
+
+def path(folder: Path, name: str, **fields: Any) -> Path:
+    """Where dataset ``name`` lives in an artifact folder."""
+    return Path(folder) / entry(name).file.format(**fields)
+
+
+def save(folder: Path, name: str, obj: Any, **fields: Any) -> Path:
+    """Write ``obj`` as dataset ``name`` into ``folder`` (a build's temporary folder).
+
+    parquet and csv take a DataFrame, npz a mapping of arrays, text a string (written as is).
+    """
+    ds, target = entry(name), path(folder, name, **fields)
+    if ds.format == "parquet":
+        write_parquet(obj, target)
+    elif ds.format == "npz":
+        write_npz(target, **obj)
+    elif ds.format == "csv":
+        obj.to_csv(target, index=False)
+        fsync_file(target)
+    elif ds.format == "text":
+        target.write_text(obj)
+        fsync_file(target)
+    else:  # pragma: no cover - the catalogue above names every format
+        raise ValueError(f"unknown format {ds.format!r}")
+    return target
+
+
+def load(folder: Path, name: str, *, extra: tuple[str, ...] = (), **fields: Any):
+    """Read dataset ``name`` from an artifact folder, checking its required columns or arrays
+    (plus ``extra``); CorruptArtifact naming the file otherwise."""
+    ds, source = entry(name), path(folder, name, **fields)
+    need = ds.required + tuple(extra)
+    if ds.format == "parquet":
+        return read_parquet(source, need)
+    if ds.format == "npz":
+        return read_npz(source, need)
+    if ds.format == "csv":
+        try:
+            frame = pd.read_csv(source)
+        except (OSError, ValueError) as exc:
+            raise CorruptArtifact(f"{source}: unreadable CSV ({type(exc).__name__})") from exc
+        missing = [c for c in need if c not in frame.columns]
+        if missing:
+            raise CorruptArtifact(f"{source}: missing columns {', '.join(missing)}")
+        return frame
+    try:
+        return source.read_text()
+    except OSError as exc:
+        raise CorruptArtifact(f"{source}: unreadable ({type(exc).__name__})") from exc

@@ -1,0 +1,171 @@
+"""Code in the key: what enters it, what does not, and the commands that read it (status, path,
+gc), on a copy of the package edited the way a researcher edits it."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from catalyst_cli.config import PROJECT_ROOT
+from catalyst_cli.stages.base import Job
+from catalyst_cli.stages.reproduce import plan, report_overrides
+from catalyst_cli.stages.runner import Runner
+from catalyst_cli.store import Store, code
+from catalyst_cli.store.code import closure, source_hash
+
+TINY = "experiment=tiny"
+CUBIC = (TINY, "trajectory=cubic")
+CUBIC_PY = Path("catalyst_cli/core/trajectories/cubic.py")
+CONSTANT = "h = (d + 0.1 * d.mean() + 1e-12) ** spacing_power"
+
+SOURCE = '''"""Module docstring."""
+import numpy as np
+
+
+def f(x):
+    """Docstring."""
+    return np.sqrt(x) * 2.0  # a comment
+'''
+
+
+def test_comments_docstrings_and_layout_do_not_change_the_source_hash():
+    edited = ('"""Another module docstring,\n\nlonger."""\nimport numpy as np\n\n\n\n'
+              'def f( x ):\n    """Another docstring."""\n    # a new comment\n'
+              '    return (np.sqrt(x)\n            * 2.0)\n')
+    assert source_hash(edited) == source_hash(SOURCE)
+    assert source_hash(SOURCE.replace("2.0", "2.5")) != source_hash(SOURCE)
+    assert source_hash(SOURCE.replace("np.sqrt", "np.abs")) != source_hash(SOURCE)
+    assert source_hash(SOURCE.replace('    """Docstring."""\n', "")) == source_hash(SOURCE)
+
+
+def test_a_stage_hashes_the_modules_its_build_runs_and_not_the_others():
+    stage2 = closure("catalyst_cli.stages.stage2")
+    # imported inside build() and inside stages/opcet.py: lazy imports count
+    assert {"catalyst_cli.core.trajectories.cubic", "catalyst_cli.stages.opcet",
+            "catalyst_cli.core.excitation.optimise"} <= set(stage2)
+    assert "catalyst_cli.report.render" not in stage2
+    assert "catalyst_cli.report.render" in closure("catalyst_cli.stages.table")
+    # printing only, and an import under TYPE_CHECKING, never enter
+    assert "catalyst_cli.progress" not in closure("catalyst_cli.stages.base")
+    assert "catalyst_cli.stages.evaluate" not in closure("catalyst_cli.stages.train")
+
+
+def test_planning_hashes_each_module_once():
+    code._parsed.cache_clear()
+    code.closure.cache_clear()
+    code.code_hash.cache_clear()
+    runner = Runner(Store(Path("/nonexistent")))
+    waves = plan(runner, Job("table", report_overrides((TINY, "seeds=0,1"))))
+    assert sum(len(w) for w in waves.values()) > 50
+    modules = set().union(*(closure(f"catalyst_cli.stages.{s}") for s in waves))
+    assert code._parsed.cache_info().misses == len(modules)
+
+
+def test_libraries_enter_as_major_minor():
+    libs = code.library_versions()
+    assert set(libs) == {"mujoco", "numpy", "scipy", "scikit-learn"}
+    assert all(v is None or v.count(".") == 1 for v in libs.values())
+
+
+# -- a copy of the project, edited --------------------------------------------------------------
+@pytest.fixture()
+def project(tmp_path):
+    """The package copied beside links to conf/ and robots/, run from there."""
+    root = tmp_path / "proj"
+    shutil.copytree(PROJECT_ROOT / "catalyst_cli", root / "catalyst_cli",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("conf", "robots"):
+        (root / name).symlink_to(PROJECT_ROOT / name)
+    return root
+
+
+def _run(root: Path, *args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(root), "CATALYST_OUTPUTS": str(root / "out")}
+    return subprocess.run([sys.executable, "-m", "catalyst_cli", *args], cwd=root, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+_KEYS = ("import json, sys; from catalyst_cli.stages.runner import Runner; "
+         "from catalyst_cli.stages.base import Job; from catalyst_cli.store import Store; "
+         "r = Runner(Store('/nonexistent')); ov = tuple(sys.argv[1:]); "
+         "print(json.dumps({s: r.keys(Job(s, ov)).__dict__ for s in "
+         "('stage1', 'stage2', 'collect', 'table')}))")
+
+
+def _keys(root: Path) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    proc = subprocess.run([sys.executable, "-c", _KEYS, *CUBIC, "table.datasets=[cubic]",
+                           "table.figures=false"], cwd=root, env=env, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def _edit(root: Path, rel: Path, old: str, new: str) -> None:
+    path = root / rel
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new, 1))
+
+
+def test_edits_that_do_and_do_not_change_keys(project):
+    base = _keys(project)
+    assert base == _keys(project)  # the copy hashes like itself
+    # comment, docstring and formatting edits in a module stage2 runs: no key changes
+    _edit(project, CUBIC_PY, '"""Cubic-spline trajectory', '"""A cubic-spline trajectory')
+    _edit(project, CUBIC_PY, "# unit response of the first auxiliary knot", "# first knot")
+    _edit(project, CUBIC_PY, CONSTANT, CONSTANT.replace(") ** ", ")**") + "\n\n")
+    assert _keys(project) == base
+    # a module no stage2/collect build runs (the report's rendering): only the table changes
+    _edit(project, Path("catalyst_cli/report/render.py"), "decimals: int = 4", "decimals: int = 5")
+    after_render = _keys(project)
+    for stage in ("stage1", "stage2", "collect"):
+        assert after_render[stage] == base[stage]
+    assert after_render["table"]["key"] != base["table"]["key"]
+    assert after_render["table"]["config_key"] == base["table"]["config_key"]
+    # a numeric constant in a module stage2 runs: stage2 and everything downstream change
+    _edit(project, CUBIC_PY, "0.1 * d.mean()", "0.2 * d.mean()")
+    edited = _keys(project)
+    assert edited["stage1"] == base["stage1"]
+    assert edited["stage2"]["code"] != base["stage2"]["code"]
+    assert edited["collect"]["code"] == base["collect"]["code"]
+    for stage in ("stage2", "collect"):
+        assert edited[stage]["key"] != base[stage]["key"]
+        assert edited[stage]["config_key"] == base[stage]["config_key"]  # same config
+
+
+def test_status_path_and_gc_after_a_code_edit(project):
+    proc = _run(project, "stage2", *CUBIC, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    key, folder = proc.stdout.split()[-4], proc.stdout.split()[-1]
+    meta = json.loads((Path(folder) / "meta.json").read_text())
+    assert {"code", "config_key", "libs"} <= set(meta) and set(meta["git"]) == {"commit", "dirty"}
+    status = _run(project, "status", "stage2", *CUBIC)
+    assert status.returncode == 0 and status.stdout.splitlines()[0].split()[:3] == [
+        "stage2", key, "cached"]
+    path = _run(project, "path", "stage2", *CUBIC)
+    assert path.stdout.strip() == folder and path.stderr == ""
+
+    _edit(project, CUBIC_PY, "0.1 * d.mean()", "0.2 * d.mean()")
+    status = _run(project, "status", "collect", *CUBIC)
+    lines = status.stdout.splitlines()
+    assert status.returncode == 0, status.stderr
+    assert lines[0].split()[0] == "stage2" and "rebuild (code changed)" in lines[0]
+    assert lines[1].split()[0] == "collect" and lines[1].split()[2] == "build"
+    new = _run(project, "path", "stage2", *CUBIC)
+    assert new.stdout.strip() != folder and "not built yet" in new.stderr
+    assert not Path(new.stdout.strip()).exists()
+
+    gc = _run(project, "gc", "--dry-run")
+    assert gc.returncode == 0 and "built by other code" in gc.stdout
+    assert not any(line.startswith("would remove") for line in gc.stdout.splitlines())
+    assert _run(project, "gc").returncode == 0 and Path(folder).is_dir()  # kept by default
+    gone = _run(project, "gc", "--old-code")
+    assert gone.returncode == 0 and f"removed {folder} (built by other code" in gone.stdout
+    assert not Path(folder).exists()
