@@ -111,7 +111,8 @@ def _fake_artifact(root: Path, stage: str, source: str, *, key=None, inputs=None
     meta = json.loads((root / stage / source / "meta.json").read_text())
     if inputs is not None:
         meta["inputs"] = inputs
-    key = key or artifact_key(stage, SPECS[stage].version, meta["config"], meta["inputs"])
+    key = key or artifact_key(stage, SPECS[stage].version, meta["config"], meta["inputs"],
+                              code=meta["code"], libs=meta["libs"])
     meta["key"] = key
     shutil.copytree(root / stage / source, root / stage / key)
     (root / stage / key / "meta.json").write_text(json.dumps(meta))

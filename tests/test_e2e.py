@@ -49,8 +49,10 @@ def test_reproduction_runs_well_under_a_minute(ref):
     # Measured on a 2-core machine under a load average of about 8 (other jobs): 25-50 s.
     assert ref.info["wall_s"] < 90, ref.info
     lines = ref.info["stdout"].strip().splitlines()
-    assert lines[-2] == f"report {ref.root / 'report'}"
     last = LINE.match(lines[-1])
+    published = ref.root / "report" / f"tiny-yaw_pitch_pitch-{last['key']}"
+    assert lines[-2] == f"report {published}"
+    assert (ref.root / "report" / "latest").resolve() == published
     assert last and last["stage"] == "table" and last["state"] == "built"
     assert "Traceback" not in ref.info["stderr"]
 
@@ -68,7 +70,7 @@ def test_every_planned_artifact_exists_and_verifies(ref, waves):
 
 @pytest.mark.parametrize("name", ["table1.csv", "table2.csv"])
 def test_table_cells_exist_and_are_finite(ref, name):
-    table = pd.read_csv(ref.root / "report" / name)
+    table = pd.read_csv(ref.root / "report" / "latest" / name)
     assert list(table.dataset) == list(DATASETS)
     for col in ("torque_error", "tracking_error", "fb_torque_pct", "paper_torque_error",
                 "paper_tracking_error", "paper_fb_torque_pct"):
@@ -81,7 +83,7 @@ def test_table_cells_equal_the_stored_metrics(ref, waves):
     """Each Table I/II cell is the mean over the references of the stored joint-0 metric."""
     runner = Runner(Store(ref.root))
     for number, case in ((1, "case1"), (2, "case2")):
-        table = pd.read_csv(ref.root / "report" / f"table{number}.csv").set_index("dataset")
+        table = pd.read_csv(ref.root / "report" / "latest" / f"table{number}.csv").set_index("dataset")
         for dataset in DATASETS:
             key = runner.key(Job("evaluate", (TINY, f"trajectory={dataset}", f"evaluate={case}",
                                               "seed=0")))
@@ -95,7 +97,7 @@ def test_table_cells_equal_the_stored_metrics(ref, waves):
 
 
 def test_per_joint_table_is_finite(ref):
-    per_joint = pd.read_csv(ref.root / "report" / "per_joint.csv")
+    per_joint = pd.read_csv(ref.root / "report" / "latest" / "per_joint.csv")
     assert set(per_joint.case) == {"case1", "case2"} and set(per_joint.dataset) == set(DATASETS)
     assert set(per_joint.joint) == {1, 2, 3}
     assert np.isfinite(per_joint.select_dtypes("number").to_numpy()).all()
@@ -103,15 +105,15 @@ def test_per_joint_table_is_finite(ref):
 
 @pytest.mark.parametrize("figure", FIGURES)
 def test_figures_are_non_empty_png_and_pdf(ref, figure):
-    png = (ref.root / "report" / f"{figure}.png").read_bytes()
-    pdf = (ref.root / "report" / f"{figure}.pdf").read_bytes()
+    png = (ref.root / "report" / "latest" / f"{figure}.png").read_bytes()
+    pdf = (ref.root / "report" / "latest" / f"{figure}.pdf").read_bytes()
     assert png.startswith(b"\x89PNG\r\n\x1a\n") and len(png) > 5000
     assert pdf.startswith(b"%PDF-") and len(pdf) > 2000
     assert b"/CreationDate" not in pdf  # reruns give byte-identical figures
 
 
 def test_report_lists_every_artifact_key(ref, waves):
-    text = (ref.root / "report" / "REPORT.md").read_text()
+    text = (ref.root / "report" / "latest" / "REPORT.md").read_text()
     for stage in ("stage1", "stage2", "collect", "train", "evaluate"):
         for key in waves[stage]:
             assert f"| {stage} | `{key}` |" in text
@@ -122,9 +124,9 @@ def test_report_lists_every_artifact_key(ref, waves):
 def test_report_folder_is_a_copy_of_the_table_artifact(ref):
     table = _table_dir(ref)
     meta = json.loads((table / "meta.json").read_text())
-    assert json.loads((ref.root / "report" / "meta.json").read_text()) == meta
+    assert json.loads((ref.root / "report" / "latest" / "meta.json").read_text()) == meta
     for name in meta["files"]:
-        assert (ref.root / "report" / name).read_bytes() == (table / name).read_bytes(), name
+        assert (ref.root / "report" / "latest" / name).read_bytes() == (table / name).read_bytes(), name
 
 
 def test_metrics_recomputed_from_stored_series_equal_stored_metrics(ref, waves):
@@ -160,4 +162,4 @@ def test_second_run_is_all_cache_hits_and_takes_seconds(ref, tmp_path):
     assert after == before  # nothing rebuilt, nothing added
     # a process start (about 1-2 s here) plus hashing every artifact once; measured 3-6 s
     assert wall < 20, wall
-    assert json.loads((root / "report" / "meta.json").read_text())["key"] == last["key"]
+    assert json.loads((root / "report" / "latest" / "meta.json").read_text())["key"] == last["key"]

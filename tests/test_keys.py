@@ -169,3 +169,89 @@ def test_status_path_and_gc_after_a_code_edit(project):
     gone = _run(project, "gc", "--old-code")
     assert gone.returncode == 0 and f"removed {folder} (built by other code" in gone.stdout
     assert not Path(folder).exists()
+
+
+# -- reproduce: overrides as a user means them, --force, provenance ---------------------------
+CHEAP_REPORT = (TINY, "stage1.c_max=2", "table.datasets=[cubic]", "table.cases=[case1]",
+                "table.figures=false")
+FOUR_CHEAP = CHEAP_REPORT + ("robot=yaw_pitch_pitch_pitch", "evaluate.kp=[225,225,225,60]",
+                             "evaluate.kd=[30,30,30,8]")
+
+
+def test_seed_and_seed_lists_are_read_as_meant():
+    assert report_overrides((TINY, "seed=3")) == (TINY, "seeds=[3]")
+    assert report_overrides(("seeds=0,1",)) == ("seeds=[0,1]",)
+    assert report_overrides(("seeds=range(0,3)",)) == ("seeds=[0,1,2]",)
+    assert report_overrides(("stage1.c_max=3",)) == ("stage1.c_max=3",)
+
+
+@pytest.mark.parametrize("override, said", [
+    ("trajectory=cubic", "table.datasets"), ("evaluate=case2", "table.cases"),
+    ("stage1.c_max=3,4", "catalyst STAGE -m"), ("seeds=[0,1] seed=2", "give the seeds once")])
+def test_reproduce_refuses_what_it_would_ignore(tmp_path, override, said):
+    from reliability_tools import error_lines, in_process
+
+    code, out, err = in_process(["reproduce", TINY, *override.split()], tmp_path / "out")
+    assert code == 2 and out == "" and len(error_lines(err)) == 1 and said in err, err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").rglob("meta.json"))
+
+
+def test_trajectory_overrides_reach_the_datasets_that_have_the_key():
+    from catalyst_cli.config import compose
+
+    runner = Runner(Store(Path("/nonexistent")))
+    waves = plan(runner, Job("table", report_overrides((TINY, "trajectory.w_s=2.0"))))
+    seen = {}
+    for job in waves["evaluate"].values():
+        cfg = compose(job.overrides)
+        seen[cfg.trajectory.name] = cfg.trajectory.get("w_s")
+    assert seen == {"catalyst": 2.0, "spread": 2.0, "ill_centered": 2.0, "chirp": None,
+                    "cubic": None}
+    with pytest.raises(Exception, match="no dataset of table.datasets"):
+        plan(runner, Job("table", (TINY, "trajectory.w_s=2.0", "table.datasets=[cubic]")))
+
+
+def test_force_rebuilds_everything_and_reports_do_not_overwrite_each_other(tmp_path):
+    from reliability_tools import artifact_dirs, in_process
+
+    root = tmp_path / "out"
+    code, out, err = in_process(["reproduce", *CHEAP_REPORT, "--quiet"], root)
+    assert code == 0, err
+    created = {a: (root / a[0] / a[1] / "meta.json").stat().st_mtime_ns
+               for a in artifact_dirs(root)}
+    assert {s for s, _ in created} == {"stage1", "stage2", "collect", "train", "evaluate",
+                                       "table"}
+    table_key = next(k for s, k in created if s == "table")
+    first = root / "report" / f"tiny-yaw_pitch_pitch-{table_key}"
+    assert (root / "report" / "latest").resolve() == first
+    head = (first / "REPORT.md").read_text().split("\n\n")[1].splitlines()
+    assert head[0] == "- Experiment: `tiny`"
+    assert head[1].startswith("- Robot: `yaw_pitch_pitch` (the paper's arm: yes)")
+    assert head[2] == "- Seeds: 0" and all(f"`{o}`" in head[3] for o in CHEAP_REPORT)
+    assert head[4].startswith("- Commit: ") and "dirty: " in head[4]
+    assert "paper_torque_error" in (first / "table1.csv").read_text().splitlines()[0]
+
+    code, out, err = in_process(["reproduce", *CHEAP_REPORT, "--force", "--quiet"], root)
+    assert code == 0, err
+    after = {a: (root / a[0] / a[1] / "meta.json").stat().st_mtime_ns for a in artifact_dirs(root)}
+    assert set(after) == set(created) and all(after[a] > created[a] for a in created)
+
+    code, out, err = in_process(["reproduce", *CHEAP_REPORT, "table.decimals=2", "--quiet"], root)
+    assert code == 0, err
+    latest = (root / "report" / "latest").resolve()
+    assert latest != first and first.is_dir() and latest.name.startswith("tiny-yaw_pitch_pitch-")
+
+
+def test_another_robot_gets_no_paper_columns_or_verdicts(tmp_path):
+    from reliability_tools import in_process
+
+    root = tmp_path / "out"
+    code, out, err = in_process(["reproduce", *FOUR_CHEAP, "--quiet"], root)
+    assert code == 0, err
+    report = (root / "report" / "latest").resolve()
+    assert report.name.startswith("tiny-yaw_pitch_pitch_pitch-")
+    header = (report / "table1.csv").read_text().splitlines()[0]
+    assert "torque_error" in header and "paper_" not in header
+    assert (report / "verdicts.md").read_text().startswith("None: the paper's claims")
+    text = (report / "REPORT.md").read_text()
+    assert "(paper)" not in text and "the paper's arm: no" in text

@@ -24,10 +24,10 @@ def test_the_tiny_reproduction_runs_on_a_four_joint_arm(tmp_path):
     with np.load(stage1 / "psi.npz") as psi:
         assert psi["means"].shape[1] == 3 + len(psi["m_entries"])
     for n in (1, 2):
-        table = pd.read_csv(root / "report" / f"table{n}.csv")
+        table = pd.read_csv(root / "report" / "latest" / f"table{n}.csv")
         assert set(table.dataset) == {"catalyst", "spread", "cubic"}
         assert np.isfinite(table.select_dtypes("number").to_numpy()).all()
-    per_joint = pd.read_csv(root / "report" / "per_joint.csv")
+    per_joint = pd.read_csv(root / "report" / "latest" / "per_joint.csv")
     assert sorted(per_joint.joint.unique()) == [1, 2, 3, 4]
     for folder in (root / "collect").glob("[0-9a-f]" * 16):
         columns = pd.read_parquet(folder / "dataset.parquet").columns

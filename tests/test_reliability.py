@@ -121,7 +121,7 @@ def test_soak_kill_whole_reproduction(tiny_reference, tmp_path, figures, request
     modes = [*STAGES, *["anytime"] * 6]
     kill_campaign(tiny_reference.root, tmp_path / "out", args, modes, seed=7, figures=figures,
                   test=request.node.name, remove=sorted(chain(args)))
-    report = tmp_path / "out" / "report"
+    report = tmp_path / "out" / "report" / "latest"
     table = next(iter(targets(("table", TINY))))
     assert read_json(report / "meta.json")["key"] == table[1]
 

@@ -161,3 +161,121 @@ def test_killed_build_leaves_no_artifact_and_gc_finds_the_leftover(tmp_path):
     assert len(leftovers) == 1 and leftovers[0].name.startswith(".tmp-")
     rebuilt = store.build("s", "c" * 16, _make(4))
     assert not rebuilt.cached and store.status("s", "c" * 16) == "ok"
+
+
+def test_key_covers_code_and_libraries_and_omits_them_for_the_config_key():
+    config_key = artifact_key("s", 1, {"a": 1}, {"up": "k"})
+    full = artifact_key("s", 1, {"a": 1}, {"up": "k"}, code="c" * 16, libs={"numpy": "2.1"})
+    assert full != config_key
+    assert full != artifact_key("s", 1, {"a": 1}, {"up": "k"}, code="d" * 16,
+                                libs={"numpy": "2.1"})
+    assert full != artifact_key("s", 1, {"a": 1}, {"up": "k"}, code="c" * 16,
+                                libs={"numpy": "2.2"})
+
+
+def _many_files(n):
+    def make(tmp):
+        for i in range(n):
+            (tmp / f"f{i:04d}.txt").write_text(str(i))
+        return _meta({"n": n})
+    return make
+
+
+def test_force_swaps_the_new_copy_in_so_a_reader_never_finds_none(tmp_path):
+    import threading
+
+    store = Store(tmp_path)
+    final = store.build("s", "e" * 16, _many_files(400)).path
+    misses, stop = [], threading.Event()
+
+    def read():
+        while not stop.is_set():
+            if not (final / "meta.json").is_file():
+                misses.append(time.perf_counter())
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    try:
+        for n in (401, 402, 403):  # discarding 400 files takes long enough to be seen
+            store.build("s", "e" * 16, _many_files(n), force=True)
+    finally:
+        stop.set()
+        reader.join()
+    assert misses == []
+    assert Store(tmp_path).verify("s", "e" * 16)["summary"] == {"n": 403}
+    assert not list((tmp_path / "s").glob(".t*"))  # the old copies are gone
+
+
+def test_lock_timeout_is_a_runtime_failure_naming_the_lock_and_its_holder(tmp_path):
+    from catalyst_cli.store.artifacts import LockTimeout
+
+    log = tmp_path / "log"
+    proc = subprocess.Popen([sys.executable, "-c", _WORKER, str(tmp_path / "out"), str(log),
+                             "30"])
+    try:
+        deadline = time.time() + 30
+        while not log.exists() and time.time() < deadline:
+            time.sleep(0.05)
+        with pytest.raises(LockTimeout) as info:
+            Store(tmp_path / "out", lock_timeout=0.2).build("s", "c" * 16, _make(4))
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    assert info.value.exit_code == 1 and not isinstance(info.value, ValueError)
+    message = str(info.value)
+    assert f"{'c' * 16}.lock" in message and f"process {proc.pid}" in message
+
+
+def test_reports_get_a_folder_each_and_latest_follows_the_newest(tmp_path):
+    store = Store(tmp_path)
+    a = store.build("table", "a" * 16, _make(2)).path
+    b = store.build("table", "b" * 16, _make(3)).path
+    reports = tmp_path / "report"
+    reports.mkdir()
+    (reports / "meta.json").write_text(json.dumps({"key": "0" * 16}))  # an older flat copy
+    (reports / "REPORT.md").write_text("old")
+    first = store.publish_report(a, "paper-arm-" + "a" * 16)
+    assert (reports / f"previous-{'0' * 16}" / "REPORT.md").read_text() == "old"
+    second = store.publish_report(b, "tiny-arm-" + "b" * 16)
+    assert (reports / "latest").is_symlink() and (reports / "latest").resolve() == second
+    assert json.loads((first / "meta.json").read_text())["key"] == "a" * 16  # kept
+    again = store.publish_report(a, "paper-arm-" + "a" * 16)
+    assert (reports / "latest").resolve() == again == first
+    assert [m["key"] for m in store.metas()] == ["a" * 16, "b" * 16]  # report/ holds no artifacts
+    assert not store.leftovers()
+
+
+def test_catalogue_round_trips_and_checks_the_schema(tmp_path):
+    from catalyst_cli.store import catalog
+
+    frame = pd.DataFrame({"dataset": ["cubic"], "torque_error": [0.25], "tracking_error": [0.1],
+                          "fb_torque_pct": [12.5]})
+    path = catalog.save(tmp_path, "table.table_csv", frame, n=2)
+    assert path.name == "table2.csv"
+    pd.testing.assert_frame_equal(catalog.load(tmp_path, "table.table_csv", n=2), frame)
+    frame.drop(columns="tracking_error").to_csv(tmp_path / "table1.csv", index=False)
+    with pytest.raises(CorruptArtifact, match="missing columns tracking_error"):
+        catalog.load(tmp_path, "table.table_csv", n=1)
+
+
+def test_every_catalogue_file_is_documented_once_in_docs_interface():
+    from pathlib import Path
+
+    from catalyst_cli.store.catalog import CATALOG
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "interface.md").read_text()
+    rows = [line for line in text.splitlines() if line.startswith("| ")]
+    for ds in CATALOG.values():
+        hits = [r for r in rows if f"`{ds.file}`" in r and r.split("|")[1].strip() == ds.stage]
+        assert len(hits) == 1, (ds.stage, ds.file)
+
+
+def test_stages_and_report_write_payloads_only_through_the_store():
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parents[1] / "catalyst_cli"
+    for folder in ("stages", "report"):
+        for path in (package / folder).glob("*.py"):
+            text = path.read_text()
+            for call in (".to_csv(", ".write_text(", "np.savez(", ".to_parquet("):
+                assert call not in text, (path.name, call)

@@ -94,10 +94,12 @@ def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=N
         rule = "Bold: lowest value in the column (one seed: no spread, so nothing is marked ≈)."
     tj = ("" if targeted_joints is None else
           " (" + ", ".join(str(int(j)) for j in targeted_joints) + ")")
-    return (f"{what} Lower is better in every column. {rule} Paper columns: the paper's table "
-            "(no spread given), bold = lowest. Torque error, targeted joints: per-joint torque "
-            f"nRMSE averaged over the joints Stage 1 targets{tj}; the other columns are the "
-            "all-joint values (Eq. 15, Eq. 16).")
+    # the paper's columns appear only for the paper's arm (the table stage drops them otherwise)
+    paper = (" Paper columns: the paper's table (no spread given), bold = lowest."
+             if any(str(c).startswith("paper_") for c in table.columns) else "")
+    return (f"{what} Lower is better in every column. {rule}{paper} Torque error, targeted "
+            f"joints: per-joint torque nRMSE averaged over the joints Stage 1 targets{tj}; the "
+            "other columns are the all-joint values (Eq. 15, Eq. 16).")
 
 
 def to_markdown(table: pd.DataFrame, case: str, decimals: int = 4, *, pct_decimals: int = 2,
