@@ -8,7 +8,7 @@ from catalyst_cli.config import resolve_path
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import (cad_model, check_plant, check_within_limits, plain,
                                         read_states, robot_section, state_frame)
-from catalyst_cli.store.files import write_parquet
+from catalyst_cli.store import catalog
 
 
 class Collect(Stage):
@@ -31,7 +31,7 @@ class Collect(Stage):
 
         cfg, p = ctx.cfg, plain(ctx.cfg.collect)
         nominal = cad_model(cfg)
-        path = ctx.inputs["stage2"].path / "trajectory.parquet"
+        path = catalog.path(ctx.inputs["stage2"].path, "stage2.trajectory")
         t, ref = read_states(path, nominal.dof, ("q", "qd", "qdd"))
         check_within_limits(path, cfg, ref)
         plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
@@ -48,7 +48,7 @@ class Collect(Stage):
                     f"{ctx.inputs['stage2'].meta['key']}): {exc}") from exc
         frame = state_frame(t, q=out["q"], qd=out["qd"], qdd=out["qdd"], tau=out["tau"],
                             tau_applied=out["tau_applied"])
-        write_parquet(frame, ctx.out / "dataset.parquet")
+        catalog.save(ctx.out, "collect.dataset", frame)
         err = ref["q"] - out["q"]
         rms = np.sqrt(np.mean(err ** 2, axis=0))
         return {

@@ -14,7 +14,7 @@ from catalyst_cli.config import resolve_path
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import (cad_model, check_plant, limits, plain, robot_section,
                                         state_frame)
-from catalyst_cli.store.files import write_parquet
+from catalyst_cli.store import catalog
 
 SERIES = ("q_ref", "qd_ref", "qdd_ref", "q", "qd", "qdd", "tau_ff", "tau_fb", "tau", "tau_pred")
 NOISE_TAG = 401  # seed space of the plant noise during evaluation: [seed, NOISE_TAG, case tag, r]
@@ -39,7 +39,7 @@ class Evaluate(Stage):
         from catalyst_cli.core.mixture.gmr import PPLM
 
         case = plain(ctx.cfg.evaluate)
-        model = PPLM.load(ctx.inputs["train"].path / "model.npz")
+        model = PPLM.load(catalog.path(ctx.inputs["train"].path, "train.model"))
         from catalyst_cli.sim import SimulationDiverged
 
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
@@ -55,9 +55,9 @@ class Evaluate(Stage):
             frame = state_frame(arrays["t"], **{k: arrays[k] for k in SERIES})
             frame.insert(0, "reference", name)
             frames.append(frame)
-        write_parquet(pd.concat(frames, ignore_index=True), ctx.out / "series.parquet")
+        catalog.save(ctx.out, "evaluate.series", pd.concat(frames, ignore_index=True))
         rows = pd.DataFrame(metrics_from_series(series))
-        write_parquet(rows, ctx.out / "metrics.parquet")
+        catalog.save(ctx.out, "evaluate.metrics", rows)
         combined = rows[rows.joint == 0].mean(numeric_only=True)
         return {
             "case": case["name"],

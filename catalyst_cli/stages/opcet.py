@@ -11,7 +11,7 @@ from catalyst_cli.core.trajectories import Trajectory
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext
 from catalyst_cli.stages.common import cad_model, limits, plain
-from catalyst_cli.store.files import read_npz, write_npz
+from catalyst_cli.store import catalog
 
 # The paper's alignment RMSE (rad): Fig. 3(c) at w_s = 0.2, Fig. 6 for the w_s sweep.
 PAPER_ALIGN_RMSE = {0.0: 0.081, 0.2: 0.0674, 2.0: 0.144}
@@ -38,8 +38,7 @@ def targets(ctx: BuildContext, settings: OpcetSettings):
     if not settings.weights.uses_targets:
         return None
     if settings.uses_stage1:
-        psi = read_npz(ctx.inputs["stage1"].path / "psi.npz",
-                       ("weights", "means", "covariances", "q_joints"))
+        psi = catalog.load(ctx.inputs["stage1"].path, "stage1.psi")
         dep = psi["q_joints"].astype(int) - 1
         d = len(dep)
         return psi["weights"], psi["means"][:, :d], psi["covariances"][:, :d, :d], dep
@@ -79,8 +78,9 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
         dep, means = target[3], target[1]
         al = align_rmse(res.q[:, dep], means, seed=ctx.cfg.seed, n_init=settings.align_n_init,
                         max_samples=settings.align_max_samples)
-        write_npz(ctx.out / "alignment.npz", targets=means, fitted=al["means_fresh"],
-                  fitted_target_init=al["means_target_init"], dep_joints=dep + 1)
+        catalog.save(ctx.out, "stage2.alignment", dict(
+            targets=means, fitted=al["means_fresh"], fitted_target_init=al["means_target_init"],
+            dep_joints=dep + 1))
         density = density_alignment(target[0], means, target[2], lim["q_min"][dep],
                                     lim["q_max"][dep], seed=ctx.cfg.seed,
                                     n_samples=settings.align_max_samples,

@@ -7,7 +7,7 @@ import pandas as pd
 
 from catalyst_cli.stages.base import BuildContext, Stage
 from catalyst_cli.stages.common import cad_model, limits, robot_section
-from catalyst_cli.store.files import write_npz, write_parquet
+from catalyst_cli.store import catalog
 
 
 class Stage1(Stage):
@@ -59,18 +59,18 @@ class Stage1(Stage):
 
         kept_names = [names[i] for i in kept]
         q_joints = np.asarray(dep) + 1
-        write_npz(ctx.out / "psi.npz", weights=best.weights, means=best.means,
-                  covariances=best.covariances, q_joints=q_joints,
-                  m_entries=np.asarray(kept_names))
+        catalog.save(ctx.out, "stage1.psi", dict(
+            weights=best.weights, means=best.means, covariances=best.covariances,
+            q_joints=q_joints, m_entries=np.asarray(kept_names)))
         samples = {f"q{j}": q_dep[:, i] for i, j in enumerate(q_joints)}
         samples.update({n: Y_all[:, i] for i, n in enumerate(names)})
-        write_parquet(pd.DataFrame(samples), ctx.out / "samples.parquet")
+        catalog.save(ctx.out, "stage1.samples", pd.DataFrame(samples))
         aic = pd.DataFrame([f.as_row() for f in fits]).sort_values("C")
         aic["aic"] = aic[f"aic_{p.aic}"]
         aic["loglik"] = aic[f"loglik_{p.aic}"]
         aic = aic[["C", "aic", "aic_joint", "aic_regression", "loglik", "n_params", "e_em", "e",
                    "rmse", "fit_s", "loglik_joint", "loglik_regression", "n_iter"]]
-        write_parquet(aic.reset_index(drop=True), ctx.out / "aic.parquet")
+        catalog.save(ctx.out, "stage1.aic", aic.reset_index(drop=True))
 
         residual = s1.gmr_mean(best.weights, best.means, best.covariances, q_dep, len(dep)) - Y
         span = Y.max(axis=0) - Y.min(axis=0)

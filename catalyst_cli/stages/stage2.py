@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import limits, plain, robot_section, state_frame
-from catalyst_cli.store.files import write_parquet
+from catalyst_cli.store import catalog
 
 
 LOW_COVERAGE = 0.5  # a baseline covering less of a joint's range than this gets a warning
@@ -59,7 +59,7 @@ class Stage2(Stage):
                     ctx.reporter.warn(f"stage2 {cfg.trajectory.name}: joint {j} covers only "
                                       f"{100 * c:.0f} % of its range (the rate limits shrink it)")
         t, q, qd, qdd = traj
-        write_parquet(state_frame(t, q=q, qd=qd, qdd=qdd), ctx.out / "trajectory.parquet")
+        catalog.save(ctx.out, "stage2.trajectory", state_frame(t, q=q, qd=qd, qdd=qdd))
         return {"family": family, "name": cfg.trajectory.name, "rows": int(len(t)), **summary}
 
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import read_states
+from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
 
@@ -29,7 +30,7 @@ class Train(Stage):
 
         p = ctx.cfg.train
         dof = len(ctx.cfg.robot.q_min)
-        dataset = ctx.inputs["collect"].path / "dataset.parquet"
+        dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
         _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
         X = np.hstack([s["q"], s["qd"], s["qdd"]])
         C = p.n_components if p.n_components is not None else stage1_c_star(ctx.inputs["stage1"])
@@ -40,7 +41,7 @@ class Train(Stage):
         with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None):
             model.fit(X, s["tau"])
         fit_s = time.perf_counter() - start
-        model.save(ctx.out / "model.npz")
+        model.save(catalog.path(ctx.out, "train.model"))
         per_joint = nrmse(s["tau"], model.predict(X))
         for k in getattr(model, "floored_components_", []) or []:
             ctx.reporter.warn(f"train: covariance of component {k} was floored (near-singular)")
