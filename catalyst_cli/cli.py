@@ -49,10 +49,16 @@ for _name, _doc in [
     _stage_command(_name, _doc)
 
 
+REPRODUCE_OVERRIDES = typer.Argument(
+    None, help="Hydra overrides, e.g. experiment=tiny seed=3 stage1.c_max=30")
+REPRODUCE_FORCE = typer.Option(
+    False, "--force", help="Rebuild every artifact the report needs, upstream ones included "
+    "(not only the table).")
+
+
 @app.command()
-def reproduce(overrides: Optional[List[str]] = OVERRIDES, force: bool = typer.Option(
-        False, "--force", help="Rebuild every artifact the report needs, upstream ones included "
-        "(not only the table)."), quiet: bool = QUIET, debug: bool = DEBUG) -> None:
+def reproduce(overrides: Optional[List[str]] = REPRODUCE_OVERRIDES,
+              force: bool = REPRODUCE_FORCE, quiet: bool = QUIET, debug: bool = DEBUG) -> None:
     """Every stage the tables need, for every seed, then the tables, figures and the report in
     outputs/report/<experiment>-<robot>-<table key>/ (outputs/report/latest: the newest).
 
