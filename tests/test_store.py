@@ -271,11 +271,13 @@ def test_every_catalogue_file_is_documented_once_in_docs_interface():
 
 
 def test_stages_and_report_write_payloads_only_through_the_store():
+    import ast
     from pathlib import Path
 
     package = Path(__file__).resolve().parents[1] / "catalyst_cli"
+    writers = {"to_csv", "write_text", "write_bytes", "to_parquet", "savez", "savez_compressed"}
     for folder in ("stages", "report"):
         for path in (package / folder).glob("*.py"):
-            text = path.read_text()
-            for call in (".to_csv(", ".write_text(", "np.savez(", ".to_parquet("):
-                assert call not in text, (path.name, call)
+            calls = [node.func.attr for node in ast.walk(ast.parse(path.read_text()))
+                     if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)]
+            assert not writers & set(calls), (path.name, writers & set(calls))
