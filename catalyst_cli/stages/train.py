@@ -8,7 +8,8 @@ import numpy as np
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import cad_model, read_states
-from catalyst_cli.store.files import CorruptArtifact, write_npz
+from catalyst_cli.store import catalog
+from catalyst_cli.store.files import CorruptArtifact
 
 # What model.npz's prediction means (its `output` string): a controller adds the CAD terms.
 MODEL_OUTPUT = ("Eq. 6 compensated torque tau_applied - C^(q, qd) qd - g^(q) = M(q) qdd + N per "
@@ -34,7 +35,7 @@ class Train(Stage):
 
         p = ctx.cfg.train
         dof = len(ctx.cfg.robot.q_min)
-        dataset = ctx.inputs["collect"].path / "dataset.parquet"
+        dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
         _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
         X = np.hstack([s["q"], s["qd"], s["qdd"]])
         C = p.n_components if p.n_components is not None else stage1_c_star(ctx.inputs["stage1"])
@@ -45,7 +46,7 @@ class Train(Stage):
         with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None):
             model.fit(X, s["tau"])
         fit_s = time.perf_counter() - start
-        write_npz(ctx.out / "model.npz", **model.to_arrays(model_metadata(ctx.cfg)))
+        catalog.save(ctx.out, "train.model", model.to_arrays(model_metadata(ctx.cfg)))
         per_joint = nrmse(s["tau"], model.predict(X))
         for k in getattr(model, "floored_components_", []) or []:
             ctx.reporter.warn(f"train: covariance of component {k} was floored (near-singular)")
