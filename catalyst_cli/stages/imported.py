@@ -19,7 +19,8 @@ import pandas as pd
 
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.common import cad_model, joint_columns, limits, robot_section
-from catalyst_cli.store.files import sha256_file, write_parquet
+from catalyst_cli.store import catalog
+from catalyst_cli.store.files import sha256_file
 
 BLOCKS = ("q", "qd", "qdd")
 TORQUES = ("tau", "tau_applied")
@@ -137,7 +138,7 @@ def build(ctx) -> dict:
                        f"register the file first with `catalyst import-dataset PATH --robot "
                        f"{ctx.cfg.robot.name}`")
     frame, source = pending
-    write_parquet(frame, ctx.out / "dataset.parquet")
+    catalog.save(ctx.out, "collect.dataset", frame)
     dof = len(ctx.cfg.robot.q_min)
     tau = frame[joint_columns("tau", dof)].to_numpy()
     t = frame["t"].to_numpy()
