@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: help install test test-full lint bench fit-stability reproduce-tables clean
+.PHONY: help install test test-full lint bench fit-stability reproduce-tables reproduce-tiny clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-18s %s\n", $$1, $$2}'
@@ -35,6 +35,9 @@ fit-stability: $(STAMP)  ## EM-initialisation spread of closed-loop results -> o
 
 reproduce-tables: $(STAMP)  ## the paper's Tables I and II and Figs. 3, 5, 6 -> outputs/report/
 	$(BIN)/catalyst reproduce
+
+reproduce-tiny: $(STAMP)  ## the whole pipeline at tiny sizes, about a minute: a first check -> outputs/report/
+	$(BIN)/catalyst reproduce experiment=tiny
 
 clean:  ## remove the virtual environment (artifacts under outputs/ are kept)
 	rm -rf $(VENV)

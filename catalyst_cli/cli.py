@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import sys
+from pathlib import Path
 from typing import List, Optional
 
 import typer
@@ -20,13 +23,49 @@ MULTIRUN = typer.Option(False, "-m", "--multirun", help="Sweep: a=1,2,3 runs eve
 FORCE = typer.Option(False, "--force", help="Rebuild this stage even if it is cached.")
 QUIET = typer.Option(False, "--quiet", help="No progress output.")
 DEBUG = typer.Option(False, "--debug", help="Show tracebacks.")
+CONFIG_DIR = typer.Option(
+    None, "--config-dir", metavar="DIR",
+    help="Your config folder, searched before the package's own (default: ./conf if it exists). "
+         "Robot paths in it are relative to its parent. Works before or after the command.")
+
+
+# -- progress and interruption -------------------------------------------------------------------
+class Interrupted(CatalystError):
+    """Ctrl-C (SIGINT) during a command."""
+
+    exit_code = 130
+
+
+def interrupted_message(finished: int | None) -> str:
+    """What an interruption leaves: finished artifacts are published and kept; a build in
+    progress only ever wrote into a temporary folder, which is removed (or left for `gc`)."""
+    if finished is None:
+        kept = "finished artifacts are kept"
+    elif finished == 0:
+        kept = "no artifact had finished"
+    else:
+        kept = f"{finished} finished artifact{'s are' if finished > 1 else ' is'} kept"
+    return f"interrupted; {kept}; anything still building was discarded"
+
+
+@contextlib.contextmanager
+def _reporting(quiet: bool):
+    """The command's Reporter; its bars are gone before the last line or an error is printed."""
+    reporter = Reporter(quiet=quiet)
+    try:
+        with reporter:
+            yield reporter
+    except KeyboardInterrupt as exc:
+        reporter.close()
+        raise Interrupted(interrupted_message(reporter.finished)) from exc
 
 
 def _run_stage(stage: str, overrides, multirun: bool, force: bool, quiet: bool) -> None:
     from catalyst_cli.commands import run_stage
 
-    run_stage(stage, tuple(overrides or ()), multirun=multirun, force=force,
-              reporter=Reporter(quiet=quiet))
+    with _reporting(quiet) as reporter:
+        run_stage(stage, tuple(overrides or ()), multirun=multirun, force=force,
+                  reporter=reporter)
 
 
 def _stage_command(stage: str, doc: str) -> None:
@@ -55,7 +94,8 @@ def reproduce(overrides: Optional[List[str]] = OVERRIDES, force: bool = FORCE,
     """Every stage the tables need, for every seed, then the tables, figures and outputs/report/."""
     from catalyst_cli.commands import reproduce as run
 
-    run(tuple(overrides or ()), force=force, reporter=Reporter(quiet=quiet))
+    with _reporting(quiet) as reporter:
+        run(tuple(overrides or ()), force=force, reporter=reporter)
 
 
 @app.command("config")
@@ -104,9 +144,70 @@ def gc(dry_run: bool = typer.Option(False, "--dry-run"), debug: bool = DEBUG) ->
         typer.echo(f"{'would remove' if dry_run else 'removed'} {path} ({why})")
 
 
+# -- the user's config folder (--config-dir) and robots (new-robot) --------------------------------
+@app.callback()
+def _options(config_dir: Optional[Path] = CONFIG_DIR) -> None:
+    # main() takes --config-dir out of the arguments wherever it stands; this declares it for
+    # --help only.
+    return None
+
+
+def _take_config_dir(argv: list[str]) -> tuple[list[str], str | None]:
+    """``argv`` without ``--config-dir DIR`` (or ``--config-dir=DIR``), and DIR."""
+    rest, found = [], None
+    args = iter(argv)
+    for arg in args:
+        if arg == "--config-dir":
+            found = next(args, None)
+            if found is None:
+                raise BadInput("--config-dir needs a directory")
+        elif arg.startswith("--config-dir="):
+            found = arg.split("=", 1)[1]
+        else:
+            rest.append(arg)
+    if found is not None and not Path(found).expanduser().is_dir():
+        raise BadInput(f"--config-dir {found}: no such directory")
+    return rest, found
+
+
+@app.command("new-robot")
+def new_robot(name: str = typer.Argument(..., help="The new robot's name."),
+              source: str = typer.Option("yaw_pitch_pitch", "--from", metavar="ROBOT",
+                                         help="The robot whose files to start from."),
+              debug: bool = DEBUG) -> None:
+    """Start a robot of your own: ./robots/NAME/ (copies of ROBOT's files, a README) and
+    ./conf/robot/NAME.yaml (or beside --config-dir). Refuses to overwrite."""
+    from catalyst_cli.config.new_robot import new_robot as make
+
+    for path in make(name, source):
+        typer.echo(f"wrote {path}")
+    typer.echo(f"next: edit them, then `catalyst reproduce experiment=tiny robot={name}`")
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
+    try:
+        argv, config_dir = _take_config_dir(argv)
+    except BadInput as exc:
+        return _fail(exc, exc.exit_code, debug)
+    if config_dir is None:
+        return _main(argv, debug)
+    from catalyst_cli.config.compose import CONFIG_DIR_ENV
+
+    before = os.environ.get(CONFIG_DIR_ENV)
+    # an environment variable, so that sweep workers see it too
+    os.environ[CONFIG_DIR_ENV] = str(Path(config_dir).expanduser().resolve())
+    try:
+        return _main(argv, debug)
+    finally:
+        if before is None:
+            os.environ.pop(CONFIG_DIR_ENV, None)
+        else:
+            os.environ[CONFIG_DIR_ENV] = before
+
+
+def _main(argv: list[str], debug: bool) -> int:
     try:
         code = app(args=argv, prog_name="catalyst", standalone_mode=False)
     except CatalystError as exc:
@@ -114,19 +215,19 @@ def main(argv: list[str] | None = None) -> int:
     except typer.Exit as exc:
         return exc.exit_code
     except typer.Abort:
-        typer.echo("error: interrupted", err=True)
+        typer.echo(f"error: {interrupted_message(None)}", err=True)
         return 130
     except typer.TyperException as exc:  # usage errors: an unknown option, a missing argument
         # `catalyst` alone prints the help and raises a usage error with no message
         message = exc.format_message() or "no command given; the commands are listed above"
         return _fail(BadInput(message), 2, debug)
     except KeyboardInterrupt:
-        typer.echo("error: interrupted; no artifact was published", err=True)
+        typer.echo(f"error: {interrupted_message(None)}", err=True)
         return 130
     except Exception as exc:  # an unexpected failure still gets one line
         return _fail(exc, 1, debug, prefix=f"{type(exc).__name__}: ")
     if code == 130:  # typer turns a KeyboardInterrupt (Ctrl-C) into a silent exit 130
-        typer.echo("error: interrupted; no artifact was published", err=True)
+        typer.echo(f"error: {interrupted_message(None)}", err=True)
     return code if isinstance(code, int) else 0
 
 

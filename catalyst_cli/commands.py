@@ -37,7 +37,9 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
     store = Store()
     if not multirun:
         job = _job(stage, overrides)
-        outcome = run_one(job, str(store.root), reporter.quiet, force)
+        reporter.plan(_to_build(Runner(store), [job], force, upstream=True), stage)
+        outcome = run_one(job, str(store.root), reporter.quiet, force, reporter=reporter)
+        reporter.close()
         printed = STAGES[stage].printed
         if printed:
             print((Path(outcome.path) / printed).read_text().rstrip())
@@ -46,9 +48,27 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
     jobs = [_job(stage, tuple(point)) for point in expand_sweep(overrides)]
     n_jobs = jobs[0].cfg.n_jobs
     reporter.info(f"sweep: {len(jobs)} points on {min(n_jobs, len(jobs))} workers")
-    outcomes = run_many(jobs, str(store.root), n_jobs, reporter.quiet, force)
+    # Workers build a point's missing upstream artifacts unseen: count only the points there.
+    in_process = len(jobs) == 1 or n_jobs == 1
+    reporter.plan(_to_build(Runner(store), jobs, force, upstream=in_process), stage)
+    outcomes = run_many(jobs, str(store.root), n_jobs, reporter.quiet, force, reporter=reporter)
+    reporter.close()
     print_sweep(stage, outcomes)
     return outcomes
+
+
+def _to_build(runner: Runner, jobs: list[Job], force: bool, upstream: bool) -> int:
+    """How many artifacts building ``jobs`` will publish (``--force`` rebuilds the jobs)."""
+    from catalyst_cli.stages.reproduce import plan
+
+    todo = set()
+    for job in jobs:
+        graph = plan(runner, job) if upstream else {job.stage: {runner.key(job): job}}
+        todo |= {(s, k) for s, wave in graph.items() for k in wave
+                 if runner.store.status(s, k) != "ok"}
+        if force:
+            todo.add((job.stage, runner.key(job)))
+    return len(todo)
 
 
 def print_sweep(stage: str, outcomes: list[Outcome]) -> None:

@@ -1,4 +1,16 @@
-"""Progress bars and warnings on the terminal; silent when stdout is not a terminal or --quiet."""
+"""Progress on stderr, in one of three modes.
+
+- ``bars``: stdout and stderr are a terminal. Live bars (rich): one for the artifacts the command
+  builds (with an ETA), one per running build step (with an ETA where its total is known), and a
+  line per finished artifact above them.
+- ``lines``: no terminal (a pipe, ``nohup``, a log file). One line per finished artifact, so a
+  long run shows life: ``[3/40] collect 99ef756624fd43c7 trajectory=chirp seed=0: built in
+  4.21s, 37 left``.
+- ``quiet``: ``--quiet``. Nothing but warnings.
+
+Warnings reach stderr in every mode: they may change how results are read. stdout is left to the
+commands (its last line is the INTERFACE.md contract).
+"""
 
 from __future__ import annotations
 
@@ -7,34 +19,140 @@ import sys
 from typing import Callable, Iterator
 
 from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import (BarColumn, Progress, ProgressColumn, SpinnerColumn, Task, TextColumn,
+                           TimeElapsedColumn)
+from rich.text import Text
+
+
+class _Count(ProgressColumn):
+    """``3/40`` where the total is known, nothing where it is not."""
+
+    def render(self, task: Task) -> Text:
+        if task.total is None:
+            return Text("")
+        return Text(f"{task.completed:.0f}/{task.total:.0f}", style="progress.download")
+
+
+class _Remaining(ProgressColumn):
+    """The ETA where the total is known: the average time per step so far times the steps left
+    (steadier than rich's 30 s window when one step takes minutes); nothing without a total."""
+
+    def render(self, task: Task) -> Text:
+        if task.total is None:
+            return Text("")
+        if not task.completed or task.elapsed is None:
+            return Text("ETA -:--:--", style="progress.remaining")
+        left = task.elapsed * max(task.total - task.completed, 0) / task.completed
+        minutes, seconds = divmod(int(round(left)), 60)
+        hours, minutes = divmod(minutes, 60)
+        return Text(f"ETA {hours}:{minutes:02d}:{seconds:02d}", style="progress.remaining")
 
 
 class Reporter:
-    def __init__(self, quiet: bool = False):
-        self.quiet = quiet or not sys.stdout.isatty()
-        self._err = Console(stderr=True, soft_wrap=True)
-        self._progress: Progress | None = None
+    """What a command shows while it runs; see the module docstring for the modes."""
 
+    def __init__(self, quiet: bool = False, mode: str | None = None):
+        self._err = Console(stderr=True, soft_wrap=True, highlight=False)
+        if quiet:
+            mode = "quiet"
+        elif mode is None:
+            mode = "bars" if sys.stdout.isatty() and self._err.is_terminal else "lines"
+        self.mode = mode
+        self.quiet = mode == "quiet"
+        self.finished = 0  # artifacts this command built so far
+        self._planned: int | None = None
+        self._progress: Progress | None = None
+        self._overall = None
+        self._open = 0
+
+    # -- messages ---------------------------------------------------------------------------------
     def warn(self, message: str) -> None:
         """A warning always reaches stderr, quiet or not: it may change how results are read."""
-        self._err.print(f"warning: {message}", markup=False, highlight=False)
+        self._print(f"warning: {message}")
 
     def info(self, message: str) -> None:
         if not self.quiet:
-            self._err.print(message, markup=False, highlight=False)
+            self._print(message)
 
+    def _print(self, line: str) -> None:
+        if self._progress is not None:  # above the live bars
+            self._progress.console.print(line, markup=False, highlight=False)
+        else:
+            sys.stderr.write(line + "\n")
+            sys.stderr.flush()
+
+    # -- artifacts --------------------------------------------------------------------------------
+    def plan(self, n: int, description: str) -> None:
+        """This command will build ``n`` artifacts: the count behind "N left" and the top bar."""
+        self._planned = n
+        if self.mode == "bars" and n > 0:
+            self._start()
+            self._overall = self._progress.add_task(f"{description}: built", total=n)
+
+    def built(self, stage: str, key: str, label: str, seconds: float) -> None:
+        """One artifact was built and published."""
+        self.finished += 1
+        if self.quiet:
+            return
+        where = f" {label}" if label else ""
+        head, tail = "", ""
+        if self._planned is not None:
+            head = f"[{self.finished}/{self._planned}] "
+            tail = f", {max(self._planned - self.finished, 0)} left"
+        self._print(f"{head}{stage} {key}{where}: built in {seconds:.2f}s{tail}")
+        if self._overall is not None:
+            self._progress.advance(self._overall, 1)
+
+    # -- steps inside one build -------------------------------------------------------------------
     @contextlib.contextmanager
     def task(self, description: str, total: float | None) -> Iterator[Callable[[float], None]]:
-        """A progress bar; yields ``advance(n)``."""
-        if self.quiet:
+        """A bar for one step (a spinner and the elapsed time when ``total`` is None); yields
+        ``advance(n)``. Drawn only in a terminal."""
+        if self.mode != "bars":
             yield lambda n=1: None
             return
-        with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.0f}/{task.total:.0f}"),
-                      TimeElapsedColumn(), TimeRemainingColumn(), console=self._err,
-                      transient=True) as progress:
-            task = progress.add_task(description, total=total)
-            yield lambda n=1: progress.advance(task, n)
+        self._start()
+        task = self._progress.add_task(description, total=total)
+        self._open += 1
+        try:
+            yield lambda n=1: self._progress.advance(task, n)
+        finally:
+            self._progress.remove_task(task)
+            self._open -= 1
+            if self._open == 0 and self._overall is None:
+                self.close()
+
+    def _start(self) -> None:
+        if self._progress is None:
+            self._progress = Progress(
+                SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), _Count(),
+                TimeElapsedColumn(), _Remaining(), console=self._err, transient=True)
+            self._progress.start()
+
+    def close(self) -> None:
+        """Stop the live bars (before an error line or the command's last line is printed)."""
+        if self._progress is not None:
+            self._progress.stop()
+            self._progress, self._overall, self._open = None, None, 0
+
+    def __enter__(self) -> "Reporter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def describe(job) -> str:
+    """What tells one artifact of a stage from another in a progress line: its trajectory, case
+    and seed, where the stage has them (e.g. ``trajectory=chirp evaluate=case1 seed=0``)."""
+    if job.stage in ("stage1", "table"):
+        return ""
+    cfg = job.cfg
+    parts = [f"trajectory={cfg.trajectory.name}"]
+    if job.stage == "evaluate":
+        parts.append(f"evaluate={cfg.evaluate.name}")
+    parts.append(f"seed={cfg.seed}")
+    return " ".join(parts)
 
 
 SILENT = Reporter(quiet=True)

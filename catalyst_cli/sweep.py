@@ -8,7 +8,7 @@ from joblib import Parallel, delayed
 from threadpoolctl import threadpool_limits
 
 from catalyst_cli.errors import RuntimeFailure
-from catalyst_cli.progress import Reporter
+from catalyst_cli.progress import Reporter, describe
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
@@ -29,8 +29,8 @@ class Outcome:
 
 
 def run_one(job: Job, root: str, quiet: bool, force: bool = False,
-            expected_key: str | None = None) -> Outcome:
-    runner = Runner(Store(root), Reporter(quiet=quiet))
+            expected_key: str | None = None, reporter: Reporter | None = None) -> Outcome:
+    runner = Runner(Store(root), reporter or Reporter(quiet=quiet))
     if expected_key is not None and runner.key(job) != expected_key:
         # A worker composes the config from conf/ (and hashes the robot files) again: an edit
         # since the run started would otherwise build something other than what was planned.
@@ -43,18 +43,28 @@ def run_one(job: Job, root: str, quiet: bool, force: bool = False,
                    built.meta.get("summary", {}))
 
 
-def run_many(jobs: list[Job], root: str, n_jobs: int, quiet: bool, force: bool = False
-             ) -> list[Outcome]:
-    """Each job in its own process when there are several; one BLAS thread per worker."""
+def run_many(jobs: list[Job], root: str, n_jobs: int, quiet: bool, force: bool = False,
+             reporter: Reporter | None = None) -> list[Outcome]:
+    """Each job in its own process when there are several; one BLAS thread per worker.
+
+    ``reporter`` hears of each artifact as it is built (in this process, every one; from the
+    workers, the jobs themselves, as each finishes). The outcomes come back in job order.
+    """
     if not jobs:
         return []
     if len(jobs) == 1 or n_jobs == 1:
-        return [run_one(j, root, quiet, force) for j in jobs]
+        return [run_one(j, root, quiet, force, reporter=reporter) for j in jobs]
     planner = Runner(Store(root))
-    return Parallel(n_jobs=min(n_jobs, len(jobs)), backend="loky")(
-        delayed(_limited)(j, root, force, planner.key(j)) for j in jobs)
+    done: dict[int, Outcome] = {}
+    for i, outcome in Parallel(n_jobs=min(n_jobs, len(jobs)), backend="loky",
+                               return_as="generator_unordered")(
+            delayed(_limited)(i, j, root, force, planner.key(j)) for i, j in enumerate(jobs)):
+        done[i] = outcome
+        if reporter is not None and not outcome.cached:
+            reporter.built(outcome.job.stage, outcome.key, describe(outcome.job), outcome.seconds)
+    return [done[i] for i in range(len(jobs))]
 
 
-def _limited(job: Job, root: str, force: bool, expected_key: str) -> Outcome:
+def _limited(i: int, job: Job, root: str, force: bool, expected_key: str) -> tuple[int, Outcome]:
     with threadpool_limits(limits=1):
-        return run_one(job, root, quiet=True, force=force, expected_key=expected_key)
+        return i, run_one(job, root, quiet=True, force=force, expected_key=expected_key)

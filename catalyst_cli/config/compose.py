@@ -1,46 +1,99 @@
-"""Compose the Hydra config tree under ``conf/`` and validate it against the schemas.
+"""Compose the Hydra config tree and validate it against the schemas.
+
+Configs are looked up in the user's config folder first (``--config-dir DIR``, else ``./conf``),
+then in the package's own ``conf/``; a user's ``conf/robot/<name>.yaml`` composes beside the
+shipped groups, and a file of the same name replaces the shipped one.
 
 Every failure (a bad override, an unknown group or key, a wrong type, an out-of-range value)
-becomes one BadInput line naming the key and the value.
+becomes one BadInput line naming the key and the value, keeping the useful part of Hydra's
+message: the available options, a close match, a hint to quote a list the shell split.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
 from pathlib import Path
 
 from hydra import compose as hydra_compose
-from hydra import initialize_config_dir
+from hydra import version as hydra_version
 from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra._internal.hydra import Hydra
+from hydra._internal.utils import create_config_search_path
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from hydra.errors import HydraException
+from hydra.errors import HydraException, MissingConfigException
+from hydra.initialize import get_gh_backup, restore_gh_from_backup
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from catalyst_cli.config.schema import validate
+from catalyst_cli.config.schema import did_you_mean, validate
 from catalyst_cli.errors import BadInput
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
-CONF_DIR = PROJECT_ROOT / "conf"
+_PACKAGE = Path(__file__).resolve().parents[1]
+# An installed package carries conf/ and robots/ inside it (setup.py maps them there); a source
+# checkout, and so an editable install, keeps them at the top of the repository.
+DATA_ROOT = _PACKAGE if (_PACKAGE / "conf").is_dir() else PROJECT_ROOT
+CONF_DIR = DATA_ROOT / "conf"
+ROBOTS_DIR = DATA_ROOT / "robots"
+CONFIG_DIR_ENV = "CATALYST_CONFIG_DIR"  # what --config-dir sets (sweep workers inherit it)
+
+
+def config_dirs() -> tuple[Path, ...]:
+    """Where configs are looked up, first match first: the user's folder, then the package's."""
+    package = CONF_DIR.resolve()
+    given = os.environ.get(CONFIG_DIR_ENV)
+    if given:
+        user = Path(given).expanduser().resolve()
+        if not user.is_dir():
+            raise BadInput(f"--config-dir {given}: no such directory")
+    else:
+        user = (Path.cwd() / "conf").resolve()
+    if not user.is_dir() or user == package:
+        return (package,)
+    return (user, package)
+
+
+def user_root() -> Path:
+    """The folder a user's relative robot paths start from: the parent of their config folder
+    (the working directory for ``./conf``)."""
+    dirs = config_dirs()
+    return dirs[0].parent if len(dirs) > 1 else Path.cwd()
 
 
 def compose(overrides: tuple[str, ...] | list[str] = ()) -> DictConfig:
     """The validated, resolved config for these Hydra overrides."""
-    return _compose(tuple(overrides)).copy()
+    return _compose(tuple(overrides), config_dirs()).copy()
 
 
 @functools.lru_cache(maxsize=256)
-def _compose(overrides: tuple[str, ...]) -> DictConfig:
+def _compose(overrides: tuple[str, ...], dirs: tuple[Path, ...]) -> DictConfig:
     for o in parse(overrides):  # syntax errors and sweeps first, with Hydra's own parser
         if o.is_sweep_override():
             raise BadInput(f"{o.input_line!r} is a sweep; run it with -m/--multirun")
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        with _search_path(dirs):
             raw = hydra_compose("config", overrides=list(overrides))
     except (HydraException, OmegaConfBaseException, ValueError) as exc:
-        raise BadInput(_first_line(exc)) from exc
+        raise BadInput(_explain(exc, overrides, dirs)) from exc
     raw = OmegaConf.create(OmegaConf.to_container(raw, resolve=True))
     return validate(raw)
+
+
+@contextlib.contextmanager
+def _search_path(dirs: tuple[Path, ...]):
+    """Hydra initialised on ``dirs`` in order (``initialize_config_dir`` takes only one)."""
+    backup = get_gh_backup()
+    hydra_version.setbase("1.3")
+    search = create_config_search_path(str(dirs[0]))
+    for d in reversed(dirs[1:]):
+        search.append("catalyst", f"file://{d}", anchor="main")
+    Hydra.create_main_hydra2(task_name="catalyst", config_search_path=search)
+    try:
+        yield
+    finally:
+        restore_gh_from_backup(backup)
 
 
 def parse(overrides) -> list:
@@ -48,7 +101,7 @@ def parse(overrides) -> list:
     try:
         return OverridesParser.create().parse_overrides(list(overrides))
     except HydraException as exc:
-        raise BadInput(_first_line(exc)) from exc
+        raise BadInput(_split_list_hint(list(overrides)) or _hydra_lines(exc)) from exc
 
 
 def expand_sweep(overrides) -> list[list[str]]:
@@ -56,7 +109,7 @@ def expand_sweep(overrides) -> list[list[str]]:
     try:
         return BasicSweeper.split_arguments(parse(overrides), None)[0]
     except HydraException as exc:
-        raise BadInput(_first_line(exc)) from exc
+        raise BadInput(_hydra_lines(exc)) from exc
 
 
 def with_overrides(overrides, *extra: str) -> tuple[str, ...]:
@@ -68,13 +121,64 @@ def with_overrides(overrides, *extra: str) -> tuple[str, ...]:
 
 
 def resolve_path(path: str) -> Path:
-    """A robot or data path: absolute, else relative to the working directory, else the project."""
+    """A robot or data path: absolute as given; else relative to the user's folder (the parent
+    of their config folder), the working directory, then the package's own files."""
     p = Path(path).expanduser()
-    if p.is_absolute() or p.exists():
+    if p.is_absolute():
         return p.resolve()
-    return (PROJECT_ROOT / p).resolve()
+    for base in (user_root(), Path.cwd()):
+        if (base / p).exists():
+            return (base / p).resolve()
+    return (DATA_ROOT / p).resolve()
 
 
-def _first_line(exc: BaseException) -> str:
+# -- messages ------------------------------------------------------------------------------------
+def _explain(exc: BaseException, overrides: tuple[str, ...], dirs) -> str:
+    """One line from a Hydra or OmegaConf failure, with what the user needs to fix it."""
+    if isinstance(exc, MissingConfigException) and exc.missing_cfg_file and exc.options:
+        group, _, name = exc.missing_cfg_file.rpartition("/")
+        options = sorted(exc.options)
+        return (f"{group}={name}: no such {group} config{did_you_mean(name, options)}; "
+                f"Available options: {' '.join(options)}")
+    cause = exc.__cause__
+    missing = getattr(cause, "full_key", None)
+    if "Could not override" in str(exc) and missing and "not in struct" in str(cause):
+        parent, _, leaf = str(missing).rpartition(".")
+        node = getattr(cause, "parent_node", None)
+        keys = [str(k) for k in node.keys()] if isinstance(node, DictConfig) else []
+        where = f" in {parent}" if parent else ""
+        return f"{missing}: no such key{where}{did_you_mean(leaf, keys)}"
+    return _hydra_lines(exc)
+
+
+def _hydra_lines(exc: BaseException) -> str:
+    """Hydra's message as one line, without its search-path listing and documentation links."""
     text = str(exc).strip() or type(exc).__name__
-    return text.splitlines()[0]
+    kept = []
+    for line in text.splitlines():
+        if line.startswith("Config search path"):
+            break
+        if line.strip() and not line.startswith("See https://"):
+            kept.append(line.strip())
+    return "; ".join(kept)
+
+
+def _split_list_hint(args: list[str]) -> str | None:
+    """A list the shell split at its spaces (``seeds=[0, 1]`` arrives as ``seeds=[0,`` and
+    ``1]``): the override as one argument to type instead, or None."""
+    for i, arg in enumerate(args):
+        depth = sum(arg.count(c) for c in "[{(") - sum(arg.count(c) for c in "]})")
+        if "=" not in arg or depth <= 0:
+            continue
+        parts = [arg]
+        for more in args[i + 1:]:
+            parts.append(more)
+            depth += sum(more.count(c) for c in "[{(") - sum(more.count(c) for c in "]})")
+            if depth <= 0:
+                break
+        if depth > 0 or len(parts) == 1:
+            return None
+        typed, joined = " ".join(parts), "".join(parts)
+        return (f"{typed}: the shell split this list into {len(parts)} arguments at its spaces; "
+                f"quote it ('{joined}') or leave out the spaces")
+    return None

@@ -35,6 +35,7 @@ class Stage1Config:
         require(self.sampler in ("sobol", "lhs"), "stage1.sampler", self.sampler,
                 "must be 'sobol' or 'lhs'")
         require(self.c_min >= 1, "stage1.c_min", self.c_min, "must be >= 1")
+        require(self.c_max >= 1, "stage1.c_max", self.c_max, "must be >= 1")
         require(self.c_min <= self.c_max, "stage1.c_min", self.c_min,
                 f"c_min ({self.c_min}) must not exceed c_max ({self.c_max})")
         if self.c_star is not None:

@@ -6,7 +6,9 @@ object (so the range checks in ``__post_init__`` run). Each message names the fu
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import difflib
+from collections import Counter
+from dataclasses import dataclass, field, fields
 from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf
@@ -18,6 +20,13 @@ from catalyst_cli.errors import BadInput
 def require(ok: bool, key: str, value: Any, why: str) -> None:
     if not ok:
         raise ValueError(f"{key}={value!r}: {why}")
+
+
+def did_you_mean(word: str, options) -> str:
+    """`` (did you mean a or b?)`` with the options a misspelt ``word`` most likely meant (at
+    most three, best first), or ``""`` when none is close."""
+    near = difflib.get_close_matches(str(word), [str(o) for o in options], n=3, cutoff=0.6)
+    return f" (did you mean {' or '.join(near)}?)" if near else ""
 
 
 def per_joint(values, n, key, positive=False):
@@ -37,10 +46,12 @@ class RobotConfig:
     qdd_max: list[float] = field(default_factory=list)
 
     def __post_init__(self):
-        n = len(self.q_min)
-        require(n > 0, "robot.q_min", self.q_min, "must list one value per joint")
-        for key in ("q_max", "qd_max", "qdd_max"):
-            per_joint(getattr(self, key), n, f"robot.{key}", positive=key != "q_max")
+        lists = {key: getattr(self, key) for key in ("q_min", "q_max", "qd_max", "qdd_max")}
+        require(len(self.q_min) > 0, "robot.q_min", self.q_min, "must list one value per joint")
+        # The number of joints is the length most lists agree on, so the odd one out is blamed.
+        n = Counter(len(v) for v in lists.values()).most_common(1)[0][0]
+        for key, values in lists.items():
+            per_joint(values, n, f"robot.{key}", positive=key in ("qd_max", "qdd_max"))
         for j, (lo, hi) in enumerate(zip(self.q_min, self.q_max), start=1):
             require(lo < hi, f"robot.q_min[{j}]", lo, f"must be below robot.q_max[{j}]={hi}")
 
@@ -129,6 +140,11 @@ def _check(name: str, schema: type, value) -> dict:
         OmegaConf.to_object(merged)  # runs __post_init__
     except OmegaConfBaseException as exc:
         key = getattr(exc, "full_key", None) or "?"
+        known = [f.name for f in fields(schema)]
+        leaf = str(key).rpartition(".")[2]
+        if leaf not in known and "not in" in str(exc):  # an unknown key (added with +key=...)
+            raise BadInput(f"{prefix}{key}: no such key in {name or 'the root config'}"
+                           f"{did_you_mean(leaf, known)}") from exc
         msg = str(exc).splitlines()[0]
         raise BadInput(f"invalid config {prefix}{key}: {msg}") from exc
     except ValueError as exc:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,40 @@ def robot_section(cfg: DictConfig) -> dict:
         if not path.is_file():
             raise BadInput(f"robot.{kind}: file not found: {path}")
         section[f"{kind}_sha256"] = sha256_file(path)
+    check_robot_limits(cfg)
     return section
+
+
+def check_robot_limits(cfg: DictConfig) -> None:
+    """The config's range of motion lies inside the joint ranges of both robot files, and its
+    velocity limits inside the URDF's; BadInput naming the joint, the limit and the file value.
+
+    Run when a key is computed, so a command refuses before it builds anything.
+    """
+    r, tol = cfg.robot, 1e-9
+    for kind in ("urdf", "mjcf"):
+        model = _robot_model(cfg, kind)
+        for j, joint in enumerate(model.joint_names):
+            lo, hi = model.q_range[j]
+            for key, value, side, bound, outside in (
+                    ("q_min", r.q_min[j], "lower", lo, r.q_min[j] < lo - tol),
+                    ("q_max", r.q_max[j], "upper", hi, r.q_max[j] > hi + tol)):
+                if outside:
+                    raise BadInput(f"robot.{key}[{j + 1}] = {value:g} is beyond joint "
+                                   f"{joint}'s {side} limit {bound:g} in {model.path}")
+    model = _robot_model(cfg, "urdf")
+    for j, joint in enumerate(model.joint_names):
+        velocity = _urdf_velocities(model.path).get(joint)
+        if velocity and r.qd_max[j] > velocity + tol:  # a URDF velocity of 0 means "not given"
+            raise BadInput(f"robot.qd_max[{j + 1}] = {r.qd_max[j]:g} exceeds joint {joint}'s "
+                           f"velocity limit {velocity:g} in {model.path}")
+
+
+@functools.lru_cache(maxsize=8)
+def _urdf_velocities(path: str) -> dict[str, float]:
+    joints = ET.parse(path).getroot().iter("joint")
+    return {j.get("name"): float(j.find("limit").get("velocity", 0)) for j in joints
+            if j.find("limit") is not None}
 
 
 @functools.lru_cache(maxsize=8)
@@ -39,9 +73,13 @@ def _load(path: str):
 
 def cad_model(cfg: DictConfig):
     """The nominal (CAD) model, from the robot's URDF; checked against the config's joints."""
-    model = _load(str(resolve_path(cfg.robot.urdf)))
+    return _robot_model(cfg, "urdf")
+
+
+def _robot_model(cfg: DictConfig, kind: str):
+    model = _load(str(resolve_path(cfg.robot[kind])))
     if model.dof != len(cfg.robot.q_min):
-        raise BadInput(f"robot.urdf has {model.dof} joints but robot.q_min lists "
+        raise BadInput(f"robot.{kind} has {model.dof} joints but robot.q_min lists "
                        f"{len(cfg.robot.q_min)}")
     return model
 

@@ -43,17 +43,18 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
     runner = Runner(store, reporter)
     waves = plan(runner, target)
     start = time.perf_counter()
+    missing = {s: [j for k, j in waves[s].items() if store.status(s, k) != "ok"] for s in ORDER}
+    reporter.plan(sum(map(len, missing.values())) + (force and not missing["table"]), "reproduce")
     for stage in ORDER[:-1]:
-        missing = [j for k, j in waves[stage].items() if store.status(stage, k) != "ok"]
-        have = len(waves[stage]) - len(missing)
+        have = len(waves[stage]) - len(missing[stage])
         reporter.info(f"{stage}: {len(waves[stage])} artifacts, {have} cached, "
-                      f"building {len(missing)}")
+                      f"building {len(missing[stage])}")
         t0 = time.perf_counter()
-        for outcome in run_many(missing, str(store.root), n_jobs, reporter.quiet):
-            reporter.info(f"  {outcome.line()}")
-        if missing:
+        run_many(missing[stage], str(store.root), n_jobs, reporter.quiet, reporter=reporter)
+        if missing[stage]:
             reporter.info(f"  {stage} wave: {time.perf_counter() - t0:.1f}s")
     built = runner.ensure(target, force=force)
+    reporter.close()
     report = publish_report(built.path, store.root / "report")
     state = "cached" if built.cached else "built"
     print(f"report {report}")

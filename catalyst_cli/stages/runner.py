@@ -12,7 +12,7 @@ from importlib import metadata
 from threadpoolctl import threadpool_limits
 
 from catalyst_cli.config import PROJECT_ROOT
-from catalyst_cli.progress import SILENT, Reporter
+from catalyst_cli.progress import SILENT, Reporter, describe
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.store import Built, Store, artifact_key
 
@@ -70,7 +70,10 @@ class Runner:
                 **ctx.extra_meta,
             }
 
-        return self.store.build(stage.name, key, make, on_corrupt=self.reporter.warn, force=force)
+        built = self.store.build(stage.name, key, make, on_corrupt=self.reporter.warn, force=force)
+        if not built.cached:
+            self.reporter.built(stage.name, key, describe(job), built.seconds)
+        return built
 
 
 def _never(tmp):  # pragma: no cover - only reached if an artifact vanished between two checks

@@ -7,7 +7,8 @@
 from __future__ import annotations
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import limits, plain, robot_section, state_frame
+from catalyst_cli.stages.common import (check_robot_limits, limits, plain, robot_section,
+                                        state_frame)
 from catalyst_cli.store.files import write_parquet
 
 
@@ -24,6 +25,7 @@ class Stage2(Stage):
     def config(self, cfg):
         # A trajectory is pure kinematics: only the limits matter, except for an OPCET whose
         # targets are placed without Stage 1 on the joints M depends on, which reads the URDF.
+        check_robot_limits(cfg)
         robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
         t = plain(cfg.trajectory)
         if t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
