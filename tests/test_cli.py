@@ -190,7 +190,7 @@ def test_force_rebuilds_only_the_named_stage(chain, tmp_path):
 @pytest.mark.parametrize("argv,fragment", [
     (["stage1", TINY, "stage1.nope=1"], "stage1.nope"),
     (["stage1", TINY, "stage1.c_max=abc"], "stage1.c_max"),
-    (["stage2", TINY, "trajectory=nope"], "trajectory/nope"),
+    (["stage2", TINY, "trajectory=nope"], "trajectory=nope: no such trajectory config"),
     (["stage1", TINY, "a=b=c=="], "mismatched input"),
     (["collect", TINY, "--bogus"], "--bogus"),
     (["config", "nope", TINY], "unknown stage 'nope'"),

@@ -78,6 +78,10 @@ def test_kill_a_parallel_sweep_then_resume(reference, tmp_path, figures, request
                   figures=figures, test=request.node.name)
 
 
+INTERRUPTED = ["error: interrupted; no artifact had finished; anything still building was "
+               "discarded"]
+
+
 def test_ctrl_c_during_a_build_cleans_up_and_says_so(tmp_path, figures, request):
     """SIGINT to the process group (what Ctrl-C in a terminal sends): exit 130, one error line,
     and the interrupted build's temporary folder is gone without `catalyst gc`."""
@@ -95,14 +99,14 @@ def test_ctrl_c_during_a_build_cleans_up_and_says_so(tmp_path, figures, request)
     finally:
         kill_group(proc)
     clean = (proc.returncode == 130 and out == "" and temporaries(root) == []
-             and err.strip().splitlines() == ["error: interrupted; no artifact was published"])
+             and err.strip().splitlines() == INTERRUPTED)
     figures.add("kill", request.node.name, interrupts=1, interrupts_clean=int(clean),
                 in_build_interrupt=int(inside),
                 damaged=sum(v != "ok" for v in store_state(root).values()),
                 leftovers_after_interrupt=len(temporaries(root)))
     assert inside
     assert proc.returncode == 130 and out == ""
-    assert err.strip().splitlines() == ["error: interrupted; no artifact was published"]
+    assert err.strip().splitlines() == INTERRUPTED
     assert artifact_dirs(root) == [] and temporaries(root) == []
 
 

@@ -1,0 +1,112 @@
+"""The package as `pip install .` (not editable) leaves it, run from an empty directory outside
+the repository: it must carry conf/ and robots/, reproduce the tiny run there, start a robot of
+one's own with `new-robot` and reproduce that, and find the user's configs by `--config-dir`.
+
+The package is installed with `pip install --no-deps --no-build-isolation --target DIR` from a
+copy of the sources (so the checkout gets no build/ folder) and run with this interpreter, its
+dependencies coming from this environment.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from reliability_tools import LINE, TINY, copy_store, env_for, error_lines
+
+PROJECT = Path(__file__).resolve().parents[1]
+SOURCES = ("catalyst_cli", "conf", "robots", "setup.py", "pyproject.toml", "README.md")
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file() and "__pycache__" not in p.parts}
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory) -> Path:
+    """The folder the package was installed into."""
+    base = tmp_path_factory.mktemp("install")
+    src, target = base / "src", base / "site"
+    src.mkdir()
+    for name in SOURCES:
+        copy = shutil.copytree if (PROJECT / name).is_dir() else shutil.copy2
+        copy(PROJECT / name, src / name, **({"ignore": shutil.ignore_patterns("__pycache__")}
+                                            if (PROJECT / name).is_dir() else {}))
+    proc = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                           "--no-build-isolation", "--target", str(target), str(src)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return target
+
+
+def _run(args, installed: Path, cwd: Path, root: Path) -> subprocess.CompletedProcess:
+    env = env_for(root, PYTHONPATH=str(installed))
+    env.pop("CATALYST_CONFIG_DIR", None)
+    cwd.mkdir(parents=True, exist_ok=True)
+    return subprocess.run([sys.executable, "-m", "catalyst_cli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=900)
+
+
+def _last(proc: subprocess.CompletedProcess):
+    assert proc.returncode == 0 and error_lines(proc.stderr) == [], proc.stderr[-3000:]
+    line = LINE.match(proc.stdout.strip().splitlines()[-1])
+    assert line, proc.stdout
+    return line
+
+
+def test_the_package_carries_conf_and_robots(installed, tmp_path):
+    for name in ("conf", "robots"):
+        assert _files(installed / "catalyst_cli" / name) == _files(PROJECT / name), name
+    where = subprocess.run(
+        [sys.executable, "-c", "import sys, catalyst_cli.config; "
+         "c = sys.modules['catalyst_cli.config.compose']; print(c.__file__); print(c.CONF_DIR)"],
+        cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(installed)}, capture_output=True,
+        text=True, timeout=120)
+    module, conf = where.stdout.split()
+    assert Path(module).is_relative_to(installed)
+    assert Path(conf) == installed / "catalyst_cli" / "conf"
+
+
+def test_the_installed_package_reproduces_the_tiny_run(installed, tiny_reference, tmp_path):
+    """Over a copy of the session's reference store: the installed package composes the same
+    configs and robot files into the same keys, so every artifact is found and the report is
+    published."""
+    root = copy_store(tiny_reference.root, tmp_path / "out")
+    proc = _run(["reproduce", TINY], installed, tmp_path / "empty", root)
+    line = _last(proc)
+    reference = LINE.match(tiny_reference.info["stdout"].strip().splitlines()[-1])
+    assert (line["stage"], line["key"]) == ("table", reference["key"])
+    assert (root / "report" / "REPORT.md").is_file()
+    assert list((tmp_path / "empty").iterdir()) == []  # nothing lands in the working directory
+
+
+def test_new_robot_then_reproduce_it_and_find_it_by_config_dir(installed, tiny_reference,
+                                                                 tmp_path):
+    """A renamed copy of the paper's arm, built from scratch by the installed package: the
+    tables must equal the reference's (the name enters the keys but no number)."""
+    home, root = tmp_path / "home", tmp_path / "out"
+    proc = _run(["new-robot", "mybot", "--from", "yaw_pitch_pitch"], installed, home, root)
+    assert proc.returncode == 0, proc.stderr
+    assert (home / "conf" / "robot" / "mybot.yaml").is_file()
+    shipped = installed / "catalyst_cli" / "robots" / "yaw_pitch_pitch"
+    for name in ("robot.urdf", "robot.xml"):
+        assert (home / "robots" / "mybot" / name).read_bytes() == (shipped / name).read_bytes()
+    line = _last(_run(["reproduce", TINY, "robot=mybot"], installed, home, root))
+    assert line["state"] == "built"
+    table = Path(line["path"])
+    ref_table = Path(LINE.match(tiny_reference.info["stdout"].strip().splitlines()[-1])["path"])
+    for name in ("table1.csv", "table2.csv"):
+        assert (table / name).read_text() == (ref_table / name).read_text(), name
+    # from elsewhere, the same robot through --config-dir (before or after the command)
+    for args in (["--config-dir", str(home / "conf"), "reproduce", TINY, "robot=mybot"],
+                 ["reproduce", TINY, "robot=mybot", f"--config-dir={home / 'conf'}"]):
+        again = _last(_run(args, installed, tmp_path / "elsewhere", root))
+        assert (again["key"], again["state"]) == (line["key"], "cached")
+    refused = _run(["new-robot", "mybot"], installed, home, root)
+    assert refused.returncode == 2 and "exists already" in refused.stderr
