@@ -149,6 +149,8 @@ def describe(job) -> str:
         return ""
     cfg = job.cfg
     parts = [f"trajectory={cfg.trajectory.name}"]
+    if cfg.trajectory.family == "opcet":  # Fig. 6's sweep builds several of one name
+        parts.append(f"w_s={cfg.trajectory.w_s:g}")
     if job.stage == "evaluate":
         parts.append(f"evaluate={cfg.evaluate.name}")
     parts.append(f"seed={cfg.seed}")

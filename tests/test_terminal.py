@@ -101,8 +101,11 @@ def test_a_piped_run_prints_one_line_per_artifact(tiny_reference):
     assert all(int(m["total"]) == len(built) for m in progress)
     assert [int(m["left"]) for m in progress] == list(range(len(built) - 1, -1, -1))
     labelled = [m for m in progress if m["stage"] == "evaluate"]
-    assert labelled and all(re.fullmatch(r" trajectory=\w+ evaluate=case[12] seed=\d+",
-                                         m["label"]) for m in labelled)
+    assert labelled and all(re.fullmatch(r" trajectory=\w+( w_s=[\d.]+)? evaluate=case[12] "
+                                         r"seed=\d+", m["label"]) for m in labelled)
+    # Fig. 6's w_s sweep: several OPCETs of one name, told apart by w_s
+    opcets = [m["label"] for m in progress if m["stage"] == "stage2" and "w_s=" in m["label"]]
+    assert len(opcets) == len(set(opcets)) >= 3
     assert BAR not in info["stderr"] and "\x1b[" not in info["stderr"]
 
 

@@ -1,5 +1,6 @@
 # The paper's 3-DoF yaw-pitch-pitch arm (Sec. IV-A). Numbers and their origin:
-# robots/yaw_pitch_pitch/README.md. Paths are relative to the repository root.
+# robots/yaw_pitch_pitch/README.md. Paths are relative to the folder that holds conf/
+# (the repository root, or the installed package).
 name: yaw_pitch_pitch
 urdf: robots/yaw_pitch_pitch/robot.urdf     # CAD model (nominal): Stage 1 M(q), controller model
 mjcf: robots/yaw_pitch_pitch/robot.xml      # plant, with the effects of conf/plant on top

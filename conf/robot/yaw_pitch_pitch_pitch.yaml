@@ -1,5 +1,6 @@
 # A 4-DoF test arm: the paper's arm plus a wrist pitch joint (robots/yaw_pitch_pitch_pitch/README.md).
-# Paths are relative to the repository root.
+# Paths are relative to the folder that holds conf/
+# (the repository root, or the installed package).
 name: yaw_pitch_pitch_pitch
 urdf: robots/yaw_pitch_pitch_pitch/robot.urdf
 mjcf: robots/yaw_pitch_pitch_pitch/robot.xml
