@@ -57,7 +57,7 @@ def forced_store(tiny_reference, tmp_path_factory) -> Path:
 def test_every_stage_command_draws_a_bar_in_a_terminal(forced_store, stage):
     args = [stage, *CHIRP, "evaluate=case1", "--force"]
     code, out = in_terminal(args, forced_store)
-    assert code == 0 and "error:" not in out, out[-2000:]
+    assert code == 0 and error_lines("\n".join(plain_lines(out))) == [], out[-2000:]
     assert BAR in out and f"{stage}: built" in out, out[-2000:]  # the artifacts bar
     *_, last = plain_lines(out)
     line = LINE.match(last)
@@ -79,7 +79,7 @@ def test_reproduce_draws_bars_and_lists_what_it_builds(tiny_reference, tmp_path)
     root = copy_store(ref, tmp_path / "out", skip=chain)
     code, out = in_terminal(["reproduce", TINY], root)
     lines = plain_lines(out)
-    assert code == 0 and "error:" not in out, "\n".join(lines[-30:])
+    assert code == 0 and error_lines("\n".join(lines)) == [], "\n".join(lines[-30:])
     assert BAR in out and "reproduce: built" in out
     progress = [m for m in map(PROGRESS.match, lines) if m]
     assert [(int(m["done"]), int(m["total"]), int(m["left"])) for m in progress] == \
