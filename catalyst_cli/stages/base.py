@@ -120,6 +120,10 @@ def git_state() -> dict:
 
 
 def _git(*args: str) -> str | None:
+    # Only a source checkout has a commit of its own: an installed package may sit inside some
+    # other repository (a venv in the user's project), whose HEAD says nothing about this code.
+    if not (PROJECT_ROOT / ".git").exists() or not (PROJECT_ROOT / "catalyst_cli").is_dir():
+        return None
     try:
         res = subprocess.run(["git", "-C", str(PROJECT_ROOT), *args], capture_output=True,
                              text=True, timeout=5)
