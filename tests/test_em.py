@@ -17,6 +17,7 @@ from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
 from catalyst_cli.core.mixture import _em_fast as em_fast
+from catalyst_cli.core.mixture import _em_onepass as em_onepass
 from catalyst_cli.core.mixture.em import fit_gaussian_mixture
 
 LB_RTOL = 1e-10
@@ -224,3 +225,107 @@ def test_support_only_and_blocked_scatter_agree(monkeypatch):
     assert np.count_nonzero(zero_resp_rows(X, runs[0].state)) > 0
     assert_allclose(runs[1].lower_bound, runs[0].lower_bound, rtol=LB_RTOL)
     assert_params(runs[1].state, runs[0].state)
+
+
+# --- engine="onepass": the fused one-pass iteration against the exact engine ---------------------
+# Oracle: `_em_fast` (itself held to scikit-learn above). The one-pass engine computes the same
+# iterates in the expanded quadratic form, whose rounding is larger (about 1e-9 here), so it is held
+# to the criterion of issue 18 instead: the same iteration count and convergence, and the final
+# log-likelihood per sample within 1e-5 relative (parameters: 1e-5 of their scale).
+ONEPASS_RTOL = 1e-5
+
+
+def trajectory_like(n: int, seed: int) -> np.ndarray:
+    """z-scored [q, qd, qdd, tau] (n, 12) of a 3-joint multi-sine at 1 kHz: data on a curve, where
+    most responsibilities are exactly zero, like the PPLM's training data."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 1000.0
+    cols = []
+    for _ in range(3):
+        amp, w = rng.normal(0.0, 0.5, 4) / np.arange(1, 5), 2 * np.pi * 0.2 * np.arange(1, 5)
+        phase = rng.uniform(0, 2 * np.pi, 4)
+        cols.append([np.sum(amp * f(w * t[:, None] + phase) * w**p, axis=1)
+                     for p, f in ((0, np.sin), (1, np.cos), (2, lambda x: -np.sin(x)))])
+    q, qd, qdd = (np.column_stack([c[p] for c in cols]) for p in range(3))
+    tau = qdd * [1.0, 0.8, 0.2] + 4.9 * np.cos(q) + 0.01 * rng.normal(size=q.shape)
+    Z = np.hstack([q, qd, qdd, tau])
+    return (Z - Z.mean(axis=0)) / Z.std(axis=0)
+
+
+def assert_onepass_agrees(a, b):
+    """a: the one-pass engine's result, b: the exact engine's (MixtureFit or RunResult)."""
+    sa, sb = getattr(a, "state", a), getattr(b, "state", b)
+    assert (a.n_iter, a.converged) == (b.n_iter, b.converged)
+    assert_allclose(a.lower_bound, b.lower_bound, rtol=ONEPASS_RTOL)
+    for ours, theirs in ((sa.weights, sb.weights), (sa.means, sb.means),
+                         (sa.covariances, sb.covariances)):
+        assert_allclose(ours, theirs, rtol=0, atol=ONEPASS_RTOL * np.abs(theirs).max())
+
+
+@pytest.mark.parametrize("case", range(len(CASES)))
+def test_onepass_agrees_with_the_exact_engine(case):
+    make, C, reg = CASES[case]
+    X = make()
+    for max_iter, tol in ((100, 1e-3), (300, 1e-6)):
+        kw = dict(reg_covar=reg, max_iter=max_iter, tol=tol, n_init=1, random_state=3)
+        a = fit_gaussian_mixture(X, C, engine="onepass", **kw)
+        b = fit_gaussian_mixture(X, C, engine="fast", **kw)
+        assert_onepass_agrees(a, b)
+
+
+def test_onepass_n_init_keeps_the_same_start():
+    """Starts whose final likelihoods differ (not mere relabellings): the same one wins."""
+    X = blobs(12, 500, 2, 6)
+    kw = dict(max_iter=100, n_init=4, random_state=3)
+    assert_onepass_agrees(fit_gaussian_mixture(X, 6, engine="onepass", **kw),
+                          fit_gaussian_mixture(X, 6, engine="fast", **kw))
+
+
+def test_onepass_agrees_on_trajectory_data():
+    """The PPLM's setting at a reduced size: 12 columns on a curve, many narrow components."""
+    X = trajectory_like(30_000, seed=1)
+    kw = dict(reg_covar=1e-6, max_iter=200, tol=1e-3, n_init=1, random_state=0)
+    a = fit_gaussian_mixture(X, 12, engine="onepass", **kw)
+    b = fit_gaussian_mixture(X, 12, engine="fast", **kw)
+    assert a.n_iter > 10  # a long enough path for rounding differences to grow, if they did
+    assert_onepass_agrees(a, b)
+
+
+def test_onepass_iterates_track_the_exact_engine():
+    """Every iterate, not only the last: lower bounds of the same start, iteration by iteration."""
+    X = trajectory_like(8_000, seed=2)
+    runs = {}
+    for name, module in (("fast", em_fast), ("onepass", em_onepass)):
+        history = []
+        module.fit(X, 8, reg_covar=1e-6, max_iter=40, tol=0.0, n_init=1, random_state=4,
+                   means_init=None, callback=lambda i, it, lb, s, h=history: h.append(lb))
+        runs[name] = np.array(history)
+    assert len(runs["onepass"]) == len(runs["fast"]) == 40
+    assert_allclose(runs["onepass"], runs["fast"], rtol=1e-8)
+
+
+def test_onepass_result_does_not_depend_on_worker_count():
+    X = trajectory_like(5_000, seed=3)
+    runs = [em_onepass.fit(X, 6, reg_covar=1e-6, max_iter=15, tol=0.0, n_init=1, random_state=0,
+                           means_init=None, n_workers=w, block=256) for w in (1, 2, 3)]
+    for r in runs[1:]:
+        assert r.lower_bound == runs[0].lower_bound
+        assert np.array_equal(r.state.covariances, runs[0].state.covariances)
+
+
+def test_onepass_means_init_and_zero_iterations_as_sklearn():
+    X = blobs(13, 500, 3, 4)
+    means_init = np.random.default_rng(0).normal(scale=3.0, size=(4, 3))
+    for max_iter in (0, 1, 50):
+        fit = fit_gaussian_mixture(X, 4, max_iter=max_iter, means_init=means_init,
+                                   random_state=1, engine="onepass")
+        gm = sk_fit(X, 4, max_iter=max_iter, means_init=means_init, random_state=1)
+        assert (fit.n_iter, fit.converged) == (gm.n_iter_, gm.converged_)
+        assert fit.lower_bound == pytest.approx(gm.lower_bound_, rel=ONEPASS_RTOL)  # -inf at 0
+        assert_allclose(fit.means, gm.means_, atol=ONEPASS_RTOL * np.abs(gm.means_).max())
+
+
+def test_onepass_on_duplicates_fails_like_sklearn():
+    X = np.vstack([np.tile([[1.0, 2.0]], (30, 1)), blobs(5, 100, 2, 2)])
+    with pytest.raises(ValueError, match="ill-defined"):
+        fit_gaussian_mixture(X, 3, reg_covar=0.0, random_state=0, engine="onepass")

@@ -12,6 +12,7 @@ from typing import Any, Optional
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from catalyst_cli.core.mixture.em import ENGINES as EM_ENGINES
 from catalyst_cli.errors import BadInput
 
 
@@ -62,7 +63,8 @@ class TrainConfig:
         require(self.n_init >= 1, "train.n_init", self.n_init, "must be >= 1")
         require(self.max_iter >= 1, "train.max_iter", self.max_iter, "must be >= 1")
         require(self.tol > 0, "train.tol", self.tol, "must be > 0")
-        require(self.em in ("fast", "sklearn"), "train.em", self.em, "must be 'fast' or 'sklearn'")
+        require(self.em in EM_ENGINES, "train.em", self.em,
+                f"must be one of {', '.join(EM_ENGINES)}")
 
 
 @dataclass

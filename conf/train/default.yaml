@@ -4,5 +4,5 @@ reg_covar: 1.0e-06   # added to covariance diagonals, in the z-scored space
 n_init: 3            # EM restarts; the best log-likelihood wins (see README on fit stability)
 max_iter: 200
 tol: 1.0e-03
-em: fast             # fast | sklearn (scikit-learn's GaussianMixture; same iterates)
+em: fast             # fast | onepass (same iterates, fused; docs/performance.md) | sklearn
 standardize: true    # z-score inputs and outputs inside the fit; saved model is in physical units

@@ -234,11 +234,17 @@ def _scatter_blocked(ws: _Workspace, ks: np.ndarray, means: np.ndarray) -> np.nd
     return ws.partial[:, :Ck].sum(axis=0)
 
 
-def kmeans_resp(ws: _Workspace, random_state: np.random.RandomState) -> None:
-    """scikit-learn's ``init_params="kmeans"``: one-hot responsibilities from a KMeans run."""
+def kmeans_labels(X: np.ndarray, n_components: int,
+                  random_state: np.random.RandomState) -> np.ndarray:
+    """The labels of scikit-learn's ``init_params="kmeans"`` start (one KMeans run)."""
     from sklearn.cluster import KMeans
 
-    labels = KMeans(n_clusters=ws.C, n_init=1, random_state=random_state).fit(ws.X).labels_
+    return KMeans(n_clusters=n_components, n_init=1, random_state=random_state).fit(X).labels_
+
+
+def kmeans_resp(ws: _Workspace, random_state: np.random.RandomState) -> None:
+    """scikit-learn's ``init_params="kmeans"``: one-hot responsibilities from a KMeans run."""
+    labels = kmeans_labels(ws.X, ws.C, random_state)
     ws.resp.fill(0.0)
     ws.resp[labels, np.arange(ws.n)] = 1.0
 

@@ -3,7 +3,9 @@
 `fit_gaussian_mixture` is the one entry point the rest of the package uses. ``engine="sklearn"``
 runs scikit-learn's ``GaussianMixture``; ``engine="fast"`` runs `_em_fast`, the same algorithm
 (same k-means initialisation, iterates, stopping rule and choice among starts) several times
-faster.
+faster; ``engine="onepass"`` runs `_em_onepass`, the same algorithm again with both steps of an
+iteration fused into one pass over second-moment features (float64; the same iterates up to a
+rounding of about 1e-9 instead of 1e-13, see that module).
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-ENGINES = ("sklearn", "fast")
+ENGINES = ("sklearn", "fast", "onepass")
+_OWN_ENGINES = {"fast": "_em_fast", "onepass": "_em_onepass"}
 
 
 @dataclass(frozen=True)
@@ -46,10 +49,11 @@ def fit_gaussian_mixture(
     same arguments: ``lower_bound`` is the mean log-likelihood before the last M step of the best
     of ``n_init`` starts, ``n_iter`` its iteration count, ``converged`` whether the change of the
     lower bound fell below ``tol`` within ``max_iter`` (scikit-learn also warns when it did not;
-    the fast engine only reports it). means_init : (n_components, d) or None, scikit-learn's
+    our engines only report it). means_init : (n_components, d) or None, scikit-learn's
     semantics (only the initial means are replaced; weights and covariances still come from
-    k-means). Z is taken as float64 by both engines. ``engine="fast"`` uses as many threads as
-    the BLAS thread limit in force allows (threadpoolctl), and emits no ConvergenceWarning.
+    k-means). Z is taken as float64 by every engine. ``engine="fast"`` and ``"onepass"`` use as
+    many threads as the BLAS thread limit in force allows (threadpoolctl), and emit no
+    ConvergenceWarning.
     """
     if engine not in ENGINES:
         raise ValueError(f"unknown EM engine {engine!r}; expected one of {ENGINES}")
@@ -77,10 +81,11 @@ def fit_gaussian_mixture(
             raise ValueError(f"means_init has shape {means_init.shape}, expected "
                              f"{(n_components, Z.shape[1])}")
     seed = _int_seed(random_state)
-    if engine == "fast":
-        from catalyst_cli.core.mixture import _em_fast as em_fast
+    if engine in _OWN_ENGINES:
+        import importlib
 
-        res = em_fast.fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
+        module = importlib.import_module(f"catalyst_cli.core.mixture.{_OWN_ENGINES[engine]}")
+        res = module.fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
                           max_iter=max_iter, tol=tol, n_init=n_init, random_state=seed,
                           means_init=means_init, n_workers=blas_thread_limit())
         s = res.state
