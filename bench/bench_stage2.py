@@ -26,7 +26,8 @@ import numpy as np
 import yaml
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.core.excitation.optimise import Limits, OpcetSettings, optimize_opcet
+from catalyst_cli.config.opcet_settings import OpcetSettings
+from catalyst_cli.core.excitation.optimise import Limits, optimize_opcet
 from catalyst_cli.core.excitation._basis import HarmonicBasis, output_grid
 from catalyst_cli.core.excitation.losses import TargetMixture
 from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem

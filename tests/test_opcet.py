@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from catalyst_cli.core.excitation.optimise import Limits, OpcetSettings, optimize_opcet
+from catalyst_cli.config.opcet_settings import OpcetSettings
+from catalyst_cli.core.excitation.optimise import Limits, optimize_opcet
 from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid, output_grid
 from catalyst_cli.core.excitation.losses import (TargetMixture, decorrelation_loss, gmm_losses,
                                             isotropy_loss, opcet_objective, range_loss,
@@ -20,6 +21,7 @@ from catalyst_cli.core.excitation.targets import (align_rmse, density_alignment,
 from catalyst_cli.errors import BadInput
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "trajectory"
+CATALYST = yaml.safe_load((CONF / "catalyst.yaml").read_text())
 LIM = Limits(np.full(3, -1.5), np.full(3, 1.5), np.full(3, 5.0), np.full(3, 30.0))
 
 
@@ -33,7 +35,7 @@ def _targets(C=4, seed=0):
 def _tiny(**kw) -> OpcetSettings:
     base = dict(t_fin=20.0, dt=0.01, n_sinu=6, harmonics_extra=[10, 14], n_grid=400, n_starts=1,
                 max_iter=150)
-    return OpcetSettings(**{**base, **kw})
+    return OpcetSettings.from_mapping({**CATALYST, **base, **kw})
 
 
 def _fd_check(f, X, grad, h=1e-6, n_probe=25, seed=0):
@@ -254,21 +256,26 @@ def test_ill_centered_targets():
 
 
 def test_infeasible_and_bad_inputs():
-    with pytest.raises(BadInput, match="infeasible"):
-        optimize_opcet(_tiny(), Limits(LIM.q_min, LIM.q_max, np.full(3, 1e-3), np.full(3, 1e-3)),
-                       _targets(), seed=0)
-    with pytest.raises(BadInput, match="q_min < 0 < q_max"):
-        optimize_opcet(_tiny(), Limits(np.zeros(3), LIM.q_max, LIM.qd_max, LIM.qdd_max), _targets())
-    with pytest.raises(BadInput, match="no target"):
+    # core raises plain ValueError (not the CLI's BadInput); the config layer raises BadInput
+    with pytest.raises(ValueError, match="infeasible"):
+        optimize_opcet(_tiny(), Limits(LIM.q_min, LIM.q_max, np.full(3, 1e-3),
+                                       np.full(3, 1e-3)), _targets(), seed=0)
+    with pytest.raises(ValueError, match="q_min < 0 < q_max"):
+        optimize_opcet(_tiny(), Limits(np.zeros(3), LIM.q_max, LIM.qd_max, LIM.qdd_max),
+                       _targets())
+    with pytest.raises(ValueError, match="no target"):
         optimize_opcet(_tiny(), LIM, None)
-    with pytest.raises(BadInput, match="positive"):
-        optimize_opcet(_tiny(), Limits(LIM.q_min, LIM.q_max, np.zeros(3), LIM.qdd_max), _targets())
-    with pytest.raises(BadInput, match="whole number"):
+    with pytest.raises(ValueError, match="positive"):
+        optimize_opcet(_tiny(), Limits(LIM.q_min, LIM.q_max, np.zeros(3), LIM.qdd_max),
+                       _targets())
+    with pytest.raises(ValueError, match="whole number"):
         optimize_opcet(_tiny(dt=0.003), LIM, _targets())
     with pytest.raises(BadInput, match="unknown trajectory key"):
         OpcetSettings.from_mapping({"lambda_muu": 1.0})
-    with pytest.raises(BadInput, match="w_s"):
-        OpcetSettings(w_s=-1.0)
+    with pytest.raises(BadInput, match="trajectory.w_s"):
+        _tiny(w_s=-1.0)
+    with pytest.raises(BadInput, match="lacks"):
+        OpcetSettings.from_mapping({"w_s": 0.2})
 
 
 def test_align_rmse_recovers_a_known_mixture():

@@ -26,7 +26,6 @@ from catalyst_cli.core.trajectories.cubic import (
     stratified_waypoints,
 )
 from catalyst_cli.core.trajectories.fourier import rest_null_space
-from catalyst_cli.errors import BadInput
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 REST_TOL = 1e-9  # q, qd, qdd at the first and last sample: exact up to rounding
@@ -76,16 +75,16 @@ def test_time_grid_sizes_and_errors():
     t = tj.time_grid(180.0, 0.001)
     assert t.shape == (180_001,) and t[0] == 0.0 and t[-1] == pytest.approx(180.0, abs=1e-12)
     assert tj.time_grid(10.0, 0.001).shape == (10_001,)
-    with pytest.raises(BadInput, match="whole number"):
+    with pytest.raises(ValueError, match="whole number"):
         tj.time_grid(1.0005, 0.001)
-    with pytest.raises(BadInput, match="dt"):
+    with pytest.raises(ValueError, match="dt"):
         tj.time_grid(1.0, 0.0)
 
 
 def test_limits_validation():
-    with pytest.raises(BadInput, match="rest at q = 0"):
+    with pytest.raises(ValueError, match="rest at q = 0"):
         tj.as_limits({"q_min": [0.1], "q_max": [1.0], "qd_max": [1.0], "qdd_max": [1.0]})
-    with pytest.raises(BadInput, match="shape"):
+    with pytest.raises(ValueError, match="shape"):
         tj.as_limits({"q_min": [-1, -1], "q_max": [1], "qd_max": [1], "qdd_max": [1]})
     assert tj.as_limits({"q_min": [-1], "q_max": [1], "qd_max": [2], "qdd_max": [3]}).dof == 1
 
@@ -170,11 +169,11 @@ def test_chirp_binding_velocity_limit_is_kept():
 
 def test_chirp_rejects_bad_parameters():
     rng = np.random.default_rng(0)
-    with pytest.raises(BadInput, match="tukey_alpha"):
+    with pytest.raises(ValueError, match="tukey_alpha"):
         tj.chirp(10.0, 0.001, LIM3, rng, tukey_alpha=0.0)
-    with pytest.raises(BadInput, match="method"):
+    with pytest.raises(ValueError, match="method"):
         tj.chirp(10.0, 0.001, LIM3, rng, method="cubic")
-    with pytest.raises(BadInput, match="f0"):
+    with pytest.raises(ValueError, match="f0"):
         tj.chirp(10.0, 0.001, LIM3, rng, method="logarithmic", f0=0.0)
 
 
@@ -225,7 +224,7 @@ def test_pull_in_overshoots_keeps_spline_inside():
 
 
 def test_cubic_too_short_horizon_raises():
-    with pytest.raises(BadInput, match="min_scale"):
+    with pytest.raises(ValueError, match="min_scale"):
         tj.cubic(10.0, 0.001, limits(qd=1.0, qdd=5.0), np.random.default_rng(0), n_waypoints=100)
 
 
@@ -266,7 +265,7 @@ def test_fourier_null_space_dimension():
     # Commensurate: the end conditions repeat the start ones (rank 3); otherwise rank 6.
     assert rest_null_space(10.0, 4, 0.1).shape == (9, 6)
     assert rest_null_space(10.0, 4, 0.137).shape == (9, 3)
-    with pytest.raises(BadInput, match="no free"):
+    with pytest.raises(ValueError, match="no free"):
         tj.fourier_reference(10.0, 0.001, LIM3, np.random.default_rng(0), order=2,
                              base_frequency=0.137, amplitude=1.0)
 
@@ -289,9 +288,9 @@ def test_training_configs_build():
         assert cfg["t_fin"] == 180.0 and cfg["dt"] == 0.001
     traj = tj.training_trajectory({**load("trajectory", "chirp"), "t_fin": 30.0}, LIM3, seed=0)
     assert_valid(traj, LIM3)
-    with pytest.raises(BadInput, match="unknown chirp parameters"):
+    with pytest.raises(ValueError, match="unknown chirp parameters"):
         tj.training_trajectory({**load("trajectory", "chirp"), "f2": 1.0}, LIM3, seed=0)
-    with pytest.raises(BadInput, match="family"):
+    with pytest.raises(ValueError, match="family"):
         tj.training_trajectory({"family": "spline", "t_fin": 1.0, "dt": 0.001}, LIM3, seed=0)
 
 
@@ -320,7 +319,7 @@ def test_case2_uses_distinct_base_frequencies():
     freqs = cfg["base_frequencies"]
     assert len(freqs) == 3 and len(set(freqs)) == 3
     assert all(o in (4, 5) for o in cfg["orders"])
-    with pytest.raises(BadInput, match="distinct"):
+    with pytest.raises(ValueError, match="distinct"):
         tj.references({**cfg, "base_frequencies": [0.1, 0.1, 0.2]}, LIM3, seed=0)
 
 
@@ -340,9 +339,9 @@ def test_reference_seed_spaces_differ_from_training():
     for r in (1, 2, 3):
         ref = stratified_waypoints(tj.family_rng(0, tj.FAMILY_TAGS["case1"], r), 8, lo, hi)
         assert not np.allclose(ref[1:-1], train[1:-1])
-    with pytest.raises(BadInput, match="training tags"):
+    with pytest.raises(ValueError, match="training tags"):
         tj.references({**load("evaluate", "case1"), "tag": tj.FAMILY_TAGS["cubic"]}, LIM3, 0)
-    with pytest.raises(BadInput, match="indices start at 1"):
+    with pytest.raises(ValueError, match="indices start at 1"):
         tj.family_rng(0, 201, 0)
 
 

@@ -11,7 +11,6 @@ from pathlib import Path
 
 from hydra import compose as hydra_compose
 from hydra import initialize_config_dir
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 from omegaconf import DictConfig, OmegaConf
@@ -54,9 +53,21 @@ def parse(overrides) -> list:
 def expand_sweep(overrides) -> list[list[str]]:
     """Every point of a ``-m`` sweep (``a=1,2 b=x,y`` gives four), with Hydra's basic sweeper."""
     try:
-        return BasicSweeper.split_arguments(parse(overrides), None)[0]
+        return _basic_sweeper().split_arguments(parse(overrides), None)[0]
     except HydraException as exc:
         raise BadInput(_first_line(exc)) from exc
+
+
+def _basic_sweeper():
+    """Hydra's BasicSweeper class, the one private Hydra import of the package.
+
+    Hydra has no public API that expands sweep overrides into their points without launching a
+    run; BasicSweeper.split_arguments does exactly that. Checked against hydra-core 1.3 (pinned
+    ``hydra-core>=1.3.2,<1.4`` in pyproject.toml); if a Hydra release moves it, only this changes.
+    """
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+
+    return BasicSweeper
 
 
 def with_overrides(overrides, *extra: str) -> tuple[str, ...]:

@@ -10,8 +10,8 @@ from typing import Any, Optional
 
 from omegaconf import DictConfig
 
-from catalyst_cli.config.schema import per_joint, require
-from catalyst_cli.core.excitation import OpcetSettings
+from catalyst_cli.config.checks import per_joint, require
+from catalyst_cli.config.opcet_settings import OpcetSettings
 
 
 

@@ -12,18 +12,9 @@ from typing import Any, Optional
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from catalyst_cli.config import groups  # schemas of the stage-owned groups (groups imports checks only)
+from catalyst_cli.config.checks import per_joint, require
 from catalyst_cli.errors import BadInput
-
-
-def require(ok: bool, key: str, value: Any, why: str) -> None:
-    if not ok:
-        raise ValueError(f"{key}={value!r}: {why}")
-
-
-def per_joint(values, n, key, positive=False):
-    require(len(values) == n, key, list(values), f"needs one value per joint ({n})")
-    if positive:
-        require(all(v > 0 for v in values), key, list(values), "every value must be > 0")
 
 
 @dataclass
@@ -99,8 +90,6 @@ SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table"
 def validate(cfg: DictConfig) -> DictConfig:
     """Check every section against its schema; returns the typed config. Raises BadInput."""
     sections = dict(SECTIONS)
-    from catalyst_cli.config import groups  # the schemas of the stage-owned groups
-
     try:
         sections.update(groups.sections(cfg))
     except ValueError as exc:

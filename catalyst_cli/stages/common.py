@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 from pathlib import Path
 
@@ -10,13 +11,28 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from catalyst_cli.config import resolve_path
-from catalyst_cli.errors import BadInput
+from catalyst_cli.errors import BadInput, CatalystError
 from catalyst_cli.store.files import CorruptArtifact, read_parquet, sha256_file
 
 
 def plain(node):
     """A config node as plain Python containers (what core/ and sim/ take)."""
     return OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+
+
+@contextlib.contextmanager
+def core_errors(section: str, error: type[BadInput] = BadInput):
+    """Report core's ValueError/TypeError on a config section's values as bad input (exit 2).
+
+    core/ checks its arguments and raises ValueError or TypeError naming the argument; it does not
+    know the config. The stage wraps its core calls in this, so the message names the section.
+    """
+    try:
+        yield
+    except CatalystError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise error(f"{section}: {exc}") from exc
 
 
 def robot_section(cfg: DictConfig) -> dict:

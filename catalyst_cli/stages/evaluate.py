@@ -12,9 +12,9 @@ import pandas as pd
 
 from catalyst_cli.config import resolve_path
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (cad_model, check_plant, limits, plain, robot_section,
-                                        state_frame)
-from catalyst_cli.store.files import write_parquet
+from catalyst_cli.stages.common import (cad_model, check_plant, core_errors, limits, plain,
+                                        robot_section, state_frame)
+from catalyst_cli.store.files import CorruptArtifact, write_parquet
 
 SERIES = ("q_ref", "qd_ref", "qdd_ref", "q", "qd", "qdd", "tau_ff", "tau_fb", "tau", "tau_pred")
 NOISE_TAG = 401  # seed space of the plant noise during evaluation: [seed, NOISE_TAG, case tag, r]
@@ -39,7 +39,8 @@ class Evaluate(Stage):
         from catalyst_cli.core.mixture.gmr import PPLM
 
         case = plain(ctx.cfg.evaluate)
-        model = PPLM.load(ctx.inputs["train"].path / "model.npz")
+        with core_errors("train", CorruptArtifact):
+            model = PPLM.load(ctx.inputs["train"].path / "model.npz")
         from catalyst_cli.sim import SimulationDiverged
 
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
@@ -81,8 +82,9 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
     nominal = cad_model(cfg)
     plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
     series = {}
-    for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(references(case, limits(cfg), cfg.seed),
-                                                          start=1):
+    with core_errors(f"evaluate={case['name']}"):
+        refs = references(case, limits(cfg), cfg.seed)
+    for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, case["tag"], r]))
         try:

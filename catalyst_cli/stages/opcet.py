@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.core.excitation import (HarmonicBasis, OpcetSettings, check_limits, check_reach,
-                                          optimize_opcet, output_grid)
+from catalyst_cli.config.opcet_settings import OpcetSettings
+from catalyst_cli.core.excitation import (HarmonicBasis, check_limits, check_reach, optimize_opcet,
+                                          output_grid)
 from catalyst_cli.core.excitation.targets import align_rmse, density_alignment, ill_centered_targets
 from catalyst_cli.core.trajectories import Trajectory
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext
-from catalyst_cli.stages.common import cad_model, limits, plain
+from catalyst_cli.stages.common import cad_model, core_errors, limits, plain
 from catalyst_cli.store.files import read_npz, write_npz
 
 # The paper's alignment RMSE (rad): Fig. 3(c) at w_s = 0.2, Fig. 6 for the w_s sweep.
@@ -23,14 +24,17 @@ def check_opcet(cfg) -> None:
 
     The targets' own reach is checked again inside the build, once Stage 1 has placed them.
     """
-    settings = OpcetSettings(**plain(cfg.trajectory))
-    output_grid(settings.t_fin, settings.dt)
-    lim = check_limits(tuple(limits(cfg).values()))
+    settings = OpcetSettings.from_mapping(plain(cfg.trajectory))
+    with core_errors("trajectory"):
+        output_grid(settings.t_fin, settings.dt)
+    with core_errors("robot"):
+        lim = check_limits(tuple(limits(cfg).values()))
     dof = len(lim.q_min)
     if any(j > dof for j in settings.ill_joints):
         raise BadInput(f"trajectory.ill_joints {settings.ill_joints} names a joint beyond the "
                        f"robot's {dof}")
-    check_reach(HarmonicBasis(settings.t_fin, settings.harmonic_k), lim, None, settings)
+    with core_errors("trajectory"):
+        check_reach(HarmonicBasis(settings.t_fin, settings.harmonic_k), lim, None, settings)
 
 
 def targets(ctx: BuildContext, settings: OpcetSettings):
@@ -60,10 +64,12 @@ def targets(ctx: BuildContext, settings: OpcetSettings):
 
 
 def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
-    settings = OpcetSettings(**plain(ctx.cfg.trajectory))
+    settings = OpcetSettings.from_mapping(plain(ctx.cfg.trajectory))
     lim = limits(ctx.cfg)
-    target = targets(ctx, settings)
-    with ctx.reporter.task(f"stage2: OPCET, {settings.n_starts} starts", None):
+    with core_errors("trajectory"):
+        target = targets(ctx, settings)
+    with ctx.reporter.task(f"stage2: OPCET, {settings.n_starts} starts", None), \
+            core_errors(f"trajectory={settings.name}"):
         res = optimize_opcet(settings, tuple(lim[k] for k in ("q_min", "q_max", "qd_max",
                                                                "qdd_max")), target,
                              seed=ctx.cfg.seed)

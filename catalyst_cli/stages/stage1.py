@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.stages.base import BuildContext, Stage
-from catalyst_cli.stages.common import cad_model, limits, robot_section
+from catalyst_cli.stages.common import cad_model, core_errors, limits, robot_section
 from catalyst_cli.store.files import write_npz, write_parquet
 
 
@@ -34,15 +34,17 @@ class Stage1(Stage):
         from catalyst_cli.sim import dependent_joints
 
         dep = dependent_joints(model, lim["q_min"], lim["q_max"])
-        q_dep = s1.sample_configurations(lim["q_min"][dep], lim["q_max"][dep], p.n_samples,
-                                         p.seed, p.sampler)
+        with core_errors("stage1"):
+            q_dep = s1.sample_configurations(lim["q_min"][dep], lim["q_max"][dep], p.n_samples,
+                                             p.seed, p.sampler)
         # Joints M does not depend on sit at the middle of their range (any value gives the same M).
         q = np.tile((lim["q_min"] + lim["q_max"]) / 2, (len(q_dep), 1))
         q[:, dep] = q_dep
         Y_all, names = s1.upper_triangle(model.mass_matrix(q))
         kept, dropped = s1.drop_constant_entries(Y_all, names, rtol=p.constant_rtol)
         Y = Y_all[:, kept]
-        with ctx.reporter.task(f"stage1: fitting C = {p.c_min}..{p.c_max}", None):
+        with ctx.reporter.task(f"stage1: fitting C = {p.c_min}..{p.c_max}", None), \
+                core_errors("stage1"):
             fits = s1.sweep(q_dep, Y, p.c_min, p.c_max, seed=p.seed, n_jobs=cfg.n_jobs,
                             n_init=p.n_init, l_tol=p.l_tol, max_iter=p.max_iter,
                             reg_covar=p.reg_covar)
@@ -50,7 +52,8 @@ class Stage1(Stage):
         if pinned is not None and not p.c_min <= pinned <= p.c_max:
             fits += s1.sweep(q_dep, Y, pinned, pinned, seed=p.seed, n_jobs=1, n_init=p.n_init,
                              l_tol=p.l_tol, max_iter=p.max_iter, reg_covar=p.reg_covar)
-        c_best, boundary = s1.select_c_star(fits, p.aic)
+        with core_errors("stage1"):
+            c_best, boundary = s1.select_c_star(fits, p.aic)
         c_star = pinned if pinned is not None else c_best
         best = next(f for f in fits if f.C == c_star)
         if boundary:

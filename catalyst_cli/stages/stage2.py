@@ -7,7 +7,7 @@
 from __future__ import annotations
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import limits, plain, robot_section, state_frame
+from catalyst_cli.stages.common import core_errors, limits, plain, robot_section, state_frame
 from catalyst_cli.store.files import write_parquet
 
 
@@ -27,9 +27,9 @@ class Stage2(Stage):
         robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
         t = plain(cfg.trajectory)
         if t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
-            from catalyst_cli.core.excitation import OpcetSettings
+            from catalyst_cli.config.opcet_settings import OpcetSettings
 
-            if OpcetSettings(**t).weights.uses_targets:
+            if OpcetSettings.from_mapping(t).weights.uses_targets:
                 robot = robot_section(cfg)
         return {"robot": robot, "trajectory": t, "seed": cfg.seed}
 
@@ -52,8 +52,9 @@ class Stage2(Stage):
 
             traj, summary = build_opcet(ctx)
         else:
-            traj = baselines.training_trajectory(plain(cfg.trajectory), limits(cfg), cfg.seed)
-            summary = baselines.describe(traj, limits(cfg))
+            with core_errors(f"trajectory={cfg.trajectory.name}"):
+                traj = baselines.training_trajectory(plain(cfg.trajectory), limits(cfg), cfg.seed)
+                summary = baselines.describe(traj, limits(cfg))
             for j, c in enumerate(summary["coverage"], start=1):
                 if c < LOW_COVERAGE:  # e.g. a chirp whose end frequency the qdd limit caps
                     ctx.reporter.warn(f"stage2 {cfg.trajectory.name}: joint {j} covers only "

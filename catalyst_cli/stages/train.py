@@ -7,7 +7,7 @@ import time
 import numpy as np
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import read_states
+from catalyst_cli.stages.common import core_errors, read_states
 from catalyst_cli.store.files import CorruptArtifact
 
 
@@ -37,7 +37,8 @@ class Train(Stage):
             raise CorruptArtifact(f"{dataset}: {len(X)} rows cannot carry {C} components")
         model = pplm_from_config(p, C, random_state=ctx.cfg.seed)
         start = time.perf_counter()
-        with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None):
+        with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None), \
+                core_errors("train"):
             model.fit(X, s["tau"])
         fit_s = time.perf_counter() - start
         model.save(ctx.out / "model.npz")
@@ -61,9 +62,10 @@ def pplm_from_config(p, n_components: int, *, random_state: int, n_init: int | N
     """An unfitted PPLM as the train config ``p`` describes it (n_init overridable)."""
     from catalyst_cli.core.mixture.gmr import PPLM
 
-    return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
-                n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter, tol=p.tol,
-                random_state=random_state, em=p.em, standardize=p.standardize)
+    with core_errors("train"):
+        return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
+                    n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter,
+                    tol=p.tol, random_state=random_state, em=p.em, standardize=p.standardize)
 
 
 def stage1_c_star(stage1) -> int:

@@ -21,7 +21,6 @@ from scipy.stats import qmc
 from threadpoolctl import threadpool_limits
 
 from catalyst_cli.core.centres._fit import Stage1Fit, fit_one, gmr_predict, n_params
-from catalyst_cli.errors import BadInput
 
 __all__ = [
     "CRITERIA",
@@ -124,11 +123,11 @@ def sweep(q, Y, c_min: int, c_max: int, *, seed: int, n_jobs: int = 1,
     """
     for name, val in (("c_min", c_min), ("c_max", c_max)):
         if not isinstance(val, (int, np.integer)) or isinstance(val, bool) or val < 1:
-            raise BadInput(f"{name} ({val}) must be a positive int")
+            raise ValueError(f"{name} ({val}) must be a positive int")
     if c_min > c_max:
-        raise BadInput(f"c_min ({c_min}) must not exceed c_max ({c_max})")
+        raise ValueError(f"c_min ({c_min}) must not exceed c_max ({c_max})")
     if not isinstance(n_jobs, (int, np.integer)) or n_jobs == 0:
-        raise BadInput(f"n_jobs ({n_jobs}) must be a non-zero int")
+        raise ValueError(f"n_jobs ({n_jobs}) must be a non-zero int")
     Cs = list(range(int(c_min), int(c_max) + 1))
     seeds = dict(zip(Cs, np.random.SeedSequence(seed).spawn(len(Cs))))
     q = np.asarray(q, dtype=float)
@@ -149,13 +148,13 @@ def select_c_star(results: Sequence[Stage1Fit], criterion: str = "regression",
     A pinned C must be among the results and is returned with on_boundary False.
     """
     if criterion not in CRITERIA:
-        raise BadInput(f"criterion ({criterion!r}) must be one of {CRITERIA}")
+        raise ValueError(f"criterion ({criterion!r}) must be one of {CRITERIA}")
     if len(results) == 0:
         raise ValueError("results is empty")
     Cs = np.array([r.C for r in results])
     if pinned is not None:
         if pinned not in Cs:
-            raise BadInput(f"pinned C ({pinned}) is not among the fitted C ({Cs.tolist()})")
+            raise ValueError(f"pinned C ({pinned}) is not among the fitted C ({Cs.tolist()})")
         return int(pinned), False
     aic = np.array([getattr(r, f"aic_{criterion}") for r in results])
     order = np.lexsort((Cs, aic))

@@ -6,8 +6,8 @@ the ill-centred targets and the Fig. 3(c) alignment measure.
 
 from catalyst_cli.core.excitation._basis import HarmonicBasis, output_grid
 from catalyst_cli.core.excitation._limits import Limits, check_limits, check_reach
-from catalyst_cli.core.excitation._settings import OpcetSettings
+from catalyst_cli.core.excitation._params import OpcetParams
 from catalyst_cli.core.excitation.optimise import OpcetResult, optimize_opcet
 
-__all__ = ["HarmonicBasis", "Limits", "OpcetResult", "OpcetSettings", "check_limits",
+__all__ = ["HarmonicBasis", "Limits", "OpcetParams", "OpcetResult", "check_limits",
            "check_reach", "optimize_opcet", "output_grid"]

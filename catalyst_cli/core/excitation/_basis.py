@@ -16,7 +16,6 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
-from catalyst_cli.errors import BadInput
 
 
 def harmonic_indices(n_sinu: int, first: int = 1, step: int = 1,
@@ -26,14 +25,14 @@ def harmonic_indices(n_sinu: int, first: int = 1, step: int = 1,
         k = np.asarray(explicit, dtype=float)
     else:
         if n_sinu < 1:
-            raise BadInput(f"trajectory.n_sinu ({n_sinu}) must be at least 1")
+            raise ValueError(f"n_sinu ({n_sinu}) must be at least 1")
         if first <= 0 or step <= 0:
-            raise BadInput(f"trajectory.harmonic_first ({first}) and harmonic_step ({step}) must be positive")
+            raise ValueError(f"harmonic_first ({first}) and harmonic_step ({step}) must be positive")
         k = first + step * np.arange(n_sinu, dtype=float)
     if np.any(k <= 0) or not np.all(np.isfinite(k)):
-        raise BadInput(f"harmonic indices must be positive and finite, got {k.tolist()}")
+        raise ValueError(f"harmonic indices must be positive and finite, got {k.tolist()}")
     if len(np.unique(k)) != len(k):
-        raise BadInput(f"harmonic indices must be distinct, got {k.tolist()}")
+        raise ValueError(f"harmonic indices must be distinct, got {k.tolist()}")
     return np.sort(k)
 
 
@@ -72,7 +71,7 @@ class HarmonicBasis:
 
     def __init__(self, t_fin: float, harmonics: np.ndarray):
         if not t_fin > 0:
-            raise BadInput(f"trajectory.t_fin ({t_fin}) must be positive")
+            raise ValueError(f"t_fin ({t_fin}) must be positive")
         self.t_fin = float(t_fin)
         self.harmonics = np.asarray(harmonics, dtype=float)
         self.omegas = 2.0 * np.pi * self.harmonics / self.t_fin
@@ -87,7 +86,7 @@ class HarmonicBasis:
         # tolerance treats those as dependent instead of discarding a genuine direction.
         N = linalg.null_space(E, rcond=1e-9)
         if N.shape[1] == 0:
-            raise BadInput(f"{n_s} sinusoid(s) leave no freedom once q, qd, qdd vanish at both ends; "
+            raise ValueError(f"{n_s} sinusoid(s) leave no freedom once q, qd, qdd vanish at both ends; "
                            "use more harmonics")
         self.T = self.col_scale[:, None] * N
         self.n_z = N.shape[1]
@@ -120,10 +119,10 @@ class HarmonicBasis:
 def output_grid(t_fin: float, dt: float) -> np.ndarray:
     """The output sample times 0, dt, ..., T_fin, shape (round(T_fin / dt) + 1,)."""
     if not dt > 0:
-        raise BadInput(f"trajectory.dt ({dt}) must be positive")
+        raise ValueError(f"dt ({dt}) must be positive")
     n = int(round(t_fin / dt))
     if n < 2 or abs(n * dt - t_fin) > 1e-9 * max(1.0, t_fin):
-        raise BadInput(f"trajectory.t_fin ({t_fin}) must be a whole number (>= 2) of dt ({dt})")
+        raise ValueError(f"t_fin ({t_fin}) must be a whole number (>= 2) of dt ({dt})")
     return np.linspace(0.0, t_fin, n + 1)
 
 

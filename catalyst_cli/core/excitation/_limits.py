@@ -8,7 +8,6 @@ import numpy as np
 from scipy.optimize import linprog
 
 from catalyst_cli.core.excitation._basis import HarmonicBasis
-from catalyst_cli.errors import BadInput
 
 
 class Limits(NamedTuple):
@@ -21,16 +20,16 @@ class Limits(NamedTuple):
 
 
 def check_limits(limits) -> Limits:
-    """Limits from (q_min, q_max, qd_max, qdd_max); BadInput naming the first bad value."""
+    """Limits from (q_min, q_max, qd_max, qdd_max); ValueError naming the first bad value."""
     q_min, q_max, qd_max, qdd_max = (np.atleast_1d(np.asarray(a, dtype=float)) for a in limits)
     dof = q_min.shape[0]
     for name, a in zip(Limits._fields, (q_min, q_max, qd_max, qdd_max)):
         if a.shape != (dof,) or not np.all(np.isfinite(a)):
-            raise BadInput(f"limit {name} must be a finite vector of length {dof}, got {a.tolist()}")
+            raise ValueError(f"limit {name} must be a finite vector of length {dof}, got {a.tolist()}")
     if np.any(qd_max <= 0) or np.any(qdd_max <= 0):
-        raise BadInput(f"qd_max {qd_max.tolist()} and qdd_max {qdd_max.tolist()} must be positive")
+        raise ValueError(f"qd_max {qd_max.tolist()} and qdd_max {qdd_max.tolist()} must be positive")
     if np.any(q_min >= 0) or np.any(q_max <= 0):
-        raise BadInput(f"the end conditions q(0) = q(T_fin) = 0 need q_min < 0 < q_max per joint; "
+        raise ValueError(f"the end conditions q(0) = q(T_fin) = 0 need q_min < 0 < q_max per joint; "
                        f"got q_min {q_min.tolist()}, q_max {q_max.tolist()}")
     return Limits(q_min, q_max, qd_max, qdd_max)
 
@@ -67,7 +66,7 @@ def _lp_reach(basis: HarmonicBasis, qd_max, qdd_max) -> np.ndarray:
 
 
 def check_reach(basis, lim: Limits, target, settings) -> np.ndarray:
-    """BadInput when the rate limits cannot carry a joint to its targets or min_reach of its range.
+    """ValueError when the rate limits cannot carry a joint to its targets or min_reach of its range.
 
     The cheap feasible bump settles most cases; only when it falls short does an LP over the whole
     harmonic set decide. Returns the reach per joint (rad) that was established.
@@ -84,9 +83,9 @@ def check_reach(basis, lim: Limits, target, settings) -> np.ndarray:
     bad = np.flatnonzero(reach < need)
     if bad.size:
         i = int(bad[0])
-        raise BadInput(
+        raise ValueError(
             f"infeasible trajectory limits: with qd_max {lim.qd_max[i]:g} rad/s and qdd_max "
             f"{lim.qdd_max[i]:g} rad/s^2, joint {i + 1} can move only {reach[i]:.3g} rad from 0 with "
             f"harmonics up to {basis.harmonics.max():g} over {basis.t_fin:g} s, but {need[i]:.3g} rad "
-            f"is needed (targets and trajectory.min_reach_fraction of the range)")
+            f"is needed (targets and min_reach_fraction of the range)")
     return reach

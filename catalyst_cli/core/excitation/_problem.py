@@ -7,7 +7,7 @@ import numpy as np
 from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
 from catalyst_cli.core.excitation._limits import Limits
 from catalyst_cli.core.excitation.losses import opcet_objective
-from catalyst_cli.core.excitation._settings import OpcetSettings
+from catalyst_cli.core.excitation._params import OpcetParams
 
 
 class FullGrid:
@@ -58,7 +58,7 @@ class GroupProblem:
     SLSQP from pushing the trajectory through the limits between rows.
     """
 
-    def __init__(self, basis, settings: OpcetSettings, lim: Limits, target, grid: FullGrid,
+    def __init__(self, basis, settings: OpcetParams, lim: Limits, target, grid: FullGrid,
                  fixed_va=None):
         self.basis, self.settings, self.lim, self.target, self.grid = basis, settings, lim, target, grid
         self.fixed_va = fixed_va     # (FQD, FQDD) on the loss grid of joints solved before, or None

@@ -166,7 +166,7 @@ def decorrelation_loss(Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, tiny: flo
 
 @dataclass(frozen=True)
 class LossWeights:
-    """The weights and regularisers of Eq. 8 and Algorithm 2 (see OpcetSettings for defaults)."""
+    """The weights and regularisers of Eq. 8 and Algorithm 2 (values: the trajectory config)."""
 
     lambda_mu: float
     lambda_l2: float

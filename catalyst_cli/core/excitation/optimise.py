@@ -34,11 +34,10 @@ from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid, output_
 from catalyst_cli.core.excitation._limits import Limits, check_limits, check_reach
 from catalyst_cli.core.excitation.losses import TargetMixture, opcet_objective
 from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem, feasible_scale
-from catalyst_cli.core.excitation._settings import OpcetSettings
+from catalyst_cli.core.excitation._params import OpcetParams
 from catalyst_cli.core.excitation._starts import sines_start, tour_start
-from catalyst_cli.errors import BadInput
 
-__all__ = ["Limits", "OpcetResult", "OpcetSettings", "optimize_opcet"]
+__all__ = ["Limits", "OpcetParams", "OpcetResult", "optimize_opcet"]
 
 @dataclass
 class OpcetResult:
@@ -106,31 +105,31 @@ def _solve_start(problem: GroupProblem, Z0: np.ndarray):
     return Z, float(problem.fun(x)[0]), n_iter, rounds, Z0
 
 
-def optimize_opcet(settings: OpcetSettings, limits, targets=None, seed=0) -> OpcetResult:
+def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> OpcetResult:
     """Optimise one OPCET (Algorithm 2) and return it on the full output grid.
 
-    settings : OpcetSettings (trajectory config group).
+    settings : OpcetParams (built by the config's OpcetSettings, a subclass).
     limits : (q_min, q_max, qd_max, qdd_max), each (dof,).
     targets : (weights (C,), means (C, d), covariances (C, d, d), dep_joints (d,) 0-based) or None.
         From Stage 1 this is the q-marginal of psi_opt. Needed whenever a lambda of l_m is non-zero.
     seed : int or numpy Generator; the starts draw from SeedSequence children of it.
     """
     t0, c0 = time.perf_counter(), time.process_time()
-    if not isinstance(settings, OpcetSettings):
-        raise TypeError(f"settings must be OpcetSettings, got {type(settings).__name__}")
+    if not isinstance(settings, OpcetParams):
+        raise TypeError(f"settings must be OpcetParams, got {type(settings).__name__}")
     lim = check_limits(limits)
     basis = HarmonicBasis(settings.t_fin, settings.harmonic_k)
     t_out = output_grid(settings.t_fin, settings.dt)
     target = None
     if settings.weights.uses_targets:
         if targets is None:
-            raise BadInput(f"trajectory {settings.name!r} weighs l_m but was given no target means")
+            raise ValueError("the settings weigh l_m but no target means were given")
         target = TargetMixture.build(*targets)
         dep = target.dep_joints
         if np.any(dep < 0) or np.any(dep >= len(lim.q_min)) or len(set(dep.tolist())) != len(dep):
-            raise BadInput(f"dependent joints {dep.tolist()} must be distinct 0-based joint indices")
+            raise ValueError(f"dependent joints {dep.tolist()} must be distinct 0-based joint indices")
         if np.any(target.means < lim.q_min[dep]) or np.any(target.means > lim.q_max[dep]):
-            raise BadInput("a target mean lies outside the joint range [q_min, q_max]")
+            raise ValueError("a target mean lies outside the joint range [q_min, q_max]")
     reach = check_reach(basis, lim, target, settings)
 
     grid = FullGrid(basis, t_out)

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 
-from catalyst_cli.errors import BadInput
 
 MODEL_KEYS = ("weights", "means", "covariances", "n_inputs")
 _SIMPLEX_TOL = 1e-6  # |sum(weights) - 1|; loose enough for weights written as float32 elsewhere
@@ -24,7 +23,7 @@ class FlooredCovarianceWarning(UserWarning):
 
 
 def check_finite(A: np.ndarray, name: str, feature_names=None) -> None:
-    """Raise BadInput naming the first column of the 2-D array A that holds NaN or infinity."""
+    """Raise ValueError naming the first column of the 2-D array A that holds NaN or infinity."""
     total = A.sum()  # NaN and inf propagate, so a finite sum is the cheap common case
     if np.isfinite(total) or A.size == 0:
         return
@@ -34,61 +33,61 @@ def check_finite(A: np.ndarray, name: str, feature_names=None) -> None:
     j = int(np.flatnonzero(bad.any(axis=0))[0])
     i = int(np.flatnonzero(bad[:, j])[0])
     label = f"column {j}" if feature_names is None else f"column {j} ({feature_names[j]!r})"
-    raise BadInput(f"{name} {label} contains NaN or infinity (first at row {i}, value {A[i, j]})")
+    raise ValueError(f"{name} {label} contains NaN or infinity (first at row {i}, value {A[i, j]})")
 
 
 def validate_arrays(weights, means, covariances, n_inputs, source: str):
     """Check a mixture's arrays and return them as float64 (covariances exactly symmetrised).
 
     weights (C,) on the simplex; means (C, D); covariances (C, D, D) symmetric positive definite;
-    n_inputs an integer in [1, D - 1]. Raises BadInput starting with `source`.
+    n_inputs an integer in [1, D - 1]. Raises ValueError starting with `source`.
     """
     arrays = {}
     for name, value in (("weights", weights), ("means", means), ("covariances", covariances)):
         a = np.asarray(value)
         if a.dtype.kind not in "fiu":
-            raise BadInput(f"{source}: {name} must be a real numeric array, got dtype {a.dtype}")
+            raise ValueError(f"{source}: {name} must be a real numeric array, got dtype {a.dtype}")
         arrays[name] = a.astype(np.float64)
     w, mu, cov = arrays["weights"], arrays["means"], arrays["covariances"]
     if w.ndim != 1 or w.size == 0:
-        raise BadInput(f"{source}: weights must have shape (C,) with C >= 1, got {w.shape}")
+        raise ValueError(f"{source}: weights must have shape (C,) with C >= 1, got {w.shape}")
     C = w.size
     if mu.ndim != 2 or mu.shape[0] != C or mu.shape[1] < 2:
-        raise BadInput(f"{source}: means must have shape (C={C}, D>=2), got {mu.shape}")
+        raise ValueError(f"{source}: means must have shape (C={C}, D>=2), got {mu.shape}")
     D = mu.shape[1]
     if cov.shape != (C, D, D):
-        raise BadInput(f"{source}: covariances must have shape {(C, D, D)}, got {cov.shape}")
+        raise ValueError(f"{source}: covariances must have shape {(C, D, D)}, got {cov.shape}")
     dx = _check_n_inputs(n_inputs, D, source)
     for name, a in (("weights", w), ("means", mu), ("covariances", cov)):
         if not np.isfinite(a).all():
             idx = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
-            raise BadInput(f"{source}: {name}{list(idx)} is not finite ({a[idx]})")
+            raise ValueError(f"{source}: {name}{list(idx)} is not finite ({a[idx]})")
     if (w < 0).any() or abs(w.sum() - 1.0) > _SIMPLEX_TOL:
-        raise BadInput(f"{source}: weights must be non-negative and sum to 1 "
+        raise ValueError(f"{source}: weights must be non-negative and sum to 1 "
                        f"(min {w.min():.3g}, sum {w.sum():.12g})")
     asym = np.abs(cov - cov.transpose(0, 2, 1)).max(axis=(1, 2))
     size = np.abs(cov).max(axis=(1, 2))
     bad = np.flatnonzero(asym > _SYMMETRY_TOL * size)
     if bad.size:
         k = int(bad[0])
-        raise BadInput(f"{source}: covariances[{k}] is not symmetric "
+        raise ValueError(f"{source}: covariances[{k}] is not symmetric "
                        f"(max |S - S^T| = {asym[k]:.3g}, max |S| = {size[k]:.3g})")
     cov = 0.5 * (cov + cov.transpose(0, 2, 1))
     for k in range(C):
         try:
             np.linalg.cholesky(cov[k])
         except np.linalg.LinAlgError:
-            raise BadInput(f"{source}: covariances[{k}] is not positive definite") from None
+            raise ValueError(f"{source}: covariances[{k}] is not positive definite") from None
     return w, mu, cov, dx
 
 
 def _check_n_inputs(n_inputs, D: int, source: str) -> int:
     a = np.asarray(n_inputs)
     if a.ndim != 0 or a.dtype.kind not in "fiu" or not np.isfinite(a) or float(a) != int(a):
-        raise BadInput(f"{source}: n_inputs must be a scalar integer, got {n_inputs!r}")
+        raise ValueError(f"{source}: n_inputs must be a scalar integer, got {n_inputs!r}")
     dx = int(a)
     if not 1 <= dx <= D - 1:
-        raise BadInput(f"{source}: n_inputs ({dx}) must lie in [1, D - 1] = [1, {D - 1}]")
+        raise ValueError(f"{source}: n_inputs ({dx}) must lie in [1, D - 1] = [1, {D - 1}]")
     return dx
 
 
@@ -111,7 +110,7 @@ def floor_input_blocks(cov: np.ndarray, n_inputs: int, eig_floor: float, source:
         S = cov[k, :dx, :dx]
         d = np.sqrt(np.diagonal(S))
         if not np.all(d > 0):
-            raise BadInput(f"{source}: input block of covariances[{k}] has a zero variance")
+            raise ValueError(f"{source}: input block of covariances[{k}] has a zero variance")
         lam, V = np.linalg.eigh(S / np.outer(d, d))
         if lam[0] >= eig_floor:
             continue
@@ -135,19 +134,17 @@ def write_model(path, weights, means, covariances, n_inputs: int) -> None:
 
 
 def read_model(path):
-    """Read the four arrays of a model.npz; BadInput naming the file if unreadable or off-schema."""
+    """Read the four arrays of a model.npz; ValueError naming the file if unreadable or off-schema."""
     source = f"model file {path}"
     try:
         with np.load(Path(path), allow_pickle=False) as data:
             keys = sorted(data.files)
-            if keys != sorted(MODEL_KEYS):
-                missing = sorted(set(MODEL_KEYS) - set(keys))
-                extra = sorted(set(keys) - set(MODEL_KEYS))
-                raise BadInput(f"{source}: expected arrays {list(MODEL_KEYS)}; "
-                               f"missing {missing}, unexpected {extra}")
-            arrays = {k: data[k] for k in MODEL_KEYS}
-    except BadInput:
-        raise
+            arrays = {k: data[k] for k in MODEL_KEYS if k in keys}
     except Exception as exc:  # missing, not a zip, truncated, pickled objects ...
-        raise BadInput(f"cannot read {source}: {exc}") from exc
+        raise ValueError(f"cannot read {source}: {exc}") from exc
+    if keys != sorted(MODEL_KEYS):
+        missing = sorted(set(MODEL_KEYS) - set(keys))
+        extra = sorted(set(keys) - set(MODEL_KEYS))
+        raise ValueError(f"{source}: expected arrays {list(MODEL_KEYS)}; "
+                         f"missing {missing}, unexpected {extra}")
     return arrays, source

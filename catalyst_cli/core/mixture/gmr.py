@@ -31,7 +31,6 @@ from catalyst_cli.core.mixture._gmr_io import (
     write_model,
 )
 from catalyst_cli.core.mixture._gmr_kernel import GMRKernel
-from catalyst_cli.errors import BadInput
 
 __all__ = ["PPLM", "FlooredCovarianceWarning"]
 
@@ -100,13 +99,13 @@ class PPLM(RegressorMixin, BaseEstimator):
             {"dtype": np.float64, "ensure_all_finite": False, "ensure_2d": False}))
         check_consistent_length(X, y)
         if y.ndim not in (1, 2):
-            raise BadInput(f"y must have shape (n,) or (n, dy), got {y.shape}")
+            raise ValueError(f"y must have shape (n,) or (n, dy), got {y.shape}")
         check_finite(X, "X", getattr(self, "feature_names_in_", None))
         Y = y.reshape(-1, 1) if y.ndim == 1 else y
         check_finite(Y, "y")
         n, dx = X.shape
         if n < max(2, self.n_components):
-            raise BadInput(f"Expected n_samples >= max(2, n_components) but got "
+            raise ValueError(f"Expected n_samples >= max(2, n_components) but got "
                            f"n_components = {self.n_components}, n_samples = {n}")
         Z = np.hstack([X, Y])
         if self.standardize:
@@ -220,7 +219,7 @@ class PPLM(RegressorMixin, BaseEstimator):
 
     @classmethod
     def load(cls, path, **params):
-        """A fitted PPLM from a model.npz; BadInput (a ValueError) naming the file if invalid."""
+        """A fitted PPLM from a model.npz; ValueError naming the file if invalid."""
         arrays, source = read_model(path)
         return cls._from_checked(arrays, source, params)
 

@@ -26,7 +26,6 @@ from catalyst_cli.core.trajectories._common import (
 )
 from catalyst_cli.core.trajectories.cubic import cubic
 from catalyst_cli.core.trajectories.fourier import fourier_reference
-from catalyst_cli.errors import BadInput
 
 __all__ = [
     "FAMILY_TAGS",
@@ -57,7 +56,7 @@ _CASE_COMMON = {"n_references", "amplitude", "kp", "kd"}  # kp, kd: read by the 
 
 def _need(cfg: Mapping, key: str):
     if key not in cfg:
-        raise BadInput(f"config {cfg.get('name', '?')!r} lacks {key!r}")
+        raise ValueError(f"config {cfg.get('name', '?')!r} lacks {key!r}")
     return cfg[key]
 
 
@@ -65,17 +64,17 @@ def training_trajectory(cfg: Mapping, limits, seed: int) -> Trajectory:
     """The baseline training trajectory that a ``conf/trajectory`` group entry describes.
 
     cfg : mapping with family ("chirp" | "cubic"), t_fin, dt, optional tag (default
-        FAMILY_TAGS[family]) and the family's keyword parameters; unknown keys raise BadInput.
+        FAMILY_TAGS[family]) and the family's keyword parameters; unknown keys raise ValueError.
     The generator is family_rng(seed, tag).
     """
     family = _need(cfg, "family")
     if family not in _TRAINING:
-        raise BadInput(f"training family ({family!r}) must be one of {sorted(_TRAINING)}")
+        raise ValueError(f"training family ({family!r}) must be one of {sorted(_TRAINING)}")
     fn, allowed = _TRAINING[family]
     params = {k: v for k, v in cfg.items() if k not in _META_KEYS}
     unknown = sorted(set(params) - allowed)
     if unknown:
-        raise BadInput(f"unknown {family} parameters {unknown}; allowed {sorted(allowed)}")
+        raise ValueError(f"unknown {family} parameters {unknown}; allowed {sorted(allowed)}")
     rng = family_rng(seed, int(cfg.get("tag", FAMILY_TAGS[family])))
     return fn(float(_need(cfg, "t_fin")), float(_need(cfg, "dt")), limits, rng, **params)
 
@@ -97,23 +96,23 @@ def references(
     family = _need(case_cfg, "family")
     n_ref = _need(case_cfg, "n_references")
     if int(n_ref) != n_ref or n_ref < 1:
-        raise BadInput(f"n_references ({n_ref}) must be a positive integer")
+        raise ValueError(f"n_references ({n_ref}) must be a positive integer")
     n_ref = int(n_ref)
     if "tag" in case_cfg:
         tag = int(case_cfg["tag"])
     elif name in FAMILY_TAGS:
         tag = FAMILY_TAGS[name]
     else:
-        raise BadInput(f"case {name!r} needs a tag (its seed space)")
+        raise ValueError(f"case {name!r} needs a tag (its seed space)")
     training_tags = {FAMILY_TAGS["chirp"], FAMILY_TAGS["cubic"]}
     if tag in training_tags:
-        raise BadInput(f"case tag ({tag}) must differ from the training tags {sorted(training_tags)}")
+        raise ValueError(f"case tag ({tag}) must differ from the training tags {sorted(training_tags)}")
     family_keys = {"cubic": _CASE_CUBIC, "fourier": _CASE_FOURIER}
     if family not in family_keys:
-        raise BadInput(f"reference family ({family!r}) must be one of {sorted(family_keys)}")
+        raise ValueError(f"reference family ({family!r}) must be one of {sorted(family_keys)}")
     unknown = sorted(set(case_cfg) - _META_KEYS - _CASE_COMMON - family_keys[family])
     if unknown:
-        raise BadInput(f"unknown {family} reference parameters {unknown}")
+        raise ValueError(f"unknown {family} reference parameters {unknown}")
     t_fin, dt = float(_need(case_cfg, "t_fin")), float(_need(case_cfg, "dt"))
     amplitude = float(_need(case_cfg, "amplitude"))
 
@@ -132,11 +131,11 @@ def references(
     orders = [orders] * n_ref if np.isscalar(orders) else list(orders)
     freqs = list(_need(case_cfg, "base_frequencies"))
     if len(orders) != n_ref or len(freqs) != n_ref:
-        raise BadInput(
+        raise ValueError(
             f"orders ({orders}) and base_frequencies ({freqs}) need n_references ({n_ref}) entries"
         )
     if len({float(f) for f in freqs}) != n_ref:
-        raise BadInput(f"base_frequencies ({freqs}) must be distinct")
+        raise ValueError(f"base_frequencies ({freqs}) must be distinct")
     decay = float(case_cfg.get("coefficient_decay", 1.0))
     for r in range(1, n_ref + 1):
         tr = fourier_reference(

@@ -12,7 +12,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from catalyst_cli.errors import BadInput
 
 # Seed spaces. Each family (and each test case) draws from SeedSequence([seed, tag, *index]), so a
 # test reference never shares a stream with a training trajectory built from the same global seed.
@@ -54,30 +53,30 @@ def as_limits(limits) -> JointLimits:
     elif isinstance(limits, Mapping):
         missing = [n for n in names if n not in limits]
         if missing:
-            raise BadInput(f"limits lack {missing}; expected keys {list(names)}")
+            raise ValueError(f"limits lack {missing}; expected keys {list(names)}")
         values = [limits[n] for n in names]
     else:
         try:
             values = [getattr(limits, n) for n in names]
         except AttributeError as exc:
-            raise BadInput(f"limits must provide {list(names)}; got {type(limits).__name__}") from exc
+            raise ValueError(f"limits must provide {list(names)}; got {type(limits).__name__}") from exc
     arrays = [np.atleast_1d(np.asarray(v, dtype=float)) for v in values]
     dof = arrays[0].shape[0]
     for n, a in zip(names, arrays):
         if a.ndim != 1 or a.shape[0] != dof:
-            raise BadInput(f"limits.{n} has shape {a.shape}; expected ({dof},) like q_min")
+            raise ValueError(f"limits.{n} has shape {a.shape}; expected ({dof},) like q_min")
         if not np.all(np.isfinite(a)):
-            raise BadInput(f"limits.{n} ({a.tolist()}) must be finite")
+            raise ValueError(f"limits.{n} ({a.tolist()}) must be finite")
     q_min, q_max, qd_max, qdd_max = arrays
     if dof == 0:
-        raise BadInput("limits describe zero joints")
+        raise ValueError("limits describe zero joints")
     if np.any(q_min >= 0.0) or np.any(q_max <= 0.0):
-        raise BadInput(
+        raise ValueError(
             f"every joint must rest at q = 0 inside its range; got q_min {q_min.tolist()}, "
             f"q_max {q_max.tolist()}"
         )
     if np.any(qd_max <= 0.0) or np.any(qdd_max <= 0.0):
-        raise BadInput(
+        raise ValueError(
             f"qd_max ({qd_max.tolist()}) and qdd_max ({qdd_max.tolist()}) must be positive"
         )
     return JointLimits(q_min, q_max, qd_max, qdd_max)
@@ -86,13 +85,13 @@ def as_limits(limits) -> JointLimits:
 def time_grid(t_fin: float, dt: float) -> np.ndarray:
     """t = k * dt for k = 0..round(t_fin/dt); t_fin must be a whole number of steps. Shape (N,)."""
     if not (np.isfinite(dt) and dt > 0.0):
-        raise BadInput(f"dt ({dt}) must be positive")
+        raise ValueError(f"dt ({dt}) must be positive")
     if not (np.isfinite(t_fin) and t_fin > 0.0):
-        raise BadInput(f"t_fin ({t_fin}) must be positive")
+        raise ValueError(f"t_fin ({t_fin}) must be positive")
     steps = t_fin / dt
     n_steps = round(steps)
     if n_steps < 2 or abs(steps - n_steps) > 1e-9 * max(1.0, steps):
-        raise BadInput(f"t_fin ({t_fin}) must be a whole number (>= 2) of steps dt ({dt})")
+        raise ValueError(f"t_fin ({t_fin}) must be a whole number (>= 2) of steps dt ({dt})")
     return np.arange(n_steps + 1, dtype=float) * dt
 
 
@@ -100,9 +99,9 @@ def family_rng(seed: int, tag: int, *index: int) -> np.random.Generator:
     """Generator on SeedSequence([seed, tag, *index]); indices must be >= 1 (see FAMILY_TAGS)."""
     parts = [int(seed), int(tag), *(int(i) for i in index)]
     if any(p < 0 for p in parts):
-        raise BadInput(f"seed, tag and indices must be non-negative; got {parts}")
+        raise ValueError(f"seed, tag and indices must be non-negative; got {parts}")
     if any(i < 1 for i in parts[2:]):
-        raise BadInput(f"seed-space indices start at 1; got {parts[2:]}")
+        raise ValueError(f"seed-space indices start at 1; got {parts[2:]}")
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(parts)))
 
 
@@ -130,7 +129,7 @@ def fit_scale(
         c_qdd = qdd_max / np.abs(qdd).max(axis=0)
     stack = np.vstack([c_q, c_qd, c_qdd])
     if not np.all(np.isfinite(stack.min(axis=0))):
-        raise BadInput("a joint of the trajectory shape never moves; cannot scale it")
+        raise ValueError("a joint of the trajectory shape never moves; cannot scale it")
     binding = [("q", "qd", "qdd")[i] for i in stack.argmin(axis=0)]
     return stack.min(axis=0) * _SCALE_MARGIN, binding
 

@@ -20,7 +20,6 @@ from scipy.signal import chirp as scipy_chirp
 from scipy.signal.windows import tukey
 
 from catalyst_cli.core.trajectories._common import Trajectory, as_limits, fit_scale, time_grid
-from catalyst_cli.errors import BadInput
 
 METHODS = ("linear", "quadratic", "logarithmic", "hyperbolic")
 
@@ -42,7 +41,7 @@ def instantaneous_frequency(
     if method == "hyperbolic":
         den = (f0 - f1) * t + f1 * T
         return f0 * f1 * T / den, -f0 * f1 * T * (f0 - f1) / den**2
-    raise BadInput(f"chirp method ({method!r}) must be one of {METHODS}")
+    raise ValueError(f"chirp method ({method!r}) must be one of {METHODS}")
 
 
 def end_phase(f0: float, f1: float, T: float, method: str) -> float:
@@ -58,7 +57,7 @@ def end_phase(f0: float, f1: float, T: float, method: str) -> float:
     elif method == "hyperbolic":
         mean_f = f0 * f1 * np.log(f1 / f0) / (f1 - f0)
     else:
-        raise BadInput(f"chirp method ({method!r}) must be one of {METHODS}")
+        raise ValueError(f"chirp method ({method!r}) must be one of {METHODS}")
     return 2.0 * np.pi * T * mean_f
 
 
@@ -128,16 +127,16 @@ def chirp(
     lim = as_limits(limits)
     t = time_grid(t_fin, dt)
     if method not in METHODS:
-        raise BadInput(f"chirp method ({method!r}) must be one of {METHODS}")
+        raise ValueError(f"chirp method ({method!r}) must be one of {METHODS}")
     if not 0.0 < tukey_alpha <= 1.0:
-        raise BadInput(f"tukey_alpha ({tukey_alpha}) must lie in (0, 1]; 0 would not start at rest")
+        raise ValueError(f"tukey_alpha ({tukey_alpha}) must lie in (0, 1]; 0 would not start at rest")
     if not 0.0 < amplitude_fraction <= 1.0:
-        raise BadInput(f"amplitude_fraction ({amplitude_fraction}) must lie in (0, 1]")
+        raise ValueError(f"amplitude_fraction ({amplitude_fraction}) must lie in (0, 1]")
     if not 0.0 <= band_jitter < 1.0:
-        raise BadInput(f"band_jitter ({band_jitter}) must lie in [0, 1)")
+        raise ValueError(f"band_jitter ({band_jitter}) must lie in [0, 1)")
     positive = method in ("logarithmic", "hyperbolic")
     if f1 <= 0.0 or f0 < 0.0 or (positive and f0 <= 0.0):
-        raise BadInput(f"chirp band f0 ({f0}), f1 ({f1}) must be positive (f0 >= 0 if polynomial)")
+        raise ValueError(f"chirp band f0 ({f0}), f1 ({f1}) must be positive (f0 >= 0 if polynomial)")
 
     T = float(t[-1])
     dof = lim.dof

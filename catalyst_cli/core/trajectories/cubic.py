@@ -14,7 +14,6 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from catalyst_cli.core.trajectories._common import Trajectory, as_limits, fit_scale, time_grid
-from catalyst_cli.errors import BadInput
 
 
 def stratified_waypoints(
@@ -60,7 +59,7 @@ def rest_to_rest_spline(knots: np.ndarray, waypoints: np.ndarray) -> CubicSpline
     """
     n, dof = waypoints.shape
     if n < 3:
-        raise BadInput(f"a rest-to-rest spline needs at least 3 waypoints; got {n}")
+        raise ValueError(f"a rest-to-rest spline needs at least 3 waypoints; got {n}")
     x = np.concatenate([knots[:1], [0.5 * (knots[0] + knots[1])], knots[1:-1],
                         [0.5 * (knots[-2] + knots[-1])], knots[-1:]])
     y = np.zeros((n + 2, dof + 2))
@@ -138,7 +137,7 @@ def cubic(
     min_scale : overshoots past the bounds are first removed locally (pull_in_overshoots). The
         horizon is fixed, so if a rate limit is broken (or an overshoot is left), each joint's
         waypoints are then shrunk toward 0 by one factor (exact: the spline is linear in its
-        values); a factor below min_scale raises BadInput instead, since the trajectory would no
+        values); a factor below min_scale raises ValueError instead, since the trajectory would no
         longer cover its range (use fewer waypoints or a longer horizon).
     Returns Trajectory with t (N,), q, qd, qdd (N, dof); all samples lie within the drawing
     bounds and the rate limits.
@@ -146,18 +145,18 @@ def cubic(
     lim = as_limits(limits)
     t = time_grid(t_fin, dt)
     if int(n_waypoints) != n_waypoints or n_waypoints < 3:
-        raise BadInput(f"n_waypoints ({n_waypoints}) must be an integer >= 3")
+        raise ValueError(f"n_waypoints ({n_waypoints}) must be an integer >= 3")
     if not 0.0 < amplitude_fraction <= 1.0:
-        raise BadInput(f"amplitude_fraction ({amplitude_fraction}) must lie in (0, 1]")
+        raise ValueError(f"amplitude_fraction ({amplitude_fraction}) must lie in (0, 1]")
     if amplitude is not None and not amplitude > 0.0:
-        raise BadInput(f"amplitude ({amplitude}) must be positive")
+        raise ValueError(f"amplitude ({amplitude}) must be positive")
     if spacing_power < 0.0:
-        raise BadInput(f"spacing_power ({spacing_power}) must be >= 0")
+        raise ValueError(f"spacing_power ({spacing_power}) must be >= 0")
     if not 0.0 < min_scale <= 1.0:
-        raise BadInput(f"min_scale ({min_scale}) must lie in (0, 1]")
+        raise ValueError(f"min_scale ({min_scale}) must lie in (0, 1]")
     n_waypoints = int(n_waypoints)
     if t.shape[0] < 4 * n_waypoints:
-        raise BadInput(f"{n_waypoints} waypoints need at least {4 * n_waypoints} samples")
+        raise ValueError(f"{n_waypoints} waypoints need at least {4 * n_waypoints} samples")
 
     lo, hi = amplitude_fraction * lim.q_min, amplitude_fraction * lim.q_max
     if amplitude is not None:
@@ -173,7 +172,7 @@ def cubic(
     bad = np.flatnonzero(scale < min_scale)
     if bad.size:
         j = int(bad[0])
-        raise BadInput(
+        raise ValueError(
             f"cubic trajectory: joint {j + 1} must shrink to {scale[j]:.3f} of its waypoints "
             f"(< min_scale {min_scale}) to meet its {binding[j]} limit over {t_fin} s; use fewer "
             f"waypoints than {n_waypoints} or a longer horizon"

@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 
 from catalyst_cli.core.trajectories._common import Trajectory, as_limits, fit_scale, time_grid
-from catalyst_cli.errors import BadInput
 
 
 def fourier_basis(t: np.ndarray, order: int, base_frequency: float) -> np.ndarray:
@@ -61,17 +60,17 @@ def fourier_reference(
     lim = as_limits(limits)
     t = time_grid(t_fin, dt)
     if int(order) != order or order < 1:
-        raise BadInput(f"order ({order}) must be a positive integer")
+        raise ValueError(f"order ({order}) must be a positive integer")
     if not (np.isfinite(base_frequency) and base_frequency > 0.0):
-        raise BadInput(f"base_frequency ({base_frequency}) must be positive")
+        raise ValueError(f"base_frequency ({base_frequency}) must be positive")
     if not amplitude > 0.0:
-        raise BadInput(f"amplitude ({amplitude}) must be positive")
+        raise ValueError(f"amplitude ({amplitude}) must be positive")
     if coefficient_decay < 0.0:
-        raise BadInput(f"coefficient_decay ({coefficient_decay}) must be >= 0")
+        raise ValueError(f"coefficient_decay ({coefficient_decay}) must be >= 0")
     order = int(order)
     null = rest_null_space(float(t[-1]), order, base_frequency)
     if null.shape[1] == 0:
-        raise BadInput(f"order {order} leaves no free coefficients once both ends are at rest")
+        raise ValueError(f"order {order} leaves no free coefficients once both ends are at rest")
 
     dof = lim.dof
     sd = np.arange(1, order + 1, dtype=float) ** -coefficient_decay
