@@ -7,6 +7,8 @@ conf/robot/yaw_pitch_pitch.yaml. Rows:
 
 - wall and CPU time of one OPCET optimisation (trajectory=catalyst, median of REPEATS seeds, one
   BLAS thread), against the 120 s budget (CPU time is the steadier figure on a shared machine);
+- the same for trajectory=catalyst with the real Stage 1 targets (the paper-size Stage 1 is built
+  into the store first, or read from it when cached), against issue 18's goal of 20 CPU-s;
 - the same for trajectory=spread (no targets) and trajectory=ill_centered;
 - one loss-plus-gradient evaluation on the loss grid, FFT path against the dense design matrices
   (both measured here);
@@ -18,7 +20,10 @@ conf/robot/yaw_pitch_pitch.yaml. Rows:
 from __future__ import annotations
 
 import dataclasses
+import os
 import statistics
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -37,6 +42,7 @@ ROOT = Path(__file__).resolve().parents[1]
 REPEATS = 2
 PAPER_ALIGN = 0.0674
 BUDGET_S = 120.0
+GOAL_REAL_CPU_S = 20.0  # issue 18: one CATALYST OPCET with the real Stage 1 targets
 
 
 def synthetic_targets(seed: int = 0, C: int = 27, sigma: float = 0.1):
@@ -57,6 +63,19 @@ def _settings(name: str) -> OpcetSettings:
 def _limits() -> Limits:
     robot = yaml.safe_load((ROOT / "conf/robot/yaw_pitch_pitch.yaml").read_text())
     return Limits(*(np.asarray(robot[k], dtype=float) for k in ("q_min", "q_max", "qd_max", "qdd_max")))
+
+
+def stage1_targets():
+    """(weights, means, covariances, dep_joints) of the paper-size Stage 1 (the q-marginal of
+    psi_opt, as Stage 2 reads it), and the seconds `catalyst stage1` took (0 when cached)."""
+    out = subprocess.run([sys.executable, "-m", "catalyst_cli", "stage1", "--quiet"],
+                         capture_output=True, text=True, check=True, cwd=ROOT, env=os.environ)
+    _, _, status, seconds, path = out.stdout.strip().splitlines()[-1].split()
+    psi = np.load(Path(path) / "psi.npz")
+    dep = psi["q_joints"].astype(int) - 1
+    d = len(dep)
+    targets = psi["weights"], psi["means"][:, :d], psi["covariances"][:, :d, :d], dep
+    return targets, (float(seconds.rstrip("s")) if status == "built" else 0.0)
 
 
 def _row(name, value, unit, reference=None, ratio=None, note=""):
@@ -97,6 +116,15 @@ def run() -> list[dict]:
             v = statistics.median(getattr(r, f"{kind}_s") for r in runs)
             rows.append(_row(f"stage2.opcet_{kind}", v, "s", f"budget {BUDGET_S:g} s", v / BUDGET_S,
                              f"trajectory=catalyst, {note}"))
+        real, t_stage1 = stage1_targets()
+        r = optimize_opcet(cat, lim, real, seed=0)
+        rows.append(_row("stage2.opcet_real_targets_cpu", r.cpu_s, "CPU s",
+                         f"goal {GOAL_REAL_CPU_S:g} CPU s", r.cpu_s / GOAL_REAL_CPU_S,
+                         f"trajectory=catalyst, seed 0, Stage 1's {len(real[0])} targets, 1 thread; "
+                         f"wall {r.wall_s:.1f} s; objective {r.losses['total']:.6f}, l_mu "
+                         f"{r.losses['l_mu']:.5f}, {r.n_iter} SLSQP iterations, "
+                         f"{r.n_constraints} constraint rows; Stage 1 "
+                         + (f"built in {t_stage1:.0f} s" if t_stage1 else "cached")))
         ill = _settings("ill_centered")
         ill_targets = ill_centered_setup(ill, lim.q_min, lim.q_max, np.random.default_rng(0),
                                          dep_joints=targets[3])
