@@ -99,10 +99,12 @@ def align_rmse(q_dep: np.ndarray, target_means: np.ndarray, seed=0, *, n_init: i
         raise ValueError(f"n_init ({n_init}) must be >= 1 and max_samples ({max_samples}) >= C ({C})")
     step = int(np.ceil(q_dep.shape[0] / max_samples))
     X = q_dep[::step]
+    # engine="fast": scikit-learn's iterates (to ~1e-13), about 4x faster on these (n, 2) fits
     fresh = fit_gaussian_mixture(X, C, reg_covar=reg_covar, max_iter=max_iter, tol=tol,
-                                 n_init=n_init, random_state=seed)
+                                 n_init=n_init, random_state=seed, engine="fast")
     guided = fit_gaussian_mixture(X, C, reg_covar=reg_covar, max_iter=max_iter, tol=tol,
-                                  n_init=1, random_state=seed, means_init=target_means)
+                                  n_init=1, random_state=seed, means_init=target_means,
+                                  engine="fast")
     return {"align_rmse": _matched_rmse(fresh.means, target_means),
             "align_rmse_target_init": _matched_rmse(guided.means, target_means),
             "means_fresh": fresh.means, "means_target_init": guided.means,
