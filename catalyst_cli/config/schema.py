@@ -44,7 +44,7 @@ class TrainConfig:
     n_init: int = 3
     max_iter: int = 200
     tol: float = 1e-3
-    em: str = "onepass"
+    em: str = "fast"
     standardize: bool = True
 
     def __post_init__(self):

@@ -16,7 +16,7 @@ LOW_COVERAGE = 0.5  # a baseline covering less of a joint's range than this gets
 
 class Stage2(Stage):
     name = "stage2"
-    version = 2  # 2: the l_m terms' arithmetic reordered (issue 18), so SLSQP takes another path
+    version = 1
     reads = ("robot", "trajectory", "seed")
     summary_fields = ("family", "w_s", "align_rmse", "align_rmse_target_init", "align_rmse_density",
                       "paper_align_rmse")
