@@ -18,9 +18,6 @@ from pathlib import Path
 
 from hydra import compose as hydra_compose
 from hydra import version as hydra_version
-from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-from hydra._internal.hydra import Hydra
-from hydra._internal.utils import create_config_search_path
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException, MissingConfigException
 from hydra.initialize import get_gh_backup, restore_gh_from_backup
@@ -83,7 +80,14 @@ def _compose(overrides: tuple[str, ...], dirs: tuple[Path, ...]) -> DictConfig:
 
 @contextlib.contextmanager
 def _search_path(dirs: tuple[Path, ...]):
-    """Hydra initialised on ``dirs`` in order (``initialize_config_dir`` takes only one)."""
+    """Hydra initialised on ``dirs`` in order (``initialize_config_dir`` takes only one).
+
+    Hydra's public initialisers take one config dir; a search path of several needs these two
+    private entry points (checked against hydra-core 1.3, pinned ``>=1.3.2,<1.4``).
+    """
+    from hydra._internal.hydra import Hydra
+    from hydra._internal.utils import create_config_search_path
+
     backup = get_gh_backup()
     hydra_version.setbase("1.3")
     search = create_config_search_path(str(dirs[0]))
@@ -107,9 +111,21 @@ def parse(overrides) -> list:
 def expand_sweep(overrides) -> list[list[str]]:
     """Every point of a ``-m`` sweep (``a=1,2 b=x,y`` gives four), with Hydra's basic sweeper."""
     try:
-        return BasicSweeper.split_arguments(parse(overrides), None)[0]
+        return _basic_sweeper().split_arguments(parse(overrides), None)[0]
     except HydraException as exc:
         raise BadInput(_hydra_lines(exc)) from exc
+
+
+def _basic_sweeper():
+    """Hydra's BasicSweeper class, the one private Hydra import of the package.
+
+    Hydra has no public API that expands sweep overrides into their points without launching a
+    run; BasicSweeper.split_arguments does exactly that. Checked against hydra-core 1.3 (pinned
+    ``hydra-core>=1.3.2,<1.4`` in pyproject.toml); if a Hydra release moves it, only this changes.
+    """
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+
+    return BasicSweeper
 
 
 def with_overrides(overrides, *extra: str) -> tuple[str, ...]:

@@ -10,17 +10,15 @@ import difflib
 import re
 from collections import Counter
 from dataclasses import dataclass, field, fields
-from typing import Any, Optional
+from typing import Optional
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from catalyst_cli.config import groups  # schemas of the stage-owned groups (groups imports checks only)
+from catalyst_cli.config.checks import per_joint, require
+from catalyst_cli.core.mixture.em import ENGINES as EM_ENGINES
 from catalyst_cli.errors import BadInput
-
-
-def require(ok: bool, key: str, value: Any, why: str) -> None:
-    if not ok:
-        raise ValueError(f"{key}={value!r}: {why}")
 
 
 def did_you_mean(word: str, options) -> str:
@@ -28,12 +26,6 @@ def did_you_mean(word: str, options) -> str:
     most three, best first), or ``""`` when none is close."""
     near = difflib.get_close_matches(str(word), [str(o) for o in options], n=3, cutoff=0.6)
     return f" (did you mean {' or '.join(near)}?)" if near else ""
-
-
-def per_joint(values, n, key, positive=False):
-    require(len(values) == n, key, list(values), f"needs one value per joint ({n})")
-    if positive:
-        require(all(v > 0 for v in values), key, list(values), "every value must be > 0")
 
 
 @dataclass
@@ -74,7 +66,8 @@ class TrainConfig:
         require(self.n_init >= 1, "train.n_init", self.n_init, "must be >= 1")
         require(self.max_iter >= 1, "train.max_iter", self.max_iter, "must be >= 1")
         require(self.tol > 0, "train.tol", self.tol, "must be > 0")
-        require(self.em in ("fast", "sklearn"), "train.em", self.em, "must be 'fast' or 'sklearn'")
+        require(self.em in EM_ENGINES, "train.em", self.em,
+                f"must be one of {', '.join(EM_ENGINES)}")
 
 
 @dataclass
@@ -115,8 +108,6 @@ SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table"
 def validate(cfg: DictConfig) -> DictConfig:
     """Check every section against its schema; returns the typed config. Raises BadInput."""
     sections = dict(SECTIONS)
-    from catalyst_cli.config import groups  # the schemas of the stage-owned groups
-
     try:
         sections.update(groups.sections(cfg))
     except ValueError as exc:

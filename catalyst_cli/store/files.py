@@ -33,7 +33,7 @@ def write_parquet(frame: pd.DataFrame, path: Path) -> None:
 
 def write_csv(frame: pd.DataFrame, path: Path) -> None:
     frame.to_csv(path, index=False, float_format="%.17g")  # every float round-trips exactly
-    _fsync(path)
+    fsync_file(path)
 
 
 def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True) -> pd.DataFrame:
