@@ -236,7 +236,7 @@ def import_dataset(path: str = typer.Argument(..., help="Parquet file with datas
                                                        help="conf/robot/<NAME>.yaml."),
                    quiet: bool = QUIET, debug: bool = DEBUG) -> None:
     """Register logged hardware data as a collect artifact; train on it with dataset=<id>."""
-    from catalyst_cli.stages.imported import import_dataset as run
+    from catalyst_cli.commands import import_dataset as run
     from catalyst_cli.store import Store
 
     ident, built, overrides = run(Store(), path, robot, Reporter(quiet=quiet))

@@ -245,3 +245,20 @@ def _input_stage(name: str) -> str | None:
     """Input names are '<stage>' or '<stage>:<label>'."""
     stage = name.split(":")[0]
     return stage if stage in STAGES else None
+
+
+def import_dataset(store, path, robot: str | None, reporter):
+    """Check a logged file and store it as a collect artifact: (dataset id, Built, overrides)."""
+    from catalyst_cli.config import compose
+    from catalyst_cli.stages import imported
+
+    path = Path(path)
+    if not path.is_file():
+        raise BadInput(f"{path}: no such file")
+    overrides = (f"robot={robot}",) if robot is not None else ()
+    frame = imported.check_dataset(path, compose(overrides))
+    ident = imported.dataset_id(path)
+    overrides = (f"dataset={ident}", *overrides)
+    with imported.offered(ident, frame, path.name):
+        built = Runner(store, reporter).ensure(Job("collect", overrides))
+    return ident, built, overrides

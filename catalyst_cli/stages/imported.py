@@ -11,6 +11,7 @@ sha256>``. Train and evaluate then take it with ``dataset=<that id>`` (and the s
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -108,25 +109,14 @@ def _check_range(path: Path, cfg, q: np.ndarray) -> None:
                                f"collect.range_margin = {margin:g} (angles must be in rad)")
 
 
-def import_dataset(store, path, robot: str | None, reporter):
-    """Check the file and store it as a collect artifact: (dataset id, Built, overrides)."""
-    from catalyst_cli.config import compose
-    from catalyst_cli.stages.base import Job
-    from catalyst_cli.stages.runner import Runner
-
-    path = Path(path)
-    if not path.is_file():
-        raise BadInput(f"{path}: no such file")
-    overrides = (f"robot={robot}",) if robot is not None else ()
-    frame = check_dataset(path, compose(overrides))
-    ident = dataset_id(path)
-    overrides = (f"dataset={ident}", *overrides)
-    _PENDING[ident] = (frame, path.name)
+@contextlib.contextmanager
+def offered(ident: str, frame: pd.DataFrame, name: str):
+    """Offer a checked frame to collect's ``build`` while import-dataset runs the stage."""
+    _PENDING[ident] = (frame, name)
     try:
-        built = Runner(store, reporter).ensure(Job("collect", overrides))
+        yield
     finally:
         _PENDING.pop(ident, None)
-    return ident, built, overrides
 
 
 def build(ctx) -> dict:

@@ -110,10 +110,14 @@ def _imports(tree: ast.AST, name: str, is_package: bool) -> set[str]:
             found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
             base = _absolute(node, name, is_package)
-            found.add(base)
-            # `from pkg import sub` imports the submodule when one of that name exists
-            found.update(f"{base}.{a.name}" for a in node.names
-                         if module_file(f"{base}.{a.name}") is not None)
+            # `from pkg import sub` imports the submodule when one of that name exists; the
+            # package itself counts only for the names that are not submodules (a package's
+            # __init__ re-exports; counting it would tie e.g. collect to every other stage)
+            subs = {f"{base}.{a.name}" for a in node.names
+                    if module_file(f"{base}.{a.name}") is not None}
+            found.update(subs)
+            if len(subs) < len(node.names):
+                found.add(base)
     return {m for m in found if module_file(m) is not None}
 
 
