@@ -49,6 +49,18 @@ for _name, _doc in [
     _stage_command(_name, _doc)
 
 
+# Support diagnostics (issue 17): like a stage command, but the trajectory must be named, since
+# the diagnosis is of one dataset's model (the default trajectory would pass silently).
+@app.command("diagnose")
+def diagnose(overrides: Optional[List[str]] = OVERRIDES, multirun: bool = MULTIRUN,
+             force: bool = FORCE, quiet: bool = QUIET, debug: bool = DEBUG) -> None:
+    """Where the model's test states lie against its training states, the predictive std beside
+    the error, and figures (trajectory=NAME evaluate=case1|case2)."""
+    if not any(o.split("=", 1)[0].lstrip("+") == "trajectory" for o in overrides or ()):
+        raise BadInput("diagnose needs trajectory=NAME (e.g. trajectory=catalyst)")
+    _run_stage("diagnose", overrides, multirun, force, quiet)
+
+
 @app.command()
 def reproduce(overrides: Optional[List[str]] = OVERRIDES, force: bool = FORCE,
               quiet: bool = QUIET, debug: bool = DEBUG) -> None:

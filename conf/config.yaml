@@ -7,6 +7,7 @@ defaults:
   - collect: default
   - train: default
   - evaluate: case1
+  - diagnose: default
   - table: default
   - _self_
   - experiment: paper

@@ -177,9 +177,26 @@ class EvaluateConfig:
                         f"needs one value per reference ({self.n_references})")
 
 
+@dataclass
+class DiagnoseConfig:
+    n_blocks: int = 10
+    stride: int = 10
+    quantile: float = 0.99
+    slow_qd: float = 0.3
+    slow_qdd: float = 2.0
+    figures: bool = True
+
+    def __post_init__(self):
+        require(self.n_blocks >= 2, "diagnose.n_blocks", self.n_blocks, "must be >= 2")
+        require(self.stride >= 1, "diagnose.stride", self.stride, "must be >= 1")
+        require(0 < self.quantile <= 1, "diagnose.quantile", self.quantile, "must be in (0, 1]")
+        for key in ("slow_qd", "slow_qdd"):
+            require(getattr(self, key) > 0, f"diagnose.{key}", getattr(self, key), "must be > 0")
+
+
 def sections(cfg: DictConfig) -> dict[str, type]:
     out = {"stage1": Stage1Config, "plant": PlantConfig, "collect": CollectConfig,
-           "evaluate": EvaluateConfig}
+           "evaluate": EvaluateConfig, "diagnose": DiagnoseConfig}
     family = cfg.get("trajectory", {}).get("family")
     if family not in TRAJECTORY_FAMILIES:
         raise ValueError(f"trajectory.family={family!r}: must be one of "

@@ -4,9 +4,10 @@ from catalyst_cli.stages.base import Stage
 
 
 def _registry() -> dict[str, Stage]:
-    from catalyst_cli.stages import collect, evaluate, stage1, stage2, table, train
+    from catalyst_cli.stages import collect, diagnose, evaluate, stage1, stage2, table, train
 
-    return {s.STAGE.name: s.STAGE for s in (stage1, stage2, collect, train, evaluate, table)}
+    return {s.STAGE.name: s.STAGE for s in (stage1, stage2, collect, train, evaluate, diagnose,
+                                            table)}
 
 
 STAGES: dict[str, Stage] = _registry()

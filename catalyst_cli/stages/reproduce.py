@@ -20,7 +20,7 @@ from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.sweep import run_many
 
-ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "table")
+ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
 
 
 def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:

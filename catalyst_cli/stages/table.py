@@ -11,6 +11,7 @@ import re
 import numpy as np
 import pandas as pd
 
+from catalyst_cli.stages import diagnose
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import read_states
 from catalyst_cli.store.files import read_npz, read_parquet, write_parquet
@@ -34,6 +35,7 @@ class Table(Stage):
                 for s in cfg.seeds:
                     deps[f"evaluate:{d}:{c}:{s}"] = job.upstream(
                         "evaluate", f"trajectory={d}", f"evaluate={c}", f"seed={s}")
+        deps.update(diagnose.table_inputs(job, cfg.table.datasets, cfg.table.cases, cfg.seeds))
         if cfg.table.figures:
             deps["stage2:catalyst"] = job.upstream("stage2", "trajectory=catalyst",
                                                    f"seed={first}")
@@ -88,7 +90,9 @@ class Table(Stage):
         text = "\n\n".join([*sections, "Per joint:\n\n" + per_joint_md, c_note,
                             "Verdicts:\n\n" + verdict_md])
         (out / "tables.md").write_text(text + "\n")  # what `catalyst table` prints
-        (out / "REPORT.md").write_text(_report(text, captions, _artifacts(ctx)))
+        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17
+        (out / "REPORT.md").write_text(_report(text + "\n\n" + diag_text,
+                                               captions + diag_captions, _artifacts(ctx)))
         return {**headline, "c_star": s1["c_star"], "n_seeds": n_seeds,
                 "verdicts": {v["claim"]: v["ours"] for v in items}}
 
@@ -159,7 +163,8 @@ def _artifacts(ctx: BuildContext) -> list[dict]:
                      "seed": meta["seed"]})
         for name, key in meta["inputs"].items():
             todo.append(ctx.store.verify(name.split(":")[0], key))
-    order = {s: i for i, s in enumerate(("stage1", "stage2", "collect", "train", "evaluate"))}
+    order = {s: i for i, s in enumerate(("stage1", "stage2", "collect", "train", "evaluate",
+                                         "diagnose"))}
     return sorted(rows, key=lambda r: (order.get(r["stage"], 9), r["key"]))
 
 

@@ -178,19 +178,37 @@ class PPLM(RegressorMixin, BaseEstimator):
         check_finite(X, "X", getattr(self, "feature_names_in_", None))
         return kernel, X
 
-    def predict(self, X, return_cov=False):
+    def predict(self, X, return_cov=False, return_std=False):
         """Conditional mean E[y | x] (Eqs. 2-4), and with return_cov its covariance.
 
         X : array, shape (n, dx). Returns y_hat (n, dy) ((n,) if fitted on a 1-D y); with
         return_cov also cov (n, dy, dy) = sum_k h_k (S_k^{y|x} + (y~_k - y_hat)(y~_k - y_hat)^T)
-        (law of total covariance; S_k^{y|x} = S_k^yy - A_k S_k^xy).
+        (law of total covariance; S_k^{y|x} = S_k^yy - A_k S_k^xy); with return_std (and not
+        return_cov) the predictive standard deviation (n, dy) instead, see `predict_std`.
         """
+        if return_std:  # as scikit-learn's GaussianProcessRegressor: one of the two at most
+            if return_cov:
+                raise ValueError("at most one of return_std and return_cov can be requested")
+            return self.predict_std(X)
         kernel, X = self._checked(X)
         if return_cov:
             mean, cov = kernel.predict(X, return_cov=True)
             return (mean[:, 0] if self.__dict__.get("_y_1d") else mean), cov
         mean = kernel.predict_one(X[0])[None, :] if X.shape[0] == 1 else kernel.predict(X)
         return mean[:, 0] if self.__dict__.get("_y_1d") else mean
+
+    def predict_std(self, X):
+        """Conditional mean and predictive standard deviation of each output: (y_hat, std).
+
+        std_j(x) = sqrt(sum_k h_k(x) (S_k^{y|x}_jj + (y~_kj(x) - y_hat_j(x))^2)), the law of total
+        variance over the components: within-component variance plus the spread of the local
+        models' predictions between components. Shapes as `predict` ((n, dy), or (n,) each).
+        """
+        # The paper gives no formula for GMR's predictive uncertainty; this is the conditional
+        # mixture's exact variance (the diagonal of the return_cov covariance).
+        mean, cov = self.predict(X, return_cov=True)
+        std = np.sqrt(np.clip(np.diagonal(cov, axis1=-2, axis2=-1), 0.0, None))
+        return mean, (std[:, 0] if self.__dict__.get("_y_1d") else std)
 
     def predict_one(self, x):
         """Conditional mean for one input, x shape (dx,) -> (dy,): the control-loop path.
