@@ -15,3 +15,5 @@ train:
   n_init: 1
   max_iter: 30
 seeds: [0]
+diagnose:
+  figures: false   # per-artifact figures cost seconds each; the report's error overlays remain
