@@ -12,7 +12,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.stats import multivariate_normal, norm
 
-from reliability_tools import TINY, artifact_dirs, error_lines, run_cli
+from reliability_tools import TINY, copy_store, error_lines, run_cli
 
 from catalyst_cli.core.diagnostics import slow_fraction, support_ratio, support_reference
 from catalyst_cli.core.mixture.gmr import PPLM
@@ -146,7 +146,8 @@ def test_slow_fraction_hand_case():
 def test_tiny_reproduction_writes_the_diagnostics(tiny_reference):
     from catalyst_cli.stages.diagnose import COLUMNS
 
-    dirs = [k for s, k in artifact_dirs(tiny_reference.root) if s == "diagnose"]
+    dirs = [p.name for p in (tiny_reference.root / "diagnose").iterdir()
+            if p.is_dir() and not p.name.startswith(".")]
     assert len(dirs) == 10  # 5 datasets x 2 cases x 1 seed
     for key in dirs:
         frame = pd.read_parquet(tiny_reference.root / "diagnose" / key / "diagnostics.parquet")
@@ -160,8 +161,6 @@ def test_tiny_reproduction_writes_the_diagnostics(tiny_reference):
 
 
 def test_diagnose_writes_figures(tiny_reference, tmp_path):
-    from reliability_tools import copy_store
-
     root = copy_store(tiny_reference.root, tmp_path / "store")
     out = run_cli(["diagnose", TINY, "trajectory=cubic", "evaluate=case2",
                    "diagnose.figures=true", "--quiet"], root)
