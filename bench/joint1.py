@@ -50,13 +50,16 @@ def _cell(runner: Runner, store: Store, arm: tuple, seed: int, case: str) -> dic
     collect = runner.ensure(Job("collect", overrides))
     metrics = pd.read_parquet(built.path / "metrics.parquet")
     per_joint = metrics[metrics.joint > 0].groupby("joint").torque_nrmse.mean()
-    _, tr = read_states(collect.path / "dataset.parquet", DOF, ("qd", "qdd"))
+    _, tr = read_states(collect.path / "dataset.parquet", DOF, ("q", "qd", "qdd"))
     d = pd.read_parquet(diag.path / "diagnostics.parquet").groupby("joint").mean(
         numeric_only=True)
     series = pd.read_parquet(built.path / "series.parquet")
     qd = series[joint_columns("qd", DOF)].to_numpy()
     qdd = series[joint_columns("qdd", DOF)].to_numpy()
     err1 = (series.tau1 - series.tau_pred1).to_numpy()
+    X_test = np.hstack([series[joint_columns(n, DOF)].to_numpy() for n in ("q", "qd", "qdd")])
+    X_train = np.hstack([tr["q"], tr["qd"], tr["qdd"]])
+    train = runner.ensure(Job("train", overrides))
     slow1 = (np.abs(qd[:, 0]) < 0.3) & (np.abs(qdd[:, 0]) < 2.0)
     return {
         "torque_nrmse": float(metrics[metrics.joint == 0].torque_nrmse.mean()),
@@ -71,12 +74,27 @@ def _cell(runner: Runner, store: Store, arm: tuple, seed: int, case: str) -> dic
         "oos_fraction": d.oos_fraction.round(5).tolist(),
         "oos_fraction_9d": d.oos_fraction_9d.round(5).tolist(),
         "std_rms": d.std_rms.round(6).tolist(),
+        "density_below_train_p1_9d": _density_below_p1(train.path / "model.npz", X_train,
+                                                       X_test),
         "joint1_mse_slow": float(np.mean(err1[slow1] ** 2)) if slow1.any() else None,
         "joint1_mse_other": float(np.mean(err1[~slow1] ** 2)) if (~slow1).any() else None,
         "joint1_share_of_sq_error_in_slow_states": float((err1[slow1] ** 2).sum()
                                                          / (err1 ** 2).sum()),
         "keys": {"evaluate": built.meta["key"], "diagnose": diag.meta["key"]},
     }
+
+
+def _density_below_p1(model_path: Path, X_train: np.ndarray, X_test: np.ndarray) -> float:
+    """The issue's caution measure: the share of test states whose 9-D PPLM input log-density is
+    below the 1st percentile of the training states' own (every 10th training row)."""
+    from catalyst_cli.core.mixture import PPLM, log_gates, precision_cholesky
+
+    m = PPLM.load(model_path)
+    dx = m.n_inputs_
+    pc = precision_cholesky(m.covariances_[:, :dx, :dx])
+    _, lp_train = log_gates(X_train[::10], m.weights_, m.means_[:, :dx], pc)
+    _, lp_test = log_gates(X_test, m.weights_, m.means_[:, :dx], pc)
+    return float(np.mean(lp_test < np.quantile(lp_train, 0.01)))
 
 
 def _paired(a: list[float], b: list[float]) -> dict:

@@ -4,7 +4,8 @@ Reads the dataset a model was trained on, the model and one evaluation (trajecto
 seed), and writes
 
 - ``diagnostics.parquet``: per reference and joint, the out-of-support fraction of the measured
-  test states (per-joint (q_j, qd_j, qdd_j) and all 9 coordinates), the fraction of slow states
+  test states (per-joint (q_j, qd_j, qdd_j) and all 9 coordinates), the median standardised
+  distance and the threshold it is standardised by (scaled units), the fraction of slow states
   (|qd| < slow_qd, |qdd| < slow_qdd) in test and training data, the RMS GMR predictive standard
   deviation along the test states, and the torque error (nRMSE of Eq. 15 and RMSE in N m);
 - ``along.parquet``: the same along time (support ratio, predictive std, measured and predicted
@@ -22,8 +23,8 @@ from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import joint_columns, limits, plain, read_states, robot_section
 from catalyst_cli.store.files import read_parquet, write_parquet
 
-COLUMNS = ("case", "reference", "joint", "oos_fraction", "ratio_median", "oos_fraction_9d",
-           "ratio_median_9d", "slow_test", "slow_train", "std_rms", "torque_rmse",
+COLUMNS = ("case", "reference", "joint", "oos_fraction", "ratio_median", "threshold",
+           "oos_fraction_9d", "ratio_median_9d", "threshold_9d", "slow_test", "slow_train", "std_rms", "torque_rmse",
            "torque_nrmse")
 
 
@@ -105,8 +106,10 @@ def diagnose_case(train: dict, series: pd.DataFrame, metrics: pd.DataFrame, lim:
             rows.append({"case": case, "reference": ref, "joint": j + 1,
                          "oos_fraction": float(np.mean(r > 1)),
                          "ratio_median": float(np.median(r)),
+                         "threshold": per_joint[j].threshold,
                          "oos_fraction_9d": float(np.mean(r9 > 1)),
                          "ratio_median_9d": float(np.median(r9)),
+                         "threshold_9d": full.threshold,
                          "slow_test": float(slow[j]), "slow_train": float(slow_train[j]),
                          "std_rms": float(np.sqrt(np.mean(std[:, j] ** 2))),
                          "torque_rmse": float(np.sqrt(np.mean(err ** 2))),
