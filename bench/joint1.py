@@ -7,7 +7,8 @@ whose Case 1 / Case 2 evaluations are in the store (nothing is built but the che
 artifacts), it reads
 
 - the torque nRMSE per joint and reference (the evaluate artifact's metrics.parquet);
-- the training data's RMS velocity and acceleration per joint, its slow fraction (|qd| < 0.3
+- the training data's RMS torque, the model's own fit RMSE on it (N m), its RMS velocity and
+  acceleration per joint, its slow fraction (|qd| < 0.3
   rad/s and |qdd| < 2 rad/s^2) and median |qdd|;
 - the diagnose artifact: out-of-support fractions, predictive std;
 - the joint-1 squared torque error split into slow and other test states;
@@ -50,7 +51,7 @@ def _cell(runner: Runner, store: Store, arm: tuple, seed: int, case: str) -> dic
     collect = runner.ensure(Job("collect", overrides))
     metrics = pd.read_parquet(built.path / "metrics.parquet")
     per_joint = metrics[metrics.joint > 0].groupby("joint").torque_nrmse.mean()
-    _, tr = read_states(collect.path / "dataset.parquet", DOF, ("q", "qd", "qdd"))
+    _, tr = read_states(collect.path / "dataset.parquet", DOF, ("q", "qd", "qdd", "tau"))
     d = pd.read_parquet(diag.path / "diagnostics.parquet").groupby("joint").mean(
         numeric_only=True)
     series = pd.read_parquet(built.path / "series.parquet")
@@ -60,11 +61,18 @@ def _cell(runner: Runner, store: Store, arm: tuple, seed: int, case: str) -> dic
     X_test = np.hstack([series[joint_columns(n, DOF)].to_numpy() for n in ("q", "qd", "qdd")])
     X_train = np.hstack([tr["q"], tr["qd"], tr["qdd"]])
     train = runner.ensure(Job("train", overrides))
+    from catalyst_cli.core.mixture import PPLM
+
+    fit_err = tr["tau"] - PPLM.load(train.path / "model.npz").predict(X_train)
     slow1 = (np.abs(qd[:, 0]) < 0.3) & (np.abs(qdd[:, 0]) < 2.0)
     return {
         "torque_nrmse": float(metrics[metrics.joint == 0].torque_nrmse.mean()),
         "torque_nrmse_per_joint": per_joint.round(6).tolist(),
         "torque_rmse_per_joint": d.torque_rmse.round(6).tolist(),
+        "train_rms_tau": np.sqrt((tr["tau"] ** 2).mean(axis=0)).round(4).tolist(),
+        "train_fit_rmse": np.sqrt((fit_err ** 2).mean(axis=0)).round(4).tolist(),
+        "test_rms_tau": np.sqrt((series[joint_columns("tau", DOF)].to_numpy() ** 2).mean(
+            axis=0)).round(4).tolist(),
         "train_rms_qd": np.sqrt((tr["qd"] ** 2).mean(axis=0)).round(4).tolist(),
         "train_rms_qdd": np.sqrt((tr["qdd"] ** 2).mean(axis=0)).round(4).tolist(),
         "train_median_abs_qdd": np.median(np.abs(tr["qdd"]), axis=0).round(4).tolist(),
