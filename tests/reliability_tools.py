@@ -25,7 +25,7 @@ from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
 
 TINY = "experiment=tiny"
-STAGES = ("stage1", "stage2", "collect", "train", "evaluate", "table")
+STAGES = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
 # A whole chain of about one-second builds: a cubic trajectory, Stage 1 at C = 2 only, and a
 # table of that one dataset and case without figures.
 CHEAP = (TINY, "trajectory=cubic", "stage1.c_max=2", "table.datasets=[cubic]",
