@@ -101,16 +101,22 @@ def std_beside_error(frame: pd.DataFrame, dof: int, path, title: str = "") -> st
 def correlations(diag: pd.DataFrame) -> pd.DataFrame:
     """Spearman correlation of each support measure with the torque nRMSE.
 
-    diag : rows of diagnostics.parquet (any datasets, cases, seeds). One row per (joint, measure):
-    joint 0 = all (reference, joint) rows pooled; rho, n.
+    diag : rows of diagnostics.parquet (any datasets, cases, seeds). One row per (case, joint,
+    measure): case "all" and joint 0 pool the rows (the nRMSE's normalisation differs between
+    cases, so the within-case figures are the fairer test); rho, n.
     """
     out = []
     measures = ("oos_fraction", "ratio_median", "oos_fraction_9d", "ratio_median_9d",
                 "slow_train", "std_rms")
-    for joint, group in [(0, diag), *diag.groupby("joint")]:
-        for m in measures:
-            rho = spearmanr(group[m], group.torque_nrmse).statistic if len(group) > 2 else np.nan
-            out.append({"joint": int(joint), "measure": m, "rho": float(rho), "n": len(group)})
+    by_case = [("all", diag), *diag.groupby("case")]
+    for case, rows in by_case:
+        for joint, group in [(0, rows), *rows.groupby("joint")]:
+            for m in measures:
+                constant = group[m].nunique() < 2 or group.torque_nrmse.nunique() < 2
+                rho = (np.nan if len(group) < 3 or constant  # undefined: no ranking to compare
+                       else spearmanr(group[m], group.torque_nrmse).statistic)
+                out.append({"case": case, "joint": int(joint), "measure": m, "rho": float(rho),
+                            "n": len(group)})
     return pd.DataFrame(out)
 
 
@@ -143,11 +149,14 @@ def section(diag: pd.DataFrame, along: dict[str, dict[str, pd.DataFrame]], dof: 
                      f"{r.torque_nrmse:.{d}f} |")
     corr = correlations(diag)
     corr.to_csv(out / "diagnostics_correlations.csv", index=False)
-    pooled = corr[corr.joint == 0].set_index("measure")
-    lines += ["", "Spearman correlation with the torque nRMSE over every (case, dataset, seed, "
-              f"reference, joint) row (n = {int(pooled.n.iloc[0])}): "
-              + ", ".join(f"{m} {pooled.rho[m]:+.2f}" for m in pooled.index)
-              + "; per joint in `diagnostics_correlations.csv`.", ""]
+    lines += ["", "Spearman correlation with the torque nRMSE over the (dataset, seed, reference, "
+              "joint) rows of each case (per joint and pooled over the cases in "
+              "`diagnostics_correlations.csv`):", ""]
+    for case, rows in corr[(corr.joint == 0) & (corr.case != "all")].groupby("case"):
+        r = rows.set_index("measure")
+        lines.append(f"- {case} (n = {int(r.n.iloc[0])}): "
+                     + ", ".join(f"{m} {r.rho[m]:+.2f}" for m in r.index))
+    lines.append("")
     captions = []
     for case, frames in along.items():
         name = f"diag_error_{case}"
