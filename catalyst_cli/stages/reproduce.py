@@ -21,7 +21,7 @@ from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.sweep import run_many
 
-ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "table")
+ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
 # Groups reproduce sets itself for every artifact; choosing one would be ignored, so it is refused.
 SET_BY_REPRODUCE = {
     "trajectory": "reproduce trains on every dataset of table.datasets; choose them with "

@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.errors import BadInput
+from catalyst_cli.stages import diagnose
 from catalyst_cli.stages.base import BuildContext, Job, Stage, experiment_name, git_state
 from catalyst_cli.stages.common import read_states
 from catalyst_cli.store import catalog
@@ -45,6 +46,8 @@ class Table(Stage):
                 for s in cfg.seeds:
                     deps[f"evaluate:{d}:{c}:{s}"], dropped = job.on_dataset(
                         "evaluate", d, f"evaluate={c}", f"seed={s}")
+                    deps[f"diagnose:{d}:{c}:{s}"], _ = job.on_dataset(
+                        "diagnose", d, f"evaluate={c}", f"seed={s}")
                     unused = dropped if unused is None else unused & dropped
         if unused:
             raise BadInput(f"{', '.join(sorted(unused))}: no dataset of table.datasets "
@@ -108,8 +111,9 @@ class Table(Stage):
         text = "\n\n".join([*sections, "Per joint:\n\n" + per_joint_md, c_note,
                             "Verdicts:\n\n" + verdict_md])
         catalog.save(out, "table.tables", text + "\n")  # what `catalyst table` prints
-        catalog.save(out, "table.report",
-                     _report(_provenance(ctx), text, captions, _artifacts(ctx)))
+        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17
+        catalog.save(out, "table.report", _report(_provenance(ctx), text + "\n\n" + diag_text,
+                                                  captions + diag_captions, _artifacts(ctx)))
         return {**headline, "c_star": s1["c_star"], "n_seeds": n_seeds,
                 "verdicts": {v["claim"]: v["ours"] for v in items}}
 
@@ -180,7 +184,8 @@ def _artifacts(ctx: BuildContext) -> list[dict]:
                      "seed": meta["seed"]})
         for name, key in meta["inputs"].items():
             todo.append(ctx.store.verify(name.split(":")[0], key))
-    order = {s: i for i, s in enumerate(("stage1", "stage2", "collect", "train", "evaluate"))}
+    order = {s: i for i, s in enumerate(("stage1", "stage2", "collect", "train", "evaluate",
+                                         "diagnose"))}
     return sorted(rows, key=lambda r: (order.get(r["stage"], 9), r["key"]))
 
 

@@ -63,6 +63,13 @@ CATALOG: dict[str, Dataset] = {
     "evaluate.metrics": Dataset("evaluate", "metrics.parquet", "parquet",
                                 ", ".join(METRIC_COLUMNS) + " (joint 0 = all joints combined)",
                                 METRIC_COLUMNS),
+    "diagnose.diagnostics": Dataset("diagnose", "diagnostics.parquet", "parquet",
+                                    "reference, joint (0 = all 9-D), oos_fraction, oos_fraction_9d, "
+                                    "slow_test, slow_train, std_rms, torque_rmse, torque_nrmse, ...",
+                                    ("reference", "joint")),
+    "diagnose.along": Dataset("diagnose", "along.parquet", "parquet",
+                              "reference, t, per joint: tau, tau_pred, std, distance",
+                              ("reference", "t")),
     "table.metrics_all": Dataset("table", "metrics_all.parquet", "parquet",
                                  ", ".join(METRIC_COLUMNS) + ", dataset, case, seed",
                                  METRIC_COLUMNS + ("dataset", "case", "seed")),
@@ -81,6 +88,12 @@ CATALOG: dict[str, Dataset] = {
     "table.verdicts": Dataset("table", "verdicts.md", "text",
                               "the paper's claims against ours (the paper's arm only)"),
     "table.tables": Dataset("table", "tables.md", "text", "what `catalyst table` prints"),
+    "table.diagnostics": Dataset("table", "diagnostics.csv", "csv",
+                                 "diagnose's rows of every dataset, case and seed",
+                                 ("dataset", "seed", "case", "joint")),
+    "table.diagnostics_correlations": Dataset("table", "diagnostics_correlations.csv", "csv",
+                                              "Spearman correlation of each support measure "
+                                              "with the torque nRMSE", ("case", "joint")),
     "table.report": Dataset("table", "REPORT.md", "text",
                             "provenance, tables, figures, artifacts with build times"),
 }
