@@ -153,6 +153,8 @@ class EvaluateConfig:
     kp: Any = 225.0
     kd: Any = 30.0
     tag: int = 0
+    split: str = "test"  # test | validation (references from the validation_tag seed space)
+    validation_tag: Optional[int] = None
     # cubic references
     n_waypoints: Optional[int] = None
     spacing_power: Optional[float] = None
@@ -170,6 +172,12 @@ class EvaluateConfig:
         require(0 < self.dt <= self.t_fin / 4, "evaluate.dt", self.dt, "must allow 4 steps")
         require(self.n_references >= 1, "evaluate.n_references", self.n_references, "must be >= 1")
         require(self.amplitude > 0, "evaluate.amplitude", self.amplitude, "must be > 0")
+        require(self.split in ("test", "validation"), "evaluate.split", self.split,
+                "must be 'test' or 'validation'")
+        if self.split == "validation":
+            require(self.validation_tag is not None and self.validation_tag != self.tag,
+                    "evaluate.validation_tag", self.validation_tag,
+                    f"must be set and differ from evaluate.tag ({self.tag}) for the validation split")
         if self.family == "fourier":
             for key in ("orders", "base_frequencies"):
                 v = getattr(self, key)

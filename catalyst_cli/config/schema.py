@@ -54,6 +54,10 @@ class TrainConfig:
     tol: float = 1e-3
     em: str = "fast"
     standardize: bool = True
+    n_fits: int = 1  # independent EM fits per dataset and seed; the table averages them
+    fit: int = 0  # which of the n_fits this train artifact is (set by the table for each fit)
+    select: str = "loglik"  # loglik | validation: how the best of the n_init restarts is chosen
+    holdout_s: float = 20.0  # select=validation: the held-out contiguous block of training data, s
 
     def __post_init__(self):
         if self.n_components is not None:
@@ -63,6 +67,12 @@ class TrainConfig:
         require(self.max_iter >= 1, "train.max_iter", self.max_iter, "must be >= 1")
         require(self.tol > 0, "train.tol", self.tol, "must be > 0")
         require(self.em in ("fast", "sklearn"), "train.em", self.em, "must be 'fast' or 'sklearn'")
+        require(self.n_fits >= 1, "train.n_fits", self.n_fits, "must be >= 1")
+        require(0 <= self.fit < self.n_fits, "train.fit", self.fit,
+                f"must be in 0..n_fits-1 (n_fits={self.n_fits})")
+        require(self.select in ("loglik", "validation"), "train.select", self.select,
+                "must be 'loglik' or 'validation'")
+        require(self.holdout_s > 0, "train.holdout_s", self.holdout_s, "must be > 0")
 
 
 @dataclass

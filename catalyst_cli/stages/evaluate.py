@@ -74,17 +74,18 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
 
     The same true plant as `collect` (its unmodeled effects and noise, seeded per reference).
     """
-    from catalyst_cli.core.trajectories import references
+    from catalyst_cli.core.trajectories import reference_tag, references
     from catalyst_cli.sim import Plant, PlantSpec, SimulationDiverged, run_feedforward_tracking
 
     case = plain(cfg.evaluate)
     nominal = cad_model(cfg)
     plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
+    tag = reference_tag(case)  # validation references get plant noise of their own seed space too
     series = {}
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(references(case, limits(cfg), cfg.seed),
                                                           start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
-        rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, case["tag"], r]))
+        rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, tag, r]))
         try:
             out = run_feedforward_tracking(
                 plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],

@@ -6,9 +6,13 @@ import time
 
 import numpy as np
 
+from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import read_states
 from catalyst_cli.store.files import CorruptArtifact
+
+FIT_TAG = 501  # EM random state of fit i > 0 of train.n_fits: SeedSequence([seed, FIT_TAG, i])
+RESTART_TAG = 502  # select=validation, restart r: SeedSequence([fit's state, RESTART_TAG, r])
 
 
 class Train(Stage):
@@ -17,6 +21,20 @@ class Train(Stage):
     reads = ("train", "seed")
     summary_fields = ("n_components", "train_nrmse", "loglik", "fit_s")
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
+
+    def config(self, cfg):
+        out = super().config(cfg)
+        train = dict(out["train"])
+        train.pop("n_fits", None)  # how many fits the table asks for; fit i is the same artifact
+        if train.get("select") != "validation":
+            train.pop("holdout_s", None)  # unused by likelihood selection
+        return {**out, "train": train}
+
+    def check(self, cfg):
+        p = cfg.train
+        if p.select == "validation":  # before anything is built: the block must fit the data
+            traj = cfg.trajectory
+            holdout_rows(p.holdout_s, traj.dt, int(round(traj.t_fin / traj.dt)) + 1)
 
     def inputs(self, job: Job) -> dict[str, Job]:
         deps = {"collect": job.upstream("collect")}
@@ -30,16 +48,21 @@ class Train(Stage):
         p = ctx.cfg.train
         dof = len(ctx.cfg.robot.q_min)
         dataset = ctx.inputs["collect"].path / "dataset.parquet"
-        _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
+        t, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
         X = np.hstack([s["q"], s["qd"], s["qdd"]])
         C = p.n_components if p.n_components is not None else stage1_c_star(ctx.inputs["stage1"])
         if len(X) < C:
             raise CorruptArtifact(f"{dataset}: {len(X)} rows cannot carry {C} components")
-        model = pplm_from_config(p, C, random_state=ctx.cfg.seed)
-        start = time.perf_counter()
+        state = fit_state(ctx.cfg.seed, p.fit)
+        start, cpu = time.perf_counter(), time.process_time()
         with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None):
-            model.fit(X, s["tau"])
+            if p.select == "validation":
+                n_block = holdout_rows(p.holdout_s, float(t[1] - t[0]), len(X))
+                model, chosen = select_on_holdout(p, C, state, X, s["tau"], n_block)
+            else:
+                model, chosen = pplm_from_config(p, C, random_state=state).fit(X, s["tau"]), {}
         fit_s = time.perf_counter() - start
+        fit_cpu_s = time.process_time() - cpu
         model.save(ctx.out / "model.npz")
         per_joint = nrmse(s["tau"], model.predict(X))
         for k in getattr(model, "floored_components_", []) or []:
@@ -51,6 +74,11 @@ class Train(Stage):
             "n_iter": int(model.n_iter_),
             "converged": bool(model.converged_),
             "fit_s": round(fit_s, 3),
+            "fit_cpu_s": round(fit_cpu_s, 3),
+            "fit": int(p.fit),
+            "random_state": int(state),
+            "select": p.select,
+            **chosen,
             "train_nrmse": float(np.mean(per_joint)),
             "train_nrmse_per_joint": [float(v) for v in per_joint],
             "n_rows": int(len(X)),
@@ -64,6 +92,64 @@ def pplm_from_config(p, n_components: int, *, random_state: int, n_init: int | N
     return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
                 n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter, tol=p.tol,
                 random_state=random_state, em=p.em, standardize=p.standardize)
+
+
+def fit_state(seed: int, fit: int) -> int:
+    """The EM random state of fit ``fit`` (0-based) of a seed: the seed itself for fit 0."""
+    if fit == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), FIT_TAG, int(fit)]).generate_state(1)[0])
+
+
+def holdout_rows(holdout_s: float, dt: float, n_rows: int) -> int:
+    """Rows of the held-out block (``holdout_s`` seconds at step ``dt``); BadInput unless the
+    block leaves training rows."""
+    n_block = int(round(float(holdout_s) / float(dt)))
+    if n_block < 1 or n_block >= n_rows:
+        raise BadInput(f"train.holdout_s={holdout_s!r}: the held-out block ({n_block} rows) must "
+                       f"be shorter than the training data ({n_rows} rows)")
+    return n_block
+
+
+def holdout_block(n_rows: int, n_block: int) -> tuple[np.ndarray, slice]:
+    """(mask of the rows EM fits on, slice of the held-out contiguous block).
+
+    Choice (the paper selects no restart on data): the block is centred in the trajectory, away
+    from the rest phases and window tapers at its ends.
+    """
+    if not 1 <= n_block < n_rows:
+        raise BadInput(f"held-out block ({n_block} rows) must be shorter than the data "
+                       f"({n_rows} rows)")
+    begin = (n_rows - n_block) // 2
+    block = slice(begin, begin + n_block)
+    keep = np.ones(n_rows, dtype=bool)
+    keep[block] = False
+    return keep, block
+
+
+def restart_states(state: int, n_init: int) -> list[int]:
+    """The EM random states of the n_init restarts that select=validation compares."""
+    return [int(np.random.SeedSequence([int(state), RESTART_TAG, r]).generate_state(1)[0])
+            for r in range(1, n_init + 1)]
+
+
+def select_on_holdout(p, n_components: int, state: int, X: np.ndarray, tau: np.ndarray,
+                      n_block: int):
+    """Fit p.n_init single-restart PPLMs without the held-out block; keep the one with the lowest
+    torque nRMSE (mean over joints) on the block. Returns (model, summary entries)."""
+    from catalyst_cli.core.metrics import nrmse
+
+    keep, block = holdout_block(len(X), n_block)
+    errors, best = [], None
+    for r_state in restart_states(state, p.n_init):
+        model = pplm_from_config(p, n_components, random_state=r_state, n_init=1)
+        model.fit(X[keep], tau[keep])
+        err = float(np.mean(nrmse(tau[block], model.predict(X[block]))))
+        if best is None or err < min(errors):
+            best = model
+        errors.append(err)
+    return best, {"holdout_rows": int(n_block), "holdout_nrmse": errors,
+                  "chosen_restart": int(np.argmin(errors))}
 
 
 def stage1_c_star(stage1) -> int:

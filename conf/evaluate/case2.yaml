@@ -11,3 +11,5 @@ coefficient_decay: 1.0  # harmonic k drawn with standard deviation k^-decay
 kp: 225.0             # N·m/rad, every joint (feedback tau_FB = kp e + kd de/dt, same for every dataset)
 kd: 30.0              # N·m·s/rad; damping ratio 30 / (2 sqrt(225 I)) = 1 / sqrt(I) for joint inertia I (kg·m²)
 tag: 202              # seed space: SeedSequence([seed, tag, r]) for reference r = 1..3
+split: test          # test | validation: which references (choose settings on validation only)
+validation_tag: 252   # seed space of the validation references: SeedSequence([seed, validation_tag, r])

@@ -6,3 +6,8 @@ max_iter: 200
 tol: 1.0e-03
 em: fast             # fast | sklearn (scikit-learn's GaussianMixture; same iterates)
 standardize: true    # z-score inputs and outputs inside the fit; saved model is in physical units
+n_fits: 1            # independent EM fits per dataset and seed, each evaluated; the table averages them
+fit: 0               # which fit this is (0..n_fits-1; fit i > 0 seeds EM from SeedSequence([seed, 501, i]))
+select: loglik       # loglik | validation: choose among the n_init restarts by likelihood, or by
+                     # torque nRMSE on a held-out block of the training trajectory (never the tests)
+holdout_s: 20.0      # select=validation: length of that block (s), centred in the trajectory

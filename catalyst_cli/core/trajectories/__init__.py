@@ -6,6 +6,10 @@ spline through 100 waypoints). Test references (Sec. IV-C): Case 1, three cubic 
 frequency. Every trajectory is sampled on t = 0, dt, ..., t_fin and is at rest at q = 0 at both
 ends. Each family and each case draws from its own seed space (FAMILY_TAGS), so the references
 never share waypoints or coefficients with a training trajectory of the same global seed.
+
+Validation references (``split="validation"``) are drawn like the case's test references from a
+seed space of their own (the case's ``validation_tag``, e.g. 251 for Case 1 and 252 for Case 2),
+so that settings can be chosen on them without ever looking at the test references.
 """
 
 from __future__ import annotations
@@ -38,6 +42,7 @@ __all__ = [
     "describe",
     "family_rng",
     "fourier_reference",
+    "reference_tag",
     "references",
     "time_grid",
     "training_trajectory",
@@ -53,6 +58,8 @@ _TRAINING = {
 _CASE_CUBIC = {"n_waypoints", "amplitude_fraction", "spacing_power", "min_scale"}
 _CASE_FOURIER = {"orders", "base_frequencies", "coefficient_decay"}
 _CASE_COMMON = {"n_references", "amplitude", "kp", "kd"}  # kp, kd: read by the evaluate stage
+_SPLIT_KEYS = {"split", "validation_tag"}
+SPLITS = ("test", "validation")
 
 
 def _need(cfg: Mapping, key: str):
@@ -83,14 +90,16 @@ def training_trajectory(cfg: Mapping, limits, seed: int) -> Trajectory:
 def references(
     case_cfg: Mapping, limits, seed: int
 ) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """The test references of one evaluation case: [(name, t, q, qd, qdd), ...].
+    """The test (or validation) references of one evaluation case: [(name, t, q, qd, qdd), ...].
 
     case_cfg : mapping with name, t_fin, dt, family ("cubic" | "fourier"), n_references,
-        amplitude (rad), tag (default FAMILY_TAGS[name]), kp/kd (ignored here), and
+        amplitude (rad), tag (default FAMILY_TAGS[name]), kp/kd (ignored here), optional split
+        ("test" | "validation", default "test") and validation_tag (see `reference_tag`), and
         cubic: n_waypoints [, amplitude_fraction, spacing_power, min_scale]
         fourier: orders (int or list), base_frequencies (list of distinct values, Hz)
         [, coefficient_decay].
-    Reference r (1-based) draws from family_rng(seed, tag, r) and is named "<name>_ref<r>".
+    Reference r (1-based) draws from family_rng(seed, reference_tag(case_cfg), r) and is named
+    "<name>_ref<r>" ("<name>_val<r>" for the validation split).
     t : (N,); q, qd, qdd : (N, dof).
     """
     name = str(_need(case_cfg, "name"))
@@ -99,23 +108,17 @@ def references(
     if int(n_ref) != n_ref or n_ref < 1:
         raise BadInput(f"n_references ({n_ref}) must be a positive integer")
     n_ref = int(n_ref)
-    if "tag" in case_cfg:
-        tag = int(case_cfg["tag"])
-    elif name in FAMILY_TAGS:
-        tag = FAMILY_TAGS[name]
-    else:
-        raise BadInput(f"case {name!r} needs a tag (its seed space)")
-    training_tags = {FAMILY_TAGS["chirp"], FAMILY_TAGS["cubic"]}
-    if tag in training_tags:
-        raise BadInput(f"case tag ({tag}) must differ from the training tags {sorted(training_tags)}")
+    tag = reference_tag(case_cfg)
     family_keys = {"cubic": _CASE_CUBIC, "fourier": _CASE_FOURIER}
     if family not in family_keys:
         raise BadInput(f"reference family ({family!r}) must be one of {sorted(family_keys)}")
-    unknown = sorted(set(case_cfg) - _META_KEYS - _CASE_COMMON - family_keys[family])
+    unknown = sorted(set(case_cfg) - _META_KEYS - _CASE_COMMON - _SPLIT_KEYS
+                     - family_keys[family])
     if unknown:
         raise BadInput(f"unknown {family} reference parameters {unknown}")
     t_fin, dt = float(_need(case_cfg, "t_fin")), float(_need(case_cfg, "dt"))
     amplitude = float(_need(case_cfg, "amplitude"))
+    stem = "val" if case_cfg.get("split", "test") == "validation" else "ref"
 
     out = []
     if family == "cubic":
@@ -125,7 +128,7 @@ def references(
         _need(case_cfg, "n_waypoints")
         for r in range(1, n_ref + 1):
             tr = cubic(t_fin, dt, limits, family_rng(seed, tag, r), amplitude=amplitude, **params)
-            out.append((f"{name}_ref{r}", *tr))
+            out.append((f"{name}_{stem}{r}", *tr))
         return out
 
     orders = _need(case_cfg, "orders")
@@ -143,5 +146,31 @@ def references(
             t_fin, dt, limits, family_rng(seed, tag, r), order=orders[r - 1],
             base_frequency=float(freqs[r - 1]), amplitude=amplitude, coefficient_decay=decay,
         )
-        out.append((f"{name}_ref{r}", *tr))
+        out.append((f"{name}_{stem}{r}", *tr))
     return out
+
+
+def reference_tag(case_cfg: Mapping) -> int:
+    """The seed-space tag of a case's references: ``tag`` for the test split, ``validation_tag``
+    for the validation split (required then, and distinct from ``tag`` and the training tags)."""
+    name = str(case_cfg.get("name", "?"))
+    if "tag" in case_cfg:
+        tag = int(case_cfg["tag"])
+    elif name in FAMILY_TAGS:
+        tag = FAMILY_TAGS[name]
+    else:
+        raise BadInput(f"case {name!r} needs a tag (its seed space)")
+    split = case_cfg.get("split", "test")
+    if split not in SPLITS:
+        raise BadInput(f"evaluate.split ({split!r}) must be one of {list(SPLITS)}")
+    training_tags = {FAMILY_TAGS["chirp"], FAMILY_TAGS["cubic"]}
+    if split == "validation":
+        if case_cfg.get("validation_tag") is None:
+            raise BadInput(f"case {name!r} needs a validation_tag for evaluate.split=validation")
+        vtag = int(case_cfg["validation_tag"])
+        if vtag == tag:
+            raise BadInput(f"validation_tag ({vtag}) must differ from the test tag ({tag})")
+        tag = vtag
+    if tag in training_tags:
+        raise BadInput(f"case tag ({tag}) must differ from the training tags {sorted(training_tags)}")
+    return tag

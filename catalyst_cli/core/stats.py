@@ -1,0 +1,129 @@
+"""Paired comparisons over seeds: Student t intervals, a bootstrap check, verdicts, variance
+components.
+
+Pure numerics (numpy, scipy). A paired difference is formed per seed on the same seed's
+references (baseline minus dataset), so the seed-to-seed variation that both rows share cancels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import stats as _st
+
+from catalyst_cli.errors import BadInput
+
+__all__ = [
+    "LOWER",
+    "HIGHER",
+    "NOT_SEPARATED",
+    "VERDICTS",
+    "bootstrap_paired",
+    "paired_t",
+    "variance_components",
+    "verdict",
+]
+
+LOWER = "CATALYST lower"
+HIGHER = "CATALYST higher"
+NOT_SEPARATED = "not separated at 95%"
+VERDICTS = (LOWER, HIGHER, NOT_SEPARATED)
+"""The verdict of a paired interval of (baseline - dataset), the baseline being CATALYST."""
+
+
+def _finite_1d(values, name: str) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 1:
+        raise BadInput(f"{name} must be one-dimensional, got shape {v.shape}")
+    return v
+
+
+def paired_t(differences: Sequence[float], level: float = 0.95) -> tuple[float, float, float]:
+    """Mean of the per-seed differences and its two-sided Student t interval.
+
+    Parameters
+    ----------
+    differences : (n,) baseline minus dataset, one per seed.
+    level : coverage of the interval, in (0, 1).
+
+    Returns
+    -------
+    (mean, low, high). With one difference there is no spread to estimate: the interval is
+    (nan, nan). A NaN difference (a failed run) makes every value NaN.
+    """
+    d = _finite_1d(differences, "differences")
+    if not 0 < level < 1:
+        raise BadInput(f"level ({level}) must be in (0, 1)")
+    if d.size == 0:
+        raise BadInput("differences is empty")
+    mean = float(np.mean(d))
+    if d.size < 2 or not np.isfinite(d).all():
+        return mean, float("nan"), float("nan")
+    half = float(_st.t.ppf(0.5 + level / 2, d.size - 1) * np.std(d, ddof=1) / np.sqrt(d.size))
+    return mean, mean - half, mean + half
+
+
+def bootstrap_paired(differences: np.ndarray, rng: np.random.Generator, *, n_boot: int = 2000,
+                     level: float = 0.95) -> tuple[float, float]:
+    """Percentile bootstrap interval of the mean difference, resampling seeds x references.
+
+    Parameters
+    ----------
+    differences : (n_seeds, n_references) baseline minus dataset per seed and reference.
+    rng : the Generator every draw comes from (seeded by the caller).
+    n_boot : bootstrap replicates.
+    level : coverage, in (0, 1).
+
+    Each replicate draws n_seeds seeds with replacement, then, within each drawn seed,
+    n_references references with replacement (a two-stage cluster bootstrap), and takes the mean.
+    Returns (low, high); (nan, nan) with one seed or a NaN difference.
+    """
+    d = np.asarray(differences, dtype=float)
+    if d.ndim != 2 or d.size == 0:
+        raise BadInput(f"differences must be (n_seeds, n_references), got shape {d.shape}")
+    if not isinstance(rng, np.random.Generator):
+        raise BadInput(f"rng must be a numpy Generator, got {type(rng).__name__}")
+    if n_boot < 1 or not 0 < level < 1:
+        raise BadInput(f"n_boot ({n_boot}) must be >= 1 and level ({level}) in (0, 1)")
+    n_s, n_r = d.shape
+    if n_s < 2 or not np.isfinite(d).all():
+        return float("nan"), float("nan")
+    seeds = rng.integers(0, n_s, size=(n_boot, n_s))
+    refs = rng.integers(0, n_r, size=(n_boot, n_s, n_r))
+    means = d[seeds[:, :, None], refs].mean(axis=(1, 2))
+    a = (1 - level) / 2
+    low, high = np.quantile(means, [a, 1 - a])
+    return float(low), float(high)
+
+
+def verdict(low: float, high: float) -> str:
+    """"CATALYST lower" when the interval of (CATALYST - dataset) lies below 0, "CATALYST higher"
+    above 0, else "not separated at 95%" (also for a NaN interval)."""
+    if np.isfinite(high) and high < 0:
+        return LOWER
+    if np.isfinite(low) and low > 0:
+        return HIGHER
+    return NOT_SEPARATED
+
+
+def variance_components(values: np.ndarray) -> dict[str, float]:
+    """One-way random-effects variance components of a (n_seeds, n_fits) array.
+
+    Rows are seeds, columns independent EM fits of the same seed's data. ANOVA (method of
+    moments) estimates: ``within`` = the mean within-seed sample variance (between EM fits),
+    ``between`` = max(0, var(seed means) - within / n_fits) (between seeds, beyond what the fit
+    noise explains). With one fit per seed ``within`` is NaN and ``between`` the variance of the
+    seed values (it then also holds the fit noise). Variances in squared units of ``values``.
+    """
+    v = np.asarray(values, dtype=float)
+    if v.ndim != 2 or v.shape[0] < 1 or v.shape[1] < 1:
+        raise BadInput(f"values must be (n_seeds, n_fits), got shape {v.shape}")
+    n_s, k = v.shape
+    within = float(np.mean(np.var(v, axis=1, ddof=1))) if k > 1 else float("nan")
+    seed_var = float(np.var(v.mean(axis=1), ddof=1)) if n_s > 1 else float("nan")
+    if k > 1 and np.isfinite(seed_var):
+        between = max(0.0, seed_var - within / k)
+    else:
+        between = seed_var
+    return {"between_seeds": between, "within_seed": within, "n_seeds": n_s, "n_fits": k}
