@@ -32,7 +32,7 @@ import numpy as np
 
 from catalyst_cli.config import with_overrides
 from catalyst_cli.core.metrics import nrmse
-from catalyst_cli.core.stats import paired_t
+from catalyst_cli.core.stats import t_interval
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.common import read_states
 from catalyst_cli.stages.evaluate import metrics_from_series, track_references
@@ -170,7 +170,7 @@ def analyse(path: Path) -> dict:
                             v[d], c = _choose([cell[(s, d)][i] for i in subset], how, case, metric)
                             cost += c
                         diffs.append(v["catalyst"] - v["cubic"])
-                    mean, lo, hi = paired_t(diffs)
+                    mean, lo, hi = t_interval(diffs)
                     hw2.append(((hi - lo) / 2) ** 2)
                     costs.append(cost / len(seeds))
                     means.append(mean)
@@ -182,7 +182,7 @@ def analyse(path: Path) -> dict:
                                              "n_subsets": len(hw2)}
         result["choices"][name] = entry
     base = result["choices"]["one fit (n_init=1)"]
-    for name, entry in result["choices"].items():
+    for entry in result["choices"].values():
         ratios = [entry[m]["hw2_x_cpu"] / base[m]["hw2_x_cpu"] for m in entry
                   if m.endswith("torque_nrmse")]
         entry["score_vs_one_fit"] = float(np.mean(ratios))

@@ -22,6 +22,7 @@ from catalyst_cli.report import (
     latex_escape,
     main_table,
     marks,
+    paired_comparisons,
     paper_summary,
     per_joint_markdown,
     per_joint_table,
@@ -92,15 +93,17 @@ def paper_like(**changes) -> dict:
 def test_main_table_columns_multi_and_single_seed():
     m = random_metrics(3)
     multi = main_table(summarise(m, TARGETED), "case1")
+    # The interface's columns first; then n, the 95 % intervals (several seeds only).
     assert list(multi.columns) == [
         "dataset", "torque_error", "tracking_error", "fb_torque_pct",
         "torque_error_std", "tracking_error_std", "fb_torque_pct_std",
         "torque_error_targeted", "torque_error_targeted_std",
-        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct"]
+        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct", "n_seeds",
+        *[f"{c}_ci_{e}" for c in (*METRIC_COLS, "torque_error_targeted") for e in ("low", "high")]]
     single = main_table(summarise(m[m["seed"] == 1], TARGETED), "case2")
     assert list(single.columns) == [
         "dataset", "torque_error", "tracking_error", "fb_torque_pct", "torque_error_targeted",
-        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct"]
+        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct", "n_seeds"]
     for t, case in ((multi, "case1"), (single, "case2")):
         assert list(t["dataset"]) == list(DATASETS)
         for i, c in enumerate(METRIC_COLS):
@@ -262,51 +265,69 @@ def test_paper_verdicts_from_the_papers_own_tables():
         assert v[key]["paper"] is True
         assert v[f"CATALYST has the lowest torque error over the targeted joints (2, 3) in {c}"][
             "paper"] is None
-    # the paper's numbers fed in as ours give the same answers, and one "seed" has no spread
-    for it in v.values():
-        if it["paper"] is not None:
-            assert it["ours"] == it["paper"], it["claim"]
-    assert v["The lowest torque error in Case 1 beats the runner-up by more than the seed "
-             "spread"]["ours"] is None
+    # without paired comparisons (the paper gives no seeds) our side cannot be judged
+    assert all(it["ours"] is None for it in v.values())
 
 
 def test_verdicts_when_catalyst_wins_everything():
     vals = paper_like(case1__catalyst=(0.1, 0.002, 30.0), case2__catalyst=(0.04, 0.10, 30.0))
     tgt = {c: {d: 0.5 for d in DATASETS} for c in CASES}
     tgt["case1"]["catalyst"] = tgt["case2"]["catalyst"] = 0.1
-    s = summarise(designed_metrics(vals, noise=0.001, targeted=tgt), TARGETED)
-    v = _by_claim(verdicts(s, TARGETED))
+    m = designed_metrics(vals, noise=0.001, targeted=tgt)
+    s = summarise(m, TARGETED)
+    pairs = paired_comparisons(m, TARGETED, np.random.default_rng(0), n_boot=200)
+    v = _by_claim(verdicts(s, TARGETED, pairs, m))
     for c in ("Case 1", "Case 2"):
-        assert v[f"CATALYST has the lowest torque error in {c}"]["ours"] is True
-        assert v[f"CATALYST has the lowest FB torque share in {c}"]["ours"] is True
-        assert v[f"Cubic tracks better than CATALYST in {c}"]["ours"] is False
+        assert v[f"CATALYST has the lowest torque error in {c}"]["ours"] == "yes"
+        assert v[f"CATALYST has the lowest FB torque share in {c}"]["ours"] == "yes"
+        assert v[f"Cubic tracks better than CATALYST in {c}"]["ours"] == "no"
         assert v[f"CATALYST has the lowest torque error over the targeted joints (2, 3) in {c}"][
-            "ours"] is True
-        margin = v[f"The lowest torque error in {c} beats the runner-up by more than the seed "
-                   "spread"]
-        assert margin["ours"] is True and "(Proposed) CATALYST" in margin["detail"]
-    text = render_verdicts(verdicts(s, TARGETED))
-    assert "- CATALYST has the lowest torque error in Case 1: yes (paper's table: yes)" in text
-    assert "- CATALYST has the lowest FB torque share in Case 1: yes (paper's table: no)" in text
-    assert "- Cubic tracks better than CATALYST in Case 2: no (paper's table: yes)" in text
-    assert ("over the targeted joints (2, 3) in Case 1: yes (paper's table: n/a)") in text
+            "ours"] == "yes"
+        margin = v[f"The lowest torque error in {c} is separated from the runner-up (paired, "
+                   "95 %)"]
+        assert margin["ours"] == "yes" and "(Proposed) CATALYST" in margin["detail"]
+    text = render_verdicts(verdicts(s, TARGETED, pairs, m))
+    assert "- CATALYST has the lowest torque error in Case 1: yes paired (paper's table: yes)" in text
+    assert "- CATALYST has the lowest FB torque share in Case 1: yes paired (paper's table: no)" in text
+    assert "- Cubic tracks better than CATALYST in Case 2: no paired (paper's table: yes)" in text
+    assert "over the targeted joints (2, 3) in Case 1: yes paired (paper's table: n/a)" in text
     assert len(text.strip().splitlines()) == 12
 
 
 def test_verdicts_when_catalyst_loses_and_the_spread_hides_the_winner():
     vals = paper_like(case1__catalyst=(0.20, 0.0049, 46.87), case1__cubic=(0.19, 0.0031, 49.06),
                       case2__spread=(0.03, 0.15, 41.41))
-    s = summarise(designed_metrics(vals, noise=0.05), TARGETED)
-    v = _by_claim(verdicts(s, TARGETED))
-    assert v["CATALYST has the lowest torque error in Case 1"]["ours"] is False
-    assert v["CATALYST has the lowest torque error in Case 2"]["ours"] is False
+    m = designed_metrics(vals, noise=0.05)
+    s = summarise(m, TARGETED)
+    pairs = paired_comparisons(m, TARGETED, np.random.default_rng(0), n_boot=200)
+    v = _by_claim(verdicts(s, TARGETED, pairs, m))
+    assert v["CATALYST has the lowest torque error in Case 1"]["ours"] == "no"
+    assert v["CATALYST has the lowest torque error in Case 2"]["ours"] == "no"
     lower = "CATALYST has a lower torque error than Spread / RoM covering and ill-centered in "
-    assert v[lower + "Case 1"]["ours"] is True and v[lower + "Case 2"]["ours"] is False
-    # cubic 0.19 vs catalyst 0.20, each seed std 0.05: margin 0.01 < spread 0.0707
-    margin = v["The lowest torque error in Case 1 beats the runner-up by more than the seed "
-               "spread"]
-    assert margin["ours"] is False and "Cubic" in margin["detail"]
-    assert v["Cubic tracks better than CATALYST in Case 1"]["ours"] is True
+    assert v[lower + "Case 1"]["ours"] == "yes" and v[lower + "Case 2"]["ours"] == "no"
+    # cubic 0.19 vs catalyst 0.20, each seed std 0.05 -- but the seed effect is shared by every
+    # dataset, so the paired difference is 0.01 on every seed: separated although the unpaired
+    # spread (0.0707) is seven times the margin.
+    margin = v["The lowest torque error in Case 1 is separated from the runner-up (paired, 95 %)"]
+    assert margin["ours"] == "yes" and "Cubic" in margin["detail"]
+    assert "spread 0.07071" in margin["detail"]
+    assert v["Cubic tracks better than CATALYST in Case 1"]["ours"] == "yes"
+
+
+def test_verdicts_not_separated_when_the_seed_effects_differ():
+    vals = paper_like(case1__catalyst=(0.20, 0.0049, 46.87), case1__cubic=(0.19, 0.0031, 49.06))
+    m = designed_metrics(vals, noise=0.0)
+    rng = np.random.default_rng(5)
+    # independent seed effects per dataset, +-0.05: the 0.01 gap is inside the paired interval
+    effect = {(d, s): rng.normal(0, 0.05) for d in DATASETS for s in range(3)}
+    m["torque_nrmse"] += [effect[(d, s)] for d, s in zip(m["dataset"], m["seed"])]
+    pairs = paired_comparisons(m, TARGETED, np.random.default_rng(0), n_boot=200)
+    v = _by_claim(verdicts(summarise(m, TARGETED), TARGETED, pairs, m))
+    row = pairs[(pairs.case == "case1") & (pairs.dataset == "cubic")
+                & (pairs.metric == "torque_error")].iloc[0]
+    assert row.verdict == "not separated at 95%" and row.ci_low < 0 < row.ci_high
+    assert v["CATALYST has the lowest torque error in Case 1"]["ours"] in ("no", "not separated")
+    assert v["Cubic tracks better than CATALYST in Case 1"]["ours"] == "yes"
 
 
 def test_c_used_note():

@@ -82,11 +82,15 @@ class TableConfig:
     decimals: int = 4
     figures: bool = True
     fig6_w_s: list[float] = field(default_factory=lambda: [0.0, 0.2, 2.0])
+    n_boot: int = 2000  # bootstrap replicates of the paired check (seeds x references)
+    boot_seed: int = 0  # its seed space: SeedSequence([boot_seed, 601])
 
     def __post_init__(self):
         require(len(self.datasets) > 0, "table.datasets", self.datasets, "must not be empty")
         require(len(self.cases) > 0, "table.cases", self.cases, "must not be empty")
         require(0 <= self.decimals <= 12, "table.decimals", self.decimals, "must be in 0..12")
+        require(self.n_boot >= 100, "table.n_boot", self.n_boot, "must be >= 100")
+        require(self.boot_seed >= 0, "table.boot_seed", self.boot_seed, "must be >= 0")
 
 
 @dataclass

@@ -20,7 +20,7 @@ __all__ = [
     "NOT_SEPARATED",
     "VERDICTS",
     "bootstrap_paired",
-    "paired_t",
+    "t_interval",
     "variance_components",
     "verdict",
 ]
@@ -39,12 +39,14 @@ def _finite_1d(values, name: str) -> np.ndarray:
     return v
 
 
-def paired_t(differences: Sequence[float], level: float = 0.95) -> tuple[float, float, float]:
-    """Mean of the per-seed differences and its two-sided Student t interval.
+def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, float, float]:
+    """Mean of ``values`` and its two-sided Student t interval (n - 1 degrees of freedom).
+
+    For a paired comparison, pass the per-seed differences (baseline minus dataset).
 
     Parameters
     ----------
-    differences : (n,) baseline minus dataset, one per seed.
+    values : (n,) one value per seed.
     level : coverage of the interval, in (0, 1).
 
     Returns
@@ -52,11 +54,11 @@ def paired_t(differences: Sequence[float], level: float = 0.95) -> tuple[float, 
     (mean, low, high). With one difference there is no spread to estimate: the interval is
     (nan, nan). A NaN difference (a failed run) makes every value NaN.
     """
-    d = _finite_1d(differences, "differences")
+    d = _finite_1d(values, "values")
     if not 0 < level < 1:
         raise BadInput(f"level ({level}) must be in (0, 1)")
     if d.size == 0:
-        raise BadInput("differences is empty")
+        raise BadInput("values is empty")
     mean = float(np.mean(d))
     if d.size < 2 or not np.isfinite(d).all():
         return mean, float("nan"), float("nan")
@@ -97,13 +99,13 @@ def bootstrap_paired(differences: np.ndarray, rng: np.random.Generator, *, n_boo
     return float(low), float(high)
 
 
-def verdict(low: float, high: float) -> str:
-    """"CATALYST lower" when the interval of (CATALYST - dataset) lies below 0, "CATALYST higher"
-    above 0, else "not separated at 95%" (also for a NaN interval)."""
+def verdict(low: float, high: float, baseline: str = "CATALYST") -> str:
+    """"<baseline> lower" when the interval of (baseline - dataset) lies below 0, "<baseline>
+    higher" above 0, else "not separated at 95%" (also for a NaN interval)."""
     if np.isfinite(high) and high < 0:
-        return LOWER
+        return f"{baseline} lower"
     if np.isfinite(low) and low > 0:
-        return HIGHER
+        return f"{baseline} higher"
     return NOT_SEPARATED
 
 

@@ -11,6 +11,7 @@ artifact store; the table stage loads the artifacts and passes their contents in
 
 from catalyst_cli.report.fig_inertia import fig3a
 from catalyst_cli.report.figures import PAPER_FIGURES, fig3b, fig3c, fig5, fig6
+from catalyst_cli.report.paired import pairs_markdown, variance_markdown
 from catalyst_cli.report.render import latex_escape, per_joint_markdown, to_latex, to_markdown
 from catalyst_cli.report.tables import (
     CASES,
@@ -20,10 +21,12 @@ from catalyst_cli.report.tables import (
     PAPER,
     main_table,
     marks,
+    paired_comparisons,
     paper_summary,
     per_joint_table,
     per_seed,
     summarise,
+    variance_table,
 )
 from catalyst_cli.report.verdicts import c_used_note, render_verdicts, verdicts
 
@@ -43,6 +46,8 @@ __all__ = [
     "latex_escape",
     "main_table",
     "marks",
+    "paired_comparisons",
+    "pairs_markdown",
     "paper_summary",
     "per_joint_markdown",
     "per_joint_table",
@@ -51,5 +56,7 @@ __all__ = [
     "summarise",
     "to_latex",
     "to_markdown",
+    "variance_markdown",
+    "variance_table",
     "verdicts",
 ]

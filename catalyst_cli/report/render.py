@@ -19,6 +19,8 @@ __all__ = ["legend", "per_joint_markdown", "title", "to_latex", "to_markdown"]
 
 _HEADERS = {"torque_error": "Torque error", "tracking_error": "Tracking error",
             "fb_torque_pct": "FB torque [%]"}
+# Beside C_FB when present: the absolute figures that C_FB alone hides (see tables.ABSOLUTE).
+_ABSOLUTE = (("torque_rmse_nm", "Torque RMSE [N·m]"), ("fb_rms_nm", "RMS FB torque [N·m]"))
 
 _LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
                   "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
@@ -57,6 +59,7 @@ def _columns(table: pd.DataFrame) -> list[tuple[str, str, bool]]:
         cols.append((m, _HEADERS[m], False))
         if f"paper_{m}" in table.columns:
             cols.append((f"paper_{m}", f"{_HEADERS[m]} (paper)", True))
+    cols += [(c, h, False) for c, h in _ABSOLUTE if c in table.columns]
     return cols
 
 
@@ -77,6 +80,9 @@ def _cell(table, mk, i, col, d, *, pm: str) -> tuple[str, str]:
     std_col = f"{col}_std"
     if std_col in table.columns:
         text += f" {pm} " + _number(float(table[std_col].iloc[i]), d)
+    if f"{col}_ci_low" in table.columns:  # the 95 % t interval of the mean over seeds
+        text += (f" [{_number(float(table[f'{col}_ci_low'].iloc[i]), d)}, "
+                 f"{_number(float(table[f'{col}_ci_high'].iloc[i]), d)}]")
     return text, mk[col].iloc[i] if col in mk.columns else ""
 
 
@@ -84,8 +90,10 @@ def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=N
     """The one-paragraph legend printed under a table: what the numbers are and the marking rule."""
     if has_std(table):
         over = f"{n_seeds} seeds" if n_seeds else "the seeds"
-        what = (f"Ours: mean ± sample std (ddof=1) over {over} of the mean over the case's test "
-                "references.")
+        what = (f"Ours: mean ± sample std (ddof=1) over {over} (n = {n_seeds}) of the mean over "
+                "the case's references, then [the 95 % Student t interval of that mean]."
+                if n_seeds else f"Ours: mean ± sample std (ddof=1) over {over} of the mean "
+                "over the case's references.")
         rule = ("Bold: lowest mean in the column; ≈: its difference from the lowest mean is "
                 "smaller than the combined seed spread sqrt(std² + std_best²), so the seeds do "
                 "not separate it from the best.")
@@ -97,7 +105,10 @@ def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=N
     return (f"{what} Lower is better in every column. {rule} Paper columns: the paper's table "
             "(no spread given), bold = lowest. Torque error, targeted joints: per-joint torque "
             f"nRMSE averaged over the joints Stage 1 targets{tj}; the other columns are the "
-            "all-joint values (Eq. 15, Eq. 16).")
+            "all-joint values (Eq. 15, Eq. 16)." + (
+                " Torque RMSE and RMS FB torque (N·m, pooled over joints) stand beside C_FB "
+                "because C_FB alone misleads: a badly wrong feedforward forces an equally large "
+                "feedback and still reads about 50 %." if "fb_rms_nm" in table.columns else ""))
 
 
 def to_markdown(table: pd.DataFrame, case: str, decimals: int = 4, *, pct_decimals: int = 2,

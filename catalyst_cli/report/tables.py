@@ -6,7 +6,9 @@ files. Rendering lives in `report.render`, the checks of the paper's claims in `
 The metrics frame has one row per (case, dataset, seed, reference, joint) with the columns
 `dataset, case, seed, reference, joint, torque_nrmse, tracking_nrmse, c_fb_pct`; `joint` 0 is all
 joints combined, joints 1..dof are the single joints (the evaluate stage's `metrics.parquet`, one
-per dataset, case and seed, stacked). nRMSE is Eq. 15, C_FB is Eq. 16 in percent.
+per dataset, case and seed, stacked). nRMSE is Eq. 15, C_FB is Eq. 16 in percent. Optional
+columns: `torque_rmse_nm` and `fb_rms_nm` (absolute torque error and feedback torque, N m), and
+`fit` (several EM fits per dataset and seed: a cell averages them, reference by reference).
 """
 
 from __future__ import annotations
@@ -16,9 +18,12 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
+from catalyst_cli.core.stats import (bootstrap_paired, t_interval, variance_components,
+                                     verdict)
 from catalyst_cli.errors import BadInput
 
 __all__ = [
+    "ABSOLUTE",
     "CASES",
     "DATASETS",
     "LABELS",
@@ -27,10 +32,14 @@ __all__ = [
     "has_std",
     "main_table",
     "marks",
+    "PAIR_COLUMNS",
+    "PAIR_METRICS",
+    "paired_comparisons",
     "paper_summary",
     "per_joint_table",
     "per_seed",
     "summarise",
+    "variance_table",
 ]
 
 DATASETS = ("catalyst", "spread", "ill_centered", "chirp", "cubic")
@@ -51,6 +60,18 @@ CASES = {
 
 METRICS = ("torque_error", "tracking_error", "fb_torque_pct")
 """Table columns, each the mean over references of the joint-0 value of its source column."""
+
+ABSOLUTE = ("torque_rmse_nm", "fb_rms_nm")
+"""Absolute figures beside C_FB (N m), when the metrics carry them: C_FB alone misleads, since a
+badly wrong feedforward forces an equally large feedback and reads about 50 %."""
+
+PAIR_METRICS = ("torque_error", "torque_error_targeted", "tracking_error", "fb_torque_pct")
+"""The metrics of the paired comparisons (the table's column names)."""
+
+PAIR_COLUMNS = ("case", "baseline", "dataset", "model", "plant", "metric", "mean_diff", "ci_low",
+                "ci_high", "n_seeds", "verdict", "half_width", "boot_low", "boot_high",
+                "n_references")
+"""pairs.csv: the interface's eleven columns, then the half-width and the bootstrap check."""
 
 _SOURCE = {"torque_error": "torque_nrmse", "tracking_error": "tracking_nrmse",
            "fb_torque_pct": "c_fb_pct"}
@@ -90,16 +111,20 @@ def _check_metrics(metrics) -> pd.DataFrame:
         raise BadInput(f"metrics lacks the columns {missing} (has {list(metrics.columns)})")
     if metrics.empty:
         raise BadInput("metrics is empty")
-    m = metrics.loc[:, list(_REQUIRED)].copy()
+    optional = [c for c in (*ABSOLUTE, "fit") if c in metrics.columns]
+    m = metrics.loc[:, [*_REQUIRED, *optional]].copy()
     joints = pd.to_numeric(m["joint"], errors="coerce")
     if joints.isna().any() or (joints % 1 != 0).any() or (joints < 0).any():
         bad = sorted(set(m["joint"][joints.isna() | (joints % 1 != 0) | (joints < 0)]))
         raise BadInput(f"joint values {bad} are not non-negative integers (0 = all joints)")
     m["joint"] = joints.astype(int)
-    dup = m.duplicated(_KEY)
+    key = _KEY + (["fit"] if "fit" in m.columns else [])
+    dup = m.duplicated(key)
     if dup.any():
-        first = m.loc[dup, _KEY].iloc[0].to_dict()
+        first = m.loc[dup, key].iloc[0].to_dict()
         raise BadInput(f"metrics holds {int(dup.sum())} duplicate rows, first {first}")
+    if "fit" in m.columns:
+        m = average_fits(m)
     # A fair comparison needs every dataset and seed of a case tested on the same references.
     for case, rows in m.groupby("case", sort=False):
         refs = rows.groupby(["dataset", "seed"])["reference"].agg(lambda s: tuple(sorted(set(s))))
@@ -117,6 +142,17 @@ def _check_metrics(metrics) -> pd.DataFrame:
             raise BadInput(f"{case}: (dataset, seed) {short.index[0]} lacks joint-0 rows for "
                            f"{n_refs - int(short.iloc[0])} of its {n_refs} references")
     return m
+
+
+def average_fits(m: pd.DataFrame) -> pd.DataFrame:
+    """The cell of several EM fits: per (case, dataset, seed, reference, joint), the mean over
+    fits (NaN propagates). Every cell must have the same number of fits."""
+    n = m.groupby(["case", "dataset", "seed"])["fit"].nunique()
+    if n.nunique() > 1:
+        raise BadInput(f"(case, dataset, seed) cells have different numbers of fits: "
+                       f"{sorted(set(n))}")
+    values = [c for c in m.columns if c not in (*_KEY, "fit")]
+    return m.groupby(_KEY, sort=False)[values].agg(_mean).reset_index()
 
 
 def _check_targeted(targeted_joints, joints_present) -> list[int]:
@@ -151,16 +187,27 @@ def per_seed(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataFr
     """One row per (case, dataset, seed): the means over the case's references.
 
     Columns: case, dataset, seed, torque_error, tracking_error, fb_torque_pct (joint-0 values),
-    torque_error_targeted (the per-joint torque nRMSE averaged over `targeted_joints`, 1-based,
-    for each reference, then over references).
+    [torque_rmse_nm, fb_rms_nm when present], torque_error_targeted (the per-joint torque nRMSE
+    averaged over `targeted_joints`, 1-based, for each reference, then over references).
+    Several EM fits of a cell are averaged first (`average_fits`).
     """
+    return _per_seed(metrics, targeted_joints, ["case", "dataset", "seed"])
+
+
+def per_reference(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataFrame:
+    """Like `per_seed` but one row per (case, dataset, seed, reference): what the bootstrap over
+    seeds x references resamples."""
+    return _per_seed(metrics, targeted_joints, ["case", "dataset", "seed", "reference"])
+
+
+def _per_seed(metrics, targeted_joints, groups: list[str]) -> pd.DataFrame:
     m = _check_metrics(metrics)
     tj = _check_targeted(targeted_joints, set(m["joint"]) - {0})
-    groups = ["case", "dataset", "seed"]
     j0 = m[m["joint"] == 0].rename(columns={v: k for k, v in _SOURCE.items()})
-    out = j0.groupby(groups, sort=False)[list(METRICS)].agg(_mean)
+    cols = list(METRICS) + [c for c in ABSOLUTE if c in m.columns]
+    out = j0.groupby(groups, sort=False)[cols].agg(_mean)
     tgt = m[m["joint"].isin(tj)]
-    per_ref = tgt.groupby([*groups, "reference"], sort=False)
+    per_ref = tgt.groupby(list(dict.fromkeys([*groups, "reference"])), sort=False)
     counts = per_ref["joint"].nunique()
     if (counts < len(tj)).any():
         where = counts[counts < len(tj)].index[0]
@@ -171,7 +218,7 @@ def per_seed(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataFr
     out = out.reset_index()
     if out["torque_error_targeted"].isna().any() and not tgt["torque_nrmse"].isna().any():
         raise BadInput(f"some (case, dataset, seed) have no rows for the targeted joints {tj}")
-    return _sorted(out, ["case", "dataset", "seed"])
+    return _sorted(out, groups)
 
 
 def _sorted(frame: pd.DataFrame, by: list[str]) -> pd.DataFrame:
@@ -181,11 +228,17 @@ def _sorted(frame: pd.DataFrame, by: list[str]) -> pd.DataFrame:
     return tmp.sort_values(keys, kind="stable").drop(columns="_rank").reset_index(drop=True)
 
 
-def _across_seeds(frame: pd.DataFrame, groups: list[str], columns: Sequence[str]) -> pd.DataFrame:
+def _across_seeds(frame: pd.DataFrame, groups: list[str], columns: Sequence[str],
+                  ci: bool = False) -> pd.DataFrame:
     g = frame.groupby(groups, sort=False)
     out = g[list(columns)].agg(_mean)
     for c in columns:
         out[f"{c}_std"] = g[c].agg(_std)
+    if ci:  # the 95 % Student t interval of the mean over seeds (NaN with one seed)
+        for c in columns:
+            bounds = g[c].agg(lambda v: t_interval(v.to_numpy(dtype=float))[1:])
+            out[f"{c}_ci_low"] = [b[0] for b in bounds]
+            out[f"{c}_ci_high"] = [b[1] for b in bounds]
     out.insert(0, "n_seeds", g["seed"].nunique())
     return _sorted(out.reset_index(), groups)
 
@@ -194,11 +247,14 @@ def summarise(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataF
     """Tables I/II numbers per (case, dataset): mean and std over seeds of the per-seed means.
 
     Per seed, each value is the mean over the case's test references (`per_seed`); across seeds
-    the mean and the sample std (ddof=1; 0 with a single seed). Columns: case, dataset, n_seeds,
-    torque_error, tracking_error, fb_torque_pct, torque_error_targeted, then each with `_std`.
+    the mean, the sample std (ddof=1; 0 with a single seed) and the 95 % Student t interval of
+    the mean (NaN with a single seed). Columns: case, dataset, n_seeds, torque_error,
+    tracking_error, fb_torque_pct, [torque_rmse_nm, fb_rms_nm], torque_error_targeted, then each
+    with `_std`, then each with `_ci_low` and `_ci_high`.
     """
     ps = per_seed(metrics, targeted_joints)
-    return _across_seeds(ps, ["case", "dataset"], [*METRICS, "torque_error_targeted"])
+    cols = [*METRICS, *(c for c in ABSOLUTE if c in ps.columns), "torque_error_targeted"]
+    return _across_seeds(ps, ["case", "dataset"], cols, ci=True)
 
 
 def paper_summary() -> pd.DataFrame:
@@ -239,7 +295,16 @@ def main_table(summary: pd.DataFrame, case: str) -> pd.DataFrame:
     paper = PAPER[case]
     for i, c in enumerate(METRICS):
         out[f"paper_{c}"] = [paper[d][i] if d in paper else np.nan for d in out["dataset"]]
-    return out
+    # Appended after the interface's columns: n, the 95 % intervals, the absolute figures.
+    extra = ["n_seeds"]
+    absolute = [c for c in ABSOLUTE if c in rows.columns]
+    for c in [*METRICS, "torque_error_targeted", *absolute]:
+        if f"{c}_ci_low" in rows.columns and several:
+            extra += [f"{c}_ci_low", f"{c}_ci_high"]
+    for c in absolute:
+        extra += [c] + ([f"{c}_std"] if several else [])
+    tail = rows[extra].reset_index(drop=True)
+    return pd.concat([out, tail], axis=1)
 
 
 def has_std(table: pd.DataFrame) -> bool:
@@ -294,3 +359,78 @@ def per_joint_table(metrics: pd.DataFrame) -> pd.DataFrame:
     several = bool(out["n_seeds"].max() > 1)
     keep = ["case", "dataset", "joint", *cols] + ([f"{c}_std" for c in cols] if several else [])
     return out[keep]
+
+
+def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
+                       rng: np.random.Generator, *, baseline: str = "catalyst",
+                       model: str = "pplm", plant: str = "default",
+                       n_boot: int = 2000) -> pd.DataFrame:
+    """pairs.csv: baseline minus each other dataset, per seed on the same seed's references.
+
+    For each case, dataset != baseline and metric of PAIR_METRICS: the per-seed differences of
+    the per-seed means (`per_seed`), their mean and 95 % Student t interval over seeds, the
+    verdict (`core.stats.verdict`), the half-width, and a percentile bootstrap over seeds x
+    references (`core.stats.bootstrap_paired`, draws from ``rng``) as a check. Columns:
+    PAIR_COLUMNS. With one seed the intervals are NaN and every verdict "not separated at 95%".
+    """
+    ps = per_seed(metrics, targeted_joints)
+    pr = per_reference(metrics, targeted_joints)
+    if baseline not in set(ps["dataset"]):
+        raise BadInput(f"baseline {baseline!r} is not among the datasets {sorted(set(ps['dataset']))}")
+    label = LABELS.get(baseline, baseline).replace("(Proposed) ", "")
+    label = "CATALYST" if baseline == "catalyst" else label
+    rows = []
+    for case in dict.fromkeys(ps["case"]):
+        seeds_c = ps[ps["case"] == case]
+        refs_c = pr[pr["case"] == case]
+        base = seeds_c[seeds_c["dataset"] == baseline].set_index("seed")
+        base_r = refs_c[refs_c["dataset"] == baseline].set_index(["seed", "reference"])
+        for d in _dataset_order(seeds_c["dataset"]):
+            if d == baseline:
+                continue
+            other = seeds_c[seeds_c["dataset"] == d].set_index("seed")
+            seeds = sorted(set(base.index) & set(other.index))
+            if seeds != sorted(base.index) or seeds != sorted(other.index):
+                raise BadInput(f"{case}: {baseline} and {d} ran on different seeds "
+                               f"({sorted(base.index)} vs {sorted(other.index)})")
+            other_r = refs_c[refs_c["dataset"] == d].set_index(["seed", "reference"])
+            refs = sorted(set(base_r.index.get_level_values("reference")))
+            for metric in PAIR_METRICS:
+                diff = (base.loc[seeds, metric] - other.loc[seeds, metric]).to_numpy(dtype=float)
+                mean, lo, hi = t_interval(diff)
+                grid = np.array([[base_r.at[(s, r), metric] - other_r.at[(s, r), metric]
+                                  for r in refs] for s in seeds], dtype=float)
+                b_lo, b_hi = bootstrap_paired(grid, rng, n_boot=n_boot)
+                rows.append({"case": case, "baseline": baseline, "dataset": d, "model": model,
+                             "plant": plant, "metric": metric, "mean_diff": mean, "ci_low": lo,
+                             "ci_high": hi, "n_seeds": len(seeds),
+                             "verdict": verdict(lo, hi, label), "half_width": (hi - lo) / 2,
+                             "boot_low": b_lo, "boot_high": b_hi, "n_references": len(refs)})
+    return pd.DataFrame(rows, columns=list(PAIR_COLUMNS))
+
+
+def variance_table(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataFrame:
+    """Variance components of each table metric per (case, dataset): between seeds and between
+    EM fits within a seed (`core.stats.variance_components`; within is NaN with one fit).
+
+    ``metrics`` must carry a ``fit`` column (0 for everything when one fit ran). Columns: case,
+    dataset, metric, n_seeds, n_fits, between_seeds_var, within_seed_var, between_seeds_sd,
+    within_seed_sd.
+    """
+    if "fit" not in metrics.columns:
+        raise BadInput("metrics lacks the fit column")
+    frames = [per_seed(metrics[metrics["fit"] == f].drop(columns="fit"), targeted_joints)
+              .assign(fit=f) for f in sorted(set(metrics["fit"]))]
+    ps = pd.concat(frames, ignore_index=True)
+    rows = []
+    for (case, d), g in ps.groupby(["case", "dataset"], sort=False):
+        for metric in ("torque_error", "torque_error_targeted", "tracking_error",
+                       "fb_torque_pct"):
+            grid = g.pivot(index="seed", columns="fit", values=metric).to_numpy(dtype=float)
+            vc = variance_components(grid)
+            rows.append({"case": case, "dataset": d, "metric": metric, "n_seeds": vc["n_seeds"],
+                         "n_fits": vc["n_fits"], "between_seeds_var": vc["between_seeds"],
+                         "within_seed_var": vc["within_seed"],
+                         "between_seeds_sd": float(np.sqrt(vc["between_seeds"])),
+                         "within_seed_sd": float(np.sqrt(vc["within_seed"]))})
+    return _sorted(pd.DataFrame(rows), ["case", "dataset"])

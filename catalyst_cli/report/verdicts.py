@@ -4,6 +4,11 @@ The paper's sentences and its tables do not always agree (Sec. IV-C says CATALYS
 feedback torque contribution ... compared to other methods", yet ill-centered and chirp have lower
 shares in Table I, and ill-centered in Table II), so every claim is judged twice: on our summary
 and on `PAPER`. A claim the paper's table cannot judge (targeted joints, seed spread) gets None.
+
+Our side is a paired verdict, not a comparison of means: each claim reads the 95 % Student t
+intervals of the per-seed differences (pairs.csv). "yes" when every interval the claim needs
+lies on its side of 0, "no" when one lies on the other side, else "not separated" (with one
+seed nothing separates). The means stay in the detail.
 """
 
 from __future__ import annotations
@@ -13,8 +18,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from catalyst_cli.core.stats import t_interval
 from catalyst_cli.errors import BadInput
-from catalyst_cli.report.tables import CASES, LABELS, paper_summary
+from catalyst_cli.report.tables import CASES, LABELS, paper_summary, per_seed
 
 __all__ = ["c_used_note", "render_verdicts", "verdicts"]
 
@@ -71,12 +77,56 @@ def _margin(summary, case):
     return bool(margin > spread), detail
 
 
-def verdicts(summary: pd.DataFrame, targeted_joints: Sequence[int] | None = None) -> list[dict]:
+YES, NO, OPEN = "yes", "no", "not separated"
+
+
+def _paired_below(pairs, case, metric, than, what: str):
+    """Is CATALYST paired-lower than each dataset in ``than`` (None: every other one)?"""
+    if pairs is None:
+        return None, f"{what}: no paired comparisons"
+    rows = pairs[(pairs["case"] == case) & (pairs["metric"] == metric)]
+    if than is not None:
+        rows = rows[rows["dataset"].isin(than)]
+    if rows.empty or (than is not None and len(rows) < len(than)):
+        return None, f"{what}: not computable"
+    lower = rows["ci_high"] < 0
+    higher = rows["ci_low"] > 0
+    ours = YES if lower.all() else NO if higher.any() else OPEN
+    parts = ", ".join(f"vs {LABELS.get(r.dataset, r.dataset)} {_fmt(r.mean_diff)} "
+                      f"[{_fmt(r.ci_low)}, {_fmt(r.ci_high)}]" for r in rows.itertuples())
+    return ours, f"{what} paired CATALYST − dataset (95 % t CI over seeds): {parts}"
+
+
+def _paired_above(pairs, case, metric, other: str, what: str):
+    """Is ``other`` paired-lower than CATALYST (the CATALYST − other interval above 0)?"""
+    ours, detail = _paired_below(pairs, case, metric, [other], what)
+    return {YES: NO, NO: YES}.get(ours, ours), detail
+
+
+def _paired_margin(metrics, targeted, summary, case):
+    """Is the torque-error winner paired-lower than the runner-up?"""
+    rows = summary[summary["case"] == case].sort_values("torque_error", kind="stable")
+    if metrics is None or len(rows) < 2:
+        return None, "ours: not computable"
+    w, r = rows["dataset"].iloc[0], rows["dataset"].iloc[1]
+    ps = per_seed(metrics, targeted)
+    ps = ps[ps["case"] == case].pivot(index="seed", columns="dataset", values="torque_error")
+    mean, lo, hi = t_interval((ps[w] - ps[r]).to_numpy(dtype=float))
+    ours = YES if hi < 0 else OPEN
+    return ours, (f"ours: winner {LABELS.get(w, w)} minus runner-up {LABELS.get(r, r)}, paired "
+                  f"over {len(ps)} seeds: {_fmt(mean)} [{_fmt(lo)}, {_fmt(hi)}]")
+
+
+def verdicts(summary: pd.DataFrame, targeted_joints: Sequence[int] | None = None,
+             pairs: pd.DataFrame | None = None, metrics: pd.DataFrame | None = None
+             ) -> list[dict]:
     """Each claim of Sec. IV-C as {claim, ours, paper, detail}.
 
-    ours / paper are True, False or None (not computable: a case or dataset missing, or a claim
-    the paper's table cannot judge). `summary` is `tables.summarise`'s frame. Strict inequalities
-    throughout ("lowest" means below every other row).
+    ours is "yes", "no" or "not separated" from the paired comparisons ``pairs``
+    (`tables.paired_comparisons`; the winner-vs-runner-up claim needs ``metrics``, the long
+    frame), or None when not computable. paper is True, False or None from the paper's table
+    (strict inequalities of its means: it gives no seeds). `summary` is `tables.summarise`'s
+    frame; its means go into the detail.
     """
     if not isinstance(summary, pd.DataFrame) or not {"case", "dataset", "torque_error"} <= set(
             summary.columns):
@@ -91,50 +141,66 @@ def verdicts(summary: pd.DataFrame, targeted_joints: Sequence[int] | None = None
                     else theirs[0], "detail": "; ".join(
                         [ours[1]] + ([] if theirs is None else [theirs[1]]))})
 
-    def both(fn, *args):
-        return fn(summary, *args[:-1], "ours " + args[-1]), fn(paper, *args[:-1],
-                                                               "paper " + args[-1])
+    def paired(fn, *args):
+        means = args[-1]
+        ours = fn(pairs, *args[:-1])
+        return ours[0], ours[1] + "; " + means[1]
 
     cases = list(CASES)
     for c in cases:
-        add(f"CATALYST has the lowest torque error in {_CASE_NAME[c]}",
-            *both(_lowest, c, "torque_error", "torque error"))
+        ours = paired(_paired_below, c, "torque_error", None, "torque error",
+                         _lowest(summary, c, "torque_error", "ours means"))
+        add(f"CATALYST has the lowest torque error in {_CASE_NAME[c]}", ours,
+            _lowest(paper, c, "torque_error", "paper torque error"))
     for c in cases:
-        add(f"CATALYST has the lowest FB torque share in {_CASE_NAME[c]}",
-            *both(_lowest, c, "fb_torque_pct", "FB torque [%]"))
+        ours = paired(_paired_below, c, "fb_torque_pct", None, "FB torque [%]",
+                         _lowest(summary, c, "fb_torque_pct", "ours means"))
+        add(f"CATALYST has the lowest FB torque share in {_CASE_NAME[c]}", ours,
+            _lowest(paper, c, "fb_torque_pct", "paper FB torque [%]"))
     for c in cases:
-        add(f"Cubic tracks better than CATALYST in {_CASE_NAME[c]}",
-            *both(_below, c, "tracking_error", "cubic", ["catalyst"], "tracking error"))
+        ours = paired(_paired_above, c, "tracking_error", "cubic", "tracking error",
+                         _below(summary, c, "tracking_error", "cubic", ["catalyst"], "ours means"))
+        add(f"Cubic tracks better than CATALYST in {_CASE_NAME[c]}", ours,
+            _below(paper, c, "tracking_error", "cubic", ["catalyst"], "paper tracking error"))
     for c in cases:
+        ours = paired(_paired_below, c, "torque_error", ["spread", "ill_centered"],
+                         "torque error", _below(summary, c, "torque_error", "catalyst",
+                                                ["spread", "ill_centered"], "ours means"))
         add(f"CATALYST has a lower torque error than Spread / RoM covering and ill-centered in "
-            f"{_CASE_NAME[c]}",
-            *both(_below, c, "torque_error", "catalyst", ["spread", "ill_centered"],
-                  "torque error"))
+            f"{_CASE_NAME[c]}", ours,
+            _below(paper, c, "torque_error", "catalyst", ["spread", "ill_centered"],
+                   "paper torque error"))
     for c in cases:
         if "torque_error_targeted" in summary.columns:
-            ours = _lowest(summary, c, "torque_error_targeted", "ours torque error" + tj)
+            ours = paired(_paired_below, c, "torque_error_targeted", None,
+                             "torque error" + tj,
+                             _lowest(summary, c, "torque_error_targeted", "ours means"))
         else:
             ours = (None, "ours: no targeted-joint column")
         add(f"CATALYST has the lowest torque error over the targeted joints{tj} in "
             f"{_CASE_NAME[c]}", ours, None)
     for c in cases:
-        add(f"The lowest torque error in {_CASE_NAME[c]} beats the runner-up by more than the "
-            "seed spread", _margin(summary, c), None)
+        ours = _paired_margin(metrics, targeted_joints, summary, c)
+        add(f"The lowest torque error in {_CASE_NAME[c]} is separated from the runner-up "
+            "(paired, 95 %)", (ours[0], ours[1] + "; " + _margin(summary, c)[1]), None)
     return out
 
 
 def _word(v) -> str:
+    if isinstance(v, str):
+        return v
     return "n/a" if v is None else "yes" if v else "no"
 
 
 def render_verdicts(items: Sequence[Mapping]) -> str:
-    """Markdown bullets: "- <claim>: yes/no/n/a (paper's table: yes/no/n/a) — <detail>"."""
+    """Markdown bullets: "- <claim>: yes/no/not separated/n/a (paper's table: yes/no/n/a) —
+    <detail>"; ours is the paired verdict."""
     lines = []
     for it in items:
         for key in ("claim", "ours", "paper", "detail"):
             if key not in it:
                 raise BadInput(f"verdict {dict(it)} lacks the key {key!r}")
-        lines.append(f"- {it['claim']}: {_word(it['ours'])} (paper's table: "
+        lines.append(f"- {it['claim']}: {_word(it['ours'])} paired (paper's table: "
                      f"{_word(it['paper'])}) — {it['detail']}")
     return "\n".join(lines) + ("\n" if lines else "")
 

@@ -22,7 +22,7 @@ NOISE_TAG = 401  # seed space of the plant noise during evaluation: [seed, NOISE
 
 class Evaluate(Stage):
     name = "evaluate"
-    version = 1
+    version = 2  # 2: metrics.parquet gains torque_rmse_nm and fb_rms_nm
     reads = ("robot", "plant", "collect", "evaluate", "seed")
     summary_fields = ("case", "torque_nrmse", "tracking_nrmse", "c_fb_pct", "n_components")
 
@@ -107,11 +107,28 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
 
 def metrics_from_series(series: dict[str, dict[str, np.ndarray]]) -> list[dict]:
     """metrics.parquet rows from the stored series: what `evaluate` writes, and how a reader
-    recomputes it."""
+    recomputes it.
+
+    Beside Eqs. 15-16 each row carries two absolute figures in N m, because C_FB alone can
+    mislead (a badly wrong feedforward forces an equally large feedback and reads about 50 %):
+    torque_rmse_nm = RMS(tau - tau_pred) and fb_rms_nm = RMS(tau_fb), per joint, and for joint 0
+    pooled over every joint and sample.
+    """
     from catalyst_cli.core.metrics import metrics_rows
 
     keys = ("q_ref", "q", "tau", "tau_pred", "tau_ff", "tau_fb")
-    return metrics_rows({name: {k: s[k] for k in keys} for name, s in series.items()})
+    rows = metrics_rows({name: {k: s[k] for k in keys} for name, s in series.items()})
+    absolute = {}
+    for name, s in series.items():
+        err2 = (np.asarray(s["tau"]) - np.asarray(s["tau_pred"])) ** 2
+        fb2 = np.asarray(s["tau_fb"]) ** 2
+        absolute[(name, 0)] = (np.sqrt(err2.mean()), np.sqrt(fb2.mean()))
+        for j in range(err2.shape[1]):
+            absolute[(name, j + 1)] = (np.sqrt(err2[:, j].mean()), np.sqrt(fb2[:, j].mean()))
+    for row in rows:
+        rmse, fb = absolute[(row["reference"], int(row["joint"]))]
+        row["torque_rmse_nm"], row["fb_rms_nm"] = float(rmse), float(fb)
+    return rows
 
 
 STAGE = Evaluate()

@@ -15,7 +15,9 @@ from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import read_states
 from catalyst_cli.store.files import read_npz, read_parquet, write_parquet
 
-METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct")
+METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
+                  "torque_rmse_nm", "fb_rms_nm")
+BOOT_TAG = 601  # seed space of the pairs' bootstrap: SeedSequence([table.boot_seed, BOOT_TAG])
 
 
 class Table(Stage):
@@ -29,11 +31,15 @@ class Table(Stage):
         cfg = job.cfg
         first = cfg.seeds[0]
         deps = {"stage1": job.upstream("stage1")}
+        n_fits = cfg.train.n_fits
         for d in cfg.table.datasets:
             for c in cfg.table.cases:
                 for s in cfg.seeds:
-                    deps[f"evaluate:{d}:{c}:{s}"] = job.upstream(
-                        "evaluate", f"trajectory={d}", f"evaluate={c}", f"seed={s}")
+                    at = ("evaluate", f"trajectory={d}", f"evaluate={c}", f"seed={s}")
+                    if n_fits == 1:
+                        deps[f"evaluate:{d}:{c}:{s}"] = job.upstream(*at)
+                    for f in range(n_fits) if n_fits > 1 else ():  # the cell averages them
+                        deps[f"evaluate:{d}:{c}:{s}:{f}"] = job.upstream(*at, f"train.fit={f}")
         if cfg.table.figures:
             deps["stage2:catalyst"] = job.upstream("stage2", "trajectory=catalyst",
                                                    f"seed={first}")
@@ -52,16 +58,18 @@ class Table(Stage):
         for name, built in inputs.items():
             if not name.startswith("evaluate:"):
                 continue
-            _, dataset, case, seed = name.split(":")
+            _, dataset, case, seed, *fit = name.split(":")
             frame = read_parquet(built.path / "metrics.parquet", METRIC_COLUMNS)
-            frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed)))
-            if case == cfg.table.cases[0]:
+            frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed),
+                                       fit=int(fit[0]) if fit else 0))
+            if case == cfg.table.cases[0] and int(fit[0] if fit else 0) == 0:
                 n_components.setdefault(dataset, []).append(built.meta["summary"]["n_components"])
         metrics = pd.concat(frames, ignore_index=True)
         write_parquet(metrics, out / "metrics_all.parquet")
         summary = report.summarise(metrics, targeted)
         n_seeds = len(cfg.seeds)
         d = cfg.table.decimals
+        pairs, variance, paired_md = self._paired(cfg, metrics, targeted, out)
         sections, headline = [], {}
         for case in cfg.table.cases:
             n = _table_number(case, cfg.table.cases)
@@ -72,6 +80,8 @@ class Table(Stage):
             (out / f"table{n}.tex").write_text(
                 report.to_latex(table, case, d, n_seeds=n_seeds, targeted_joints=targeted) + "\n")
             sections.append(md)
+            if case in paired_md:
+                sections.append(paired_md[case])
             row = table[table.dataset == "catalyst"]
             if len(row):
                 headline[f"catalyst_{case}_torque"] = float(row.torque_error.iloc[0])
@@ -79,18 +89,33 @@ class Table(Stage):
         per_joint.to_csv(out / "per_joint.csv", index=False)
         per_joint_md = report.per_joint_markdown(per_joint, targeted, d)
         (out / "per_joint.md").write_text(per_joint_md + "\n")
-        items = report.verdicts(summary, targeted)
+        items = report.verdicts(summary, targeted, pairs, metrics)
         verdict_md = report.render_verdicts(items)
         (out / "verdicts.md").write_text(verdict_md + "\n")
         c_note = report.c_used_note(n_components, s1["c_star"], s1["c_star_on_boundary"],
                                     s1["c_range"])
         captions = self._figures(ctx, targeted) if cfg.table.figures else []
         text = "\n\n".join([*sections, "Per joint:\n\n" + per_joint_md, c_note,
+                            report.variance_markdown(variance, cfg.train.n_fits),
                             "Verdicts:\n\n" + verdict_md])
         (out / "tables.md").write_text(text + "\n")  # what `catalyst table` prints
         (out / "REPORT.md").write_text(_report(text, captions, _artifacts(ctx)))
         return {**headline, "c_star": s1["c_star"], "n_seeds": n_seeds,
+                "n_fits": int(cfg.train.n_fits), "split": cfg.evaluate.split,
                 "verdicts": {v["claim"]: v["ours"] for v in items}}
+
+    def _paired(self, cfg, metrics, targeted, out):
+        """pairs.csv and variance.csv, and the paired Markdown table of each case."""
+        from catalyst_cli import report
+
+        rng = np.random.default_rng(np.random.SeedSequence([cfg.table.boot_seed, BOOT_TAG]))
+        pairs = report.paired_comparisons(metrics, targeted, rng, n_boot=cfg.table.n_boot)
+        pairs.to_csv(out / "pairs.csv", index=False)
+        variance = report.variance_table(metrics, targeted)
+        variance.to_csv(out / "variance.csv", index=False)
+        md = {case: report.pairs_markdown(pairs, case, cfg.table.decimals)
+              for case in dict.fromkeys(pairs["case"])}
+        return pairs, variance, md
 
     def _figures(self, ctx: BuildContext, targeted: list[int]) -> list[tuple[str, str]]:
         from catalyst_cli import report

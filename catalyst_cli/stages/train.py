@@ -102,12 +102,12 @@ def fit_state(seed: int, fit: int) -> int:
 
 
 def holdout_rows(holdout_s: float, dt: float, n_rows: int) -> int:
-    """Rows of the held-out block (``holdout_s`` seconds at step ``dt``); BadInput unless the
-    block leaves training rows."""
+    """Rows of the held-out block (``holdout_s`` seconds at step ``dt``); BadInput unless EM keeps
+    at least half of the training rows (a block longer than the data is the extreme case)."""
     n_block = int(round(float(holdout_s) / float(dt)))
-    if n_block < 1 or n_block >= n_rows:
+    if n_block < 1 or 2 * n_block > n_rows:
         raise BadInput(f"train.holdout_s={holdout_s!r}: the held-out block ({n_block} rows) must "
-                       f"be shorter than the training data ({n_rows} rows)")
+                       f"be at most half of the training data ({n_rows} rows)")
     return n_block
 
 

@@ -1,0 +1,70 @@
+"""Markdown of the paired comparisons (pairs.csv) and of the variance components."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from catalyst_cli.errors import BadInput
+from catalyst_cli.report.tables import CASES, LABELS
+
+__all__ = ["pairs_markdown", "variance_markdown"]
+
+_METRIC_NAMES = {"torque_error": "Torque error", "torque_error_targeted": "Torque error, targeted",
+                 "tracking_error": "Tracking error", "fb_torque_pct": "FB torque [%]"}
+
+
+def _num(x: float, d: int) -> str:
+    return "nan" if not np.isfinite(x) else f"{x:+.{d}f}"
+
+
+def pairs_markdown(pairs: pd.DataFrame, case: str, decimals: int = 4) -> str:
+    """One case's paired comparisons: baseline minus each dataset, per metric.
+
+    Rows: dataset x metric. Columns: mean difference, 95 % Student t interval over seeds, its
+    half-width, the bootstrap interval over seeds x references, the verdict.
+    """
+    if not isinstance(pairs, pd.DataFrame) or "verdict" not in pairs.columns:
+        raise BadInput("pairs must be the DataFrame that paired_comparisons() returns")
+    rows = pairs[pairs["case"] == case]
+    if rows.empty:
+        raise BadInput(f"pairs holds no rows for {case}")
+    base = rows["baseline"].iloc[0]
+    n = int(rows["n_seeds"].max())
+    name = CASES[case][0] if case in CASES else case
+    lines = [f"Paired comparisons beside {name}: {LABELS.get(base, base)} minus each dataset, per "
+             f"seed on the same references (n = {n} seeds)", "",
+             "| Dataset | Metric | Mean difference | 95 % t CI | ± half-width | "
+             "Bootstrap CI (seeds × references) | Verdict |",
+             "|---|---|---:|---:|---:|---:|---|"]
+    for r in rows.itertuples():
+        d = 2 if r.metric == "fb_torque_pct" else decimals
+        lines.append(f"| {LABELS.get(r.dataset, r.dataset)} | "
+                     f"{_METRIC_NAMES.get(r.metric, r.metric)} | {_num(r.mean_diff, d)} | "
+                     f"[{_num(r.ci_low, d)}, {_num(r.ci_high, d)}] | "
+                     f"{_num(r.half_width, d).lstrip('+')} | "
+                     f"[{_num(r.boot_low, d)}, {_num(r.boot_high, d)}] | {r.verdict} |")
+    lines += ["", "Negative: CATALYST's error is lower. The verdict reads the Student t interval "
+              "over seeds (the paired seeds are the independent units); the bootstrap resamples "
+              "seeds, then references within them, as a check. The half-width is what this "
+              "design can resolve."]
+    return "\n".join(lines) + "\n"
+
+
+def variance_markdown(variance: pd.DataFrame, n_fits: int, decimals: int = 4) -> str:
+    """Variance components of the torque error per case and dataset: between seeds, and between
+    EM fits within a seed (needs train.n_fits > 1)."""
+    rows = variance[variance["metric"] == "torque_error"]
+    lines = ["Variance components of the torque error (standard deviations; one-way ANOVA over "
+             f"seeds × {n_fits} EM fit{'s' if n_fits > 1 else ''} per seed):", "",
+             "| Case | Dataset | between seeds (sd) | between EM fits within a seed (sd) |",
+             "|---|---|---:|---:|"]
+    for r in rows.itertuples():
+        within = ("n/a (one fit)" if not np.isfinite(r.within_seed_sd)
+                  else f"{r.within_seed_sd:.{decimals}f}")
+        between = "nan" if not np.isfinite(r.between_seeds_sd) else f"{r.between_seeds_sd:.{decimals}f}"
+        lines.append(f"| {r.case} | {LABELS.get(r.dataset, r.dataset)} | {between} | {within} |")
+    if n_fits == 1:
+        lines += ["", "With one fit per seed the between-seed figure also holds the EM-fit noise; "
+                  "`train.n_fits=K` separates them (variance.csv has every metric)."]
+    return "\n".join(lines) + "\n"
