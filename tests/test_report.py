@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import statistics
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -411,3 +413,59 @@ def test_fig5_and_fig6(tmp_path):
     assert "w_s = 0: 0.0812 rad (paper 0.081)" in cap and "(paper 0.144)" in cap
     cap = fig6(panels[:1], {0.5: 0.1}, tmp_path / "f6b")
     assert "paper n/a" in cap
+
+
+# --- the table artifact: pairs.csv, several EM fits ---------------------------------------
+
+
+def test_tiny_reproduction_writes_pairs(tiny_reference):
+    report = tiny_reference.root / "report"
+    pairs = pd.read_csv(report / "pairs.csv")
+    assert list(pairs.columns[:11]) == ["case", "baseline", "dataset", "model", "plant", "metric",
+                                        "mean_diff", "ci_low", "ci_high", "n_seeds", "verdict"]
+    assert set(pairs["verdict"]) <= {"CATALYST lower", "CATALYST higher", "not separated at 95%"}
+    assert set(pairs["baseline"]) == {"catalyst"} and set(pairs["model"]) == {"pplm"}
+    assert set(pairs["plant"]) == {"default"}
+    assert set(pairs["metric"]) == {"torque_error", "torque_error_targeted", "tracking_error",
+                                    "fb_torque_pct"}
+    others = [d for d in DATASETS if d != "catalyst"]
+    assert len(pairs) == 2 * len(others) * 4
+    # mean_diff is baseline minus dataset: with the tiny run's one seed, the table's difference
+    for n, case in ((1, "case1"), (2, "case2")):
+        table = pd.read_csv(report / f"table{n}.csv").set_index("dataset")
+        for d in others:
+            for metric in ("torque_error", "tracking_error", "fb_torque_pct",
+                           "torque_error_targeted"):
+                row = pairs[(pairs.case == case) & (pairs.dataset == d) & (pairs.metric == metric)]
+                assert row.mean_diff.iloc[0] == pytest.approx(
+                    table.at["catalyst", metric] - table.at[d, metric], rel=1e-9, abs=1e-12)
+    # one seed: no interval, nothing separated
+    assert pairs["ci_low"].isna().all() and (pairs["verdict"] == "not separated at 95%").all()
+    text = (report / "REPORT.md").read_text()
+    assert text.index("Table I") < text.index("Paired comparisons beside Table I") < text.index(
+        "Table II")
+    assert "RMS FB torque [N·m]" in text and "Variance components" in text
+    meta = json.loads((report / "meta.json").read_text())
+    assert "evaluate:catalyst:case1:0" in meta["inputs"]
+
+
+def test_several_em_fits_are_evaluated_and_averaged(tmp_path):
+    from reliability_tools import CHEAP, in_process
+
+    root = tmp_path / "out"
+    code, out, err = in_process(["table", *CHEAP, "train.n_fits=2"], root)
+    assert code == 0, err
+    folder = Path(out.strip().splitlines()[-1].split()[-1])
+    meta = json.loads((folder / "meta.json").read_text())
+    fits = {k: v for k, v in meta["inputs"].items() if k.startswith("evaluate:")}
+    assert set(fits) == {"evaluate:cubic:case1:0:0", "evaluate:cubic:case1:0:1"}
+    assert len(set(fits.values())) == 2  # two different fits, so two different evaluations
+    # the cell is the mean of the two fits' stored metrics (read straight from their artifacts)
+    per_fit = [pd.read_parquet(root / "evaluate" / key / "metrics.parquet") for key in
+               fits.values()]
+    expected = np.mean([m[m.joint == 0].torque_nrmse.mean() for m in per_fit])
+    table = pd.read_csv(folder / "table1.csv")
+    assert table.torque_error.iloc[0] == pytest.approx(expected, rel=1e-12)
+    variance = pd.read_csv(folder / "variance.csv")
+    assert (variance.n_fits == 2).all() and np.isfinite(variance.within_seed_var).all()
+    assert pd.read_csv(folder / "pairs.csv").empty  # no CATALYST row: nothing to pair

@@ -372,11 +372,12 @@ def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
     verdict (`core.stats.verdict`), the half-width, and a percentile bootstrap over seeds x
     references (`core.stats.bootstrap_paired`, draws from ``rng``) as a check. Columns:
     PAIR_COLUMNS. With one seed the intervals are NaN and every verdict "not separated at 95%".
+    Without the baseline among the datasets there is nothing to pair: no rows.
     """
     ps = per_seed(metrics, targeted_joints)
     pr = per_reference(metrics, targeted_joints)
     if baseline not in set(ps["dataset"]):
-        raise BadInput(f"baseline {baseline!r} is not among the datasets {sorted(set(ps['dataset']))}")
+        return pd.DataFrame(columns=list(PAIR_COLUMNS))
     label = LABELS.get(baseline, baseline).replace("(Proposed) ", "")
     label = "CATALYST" if baseline == "catalyst" else label
     rows = []
