@@ -78,6 +78,7 @@ def pool(seeds, n_restarts: int, size: str, out: Path) -> None:
         for line in out.read_text().splitlines():
             r = json.loads(line)
             done.add((r["seed"], r["dataset"], r["restart"]))
+    cells = {}
     for seed in seeds:
         for d in DATASETS:
             job = Job("collect", (f"trajectory={d}", f"seed={seed}", "n_jobs=1",
@@ -86,38 +87,46 @@ def pool(seeds, n_restarts: int, size: str, out: Path) -> None:
             dof = len(cfg.robot.q_min)
             built = runner.ensure(job)
             s1 = runner.ensure(job.upstream("stage1"))
-            targeted = [int(j) for j in s1.meta["summary"]["q_joints"]]
-            C = cfg.train.n_components or stage1_c_star(s1)
             t, s = read_states(built.path / "dataset.parquet", dof, ("q", "qd", "qdd", "tau"))
-            X, tau = np.hstack([s["q"], s["qd"], s["qdd"]]), s["tau"]
-            n_block = holdout_rows(cfg.train.holdout_s, float(t[1] - t[0]), len(X))
+            n_block = holdout_rows(cfg.train.holdout_s, float(t[1] - t[0]), len(t))
+            cells[(seed, d)] = {
+                "cfg": cfg, "X": np.hstack([s["q"], s["qd"], s["qdd"]]), "tau": s["tau"],
+                "targeted": [int(j) for j in s1.meta["summary"]["q_joints"]],
+                "C": cfg.train.n_components or stage1_c_star(s1), "n_block": n_block,
+                "states": restart_states(seed, n_restarts),
+                "cases": {c: Job("evaluate", with_overrides(
+                    job.overrides, f"evaluate={c}", "evaluate.split=validation")).cfg
+                    for c in CASES}}
+    # Restart-major: every seed gets its first restarts before any gets its last, so that a
+    # pool stopped early is still balanced.
+    for r in range(n_restarts):
+        for (seed, d), cell in cells.items():
+            if (seed, d, r) in done:
+                continue
+            cfg, X, tau, C, n_block = (cell[k] for k in ("cfg", "X", "tau", "C", "n_block"))
+            targeted, case_cfgs, state = cell["targeted"], cell["cases"], cell["states"][r]
             keep, block = holdout_block(len(X), n_block)
-            case_cfgs = {c: Job("evaluate", with_overrides(
-                job.overrides, f"evaluate={c}", "evaluate.split=validation")).cfg for c in CASES}
-            for r, state in enumerate(restart_states(seed, n_restarts)):
-                if (seed, d, r) in done:
-                    continue
-                model = pplm_from_config(cfg.train, C, random_state=state, n_init=1)
-                c0 = time.process_time()
-                model.fit(X[keep], tau[keep])
-                c1 = time.process_time()
-                hold = float(np.mean(nrmse(tau[block], model.predict(X[block]))))
-                c2 = time.process_time()
-                rec = {"seed": seed, "dataset": d, "restart": r, "random_state": state,
-                       "n_components": int(C), "n_rows_fit": int(keep.sum()),
-                       "n_rows_block": int(n_block), "loglik": float(model.loglik_),
-                       "holdout_nrmse": hold, "fit_cpu_s": c1 - c0, "holdout_cpu_s": c2 - c1,
-                       "cases": {}, "eval_cpu_s": {}}
-                for c, ccfg in case_cfgs.items():
-                    e0 = time.process_time()
-                    rows = metrics_from_series(track_references(ccfg, model))
-                    rec["eval_cpu_s"][c] = time.process_time() - e0
-                    rec["cases"][c] = _case_values(rows, targeted)
-                with out.open("a") as f:
-                    f.write(json.dumps(rec) + "\n")
-                print(f"seed {seed} {d} restart {r}: fit {rec['fit_cpu_s']:.0f} cpu-s, "
-                      f"loglik {rec['loglik']:.3f}, block {hold:.4f}, case1 "
-                      f"{np.mean(rec['cases']['case1']['torque_nrmse']):.4f}", flush=True)
+            model = pplm_from_config(cfg.train, C, random_state=state, n_init=1)
+            c0 = time.process_time()
+            model.fit(X[keep], tau[keep])
+            c1 = time.process_time()
+            hold = float(np.mean(nrmse(tau[block], model.predict(X[block]))))
+            c2 = time.process_time()
+            rec = {"seed": seed, "dataset": d, "restart": r, "random_state": state,
+                   "n_components": int(C), "n_rows_fit": int(keep.sum()),
+                   "n_rows_block": int(n_block), "loglik": float(model.loglik_),
+                   "holdout_nrmse": hold, "fit_cpu_s": c1 - c0, "holdout_cpu_s": c2 - c1,
+                   "cases": {}, "eval_cpu_s": {}}
+            for c, ccfg in case_cfgs.items():
+                e0 = time.process_time()
+                rows = metrics_from_series(track_references(ccfg, model))
+                rec["eval_cpu_s"][c] = time.process_time() - e0
+                rec["cases"][c] = _case_values(rows, targeted)
+            with out.open("a") as f:
+                f.write(json.dumps(rec) + "\n")
+            print(f"seed {seed} {d} restart {r}: fit {rec['fit_cpu_s']:.0f} cpu-s, "
+                  f"loglik {rec['loglik']:.3f}, block {hold:.4f}, case1 "
+                  f"{np.mean(rec['cases']['case1']['torque_nrmse']):.4f}", flush=True)
 
 
 def _choose(recs: list[dict], how: str, case: str, metric: str) -> tuple[float, float]:
@@ -146,7 +155,8 @@ CHOICES = {  # name -> (how, k); the config that gives it
 
 
 def analyse(path: Path) -> dict:
-    recs = [json.loads(line) for line in path.read_text().splitlines()]
+    recs = list({(r["seed"], r["dataset"], r["restart"]): r for r in reversed(
+        [json.loads(line) for line in path.read_text().splitlines()])}.values())  # first wins
     seeds = sorted({r["seed"] for r in recs})
     cell = {(r["seed"], r["dataset"]): [] for r in recs}
     for r in sorted(recs, key=lambda r: r["restart"]):

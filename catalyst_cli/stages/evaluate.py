@@ -61,6 +61,7 @@ class Evaluate(Stage):
         combined = rows[rows.joint == 0].mean(numeric_only=True)
         return {
             "case": case["name"],
+            "split": case.get("split", "test"),
             "references": list(series),
             "torque_nrmse": float(combined.torque_nrmse),
             "tracking_nrmse": float(combined.tracking_nrmse),
