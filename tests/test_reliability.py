@@ -208,8 +208,8 @@ FILES = {  # payload files of each artifact of the CHEAP chain (checked against 
     "collect": ["dataset.parquet"],
     "train": ["model.npz"],
     "evaluate": ["metrics.parquet", "series.parquet"],
-    "table": ["REPORT.md", "metrics_all.parquet", "per_joint.csv", "per_joint.md", "table1.csv",
-              "table1.md", "table1.tex", "tables.md", "verdicts.md"],
+    "table": ["REPORT.md", "metrics_all.parquet", "pairs.csv", "per_joint.csv", "per_joint.md",
+              "table1.csv", "table1.md", "table1.tex", "tables.md", "variance.csv", "verdicts.md"],
 }
 CONSUMER = {"stage1": "train", "stage2": "collect", "collect": "train", "train": "evaluate",
             "evaluate": "table", "table": "table"}

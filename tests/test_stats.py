@@ -3,12 +3,18 @@ validation switches' bad input; the validation references' own seed space."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats as st
 
-from reliability_tools import TINY, error_lines, in_process
+from reliability_tools import CHEAP, TINY, error_lines, in_process
 
+from catalyst_cli import PPLM
+from catalyst_cli.core.metrics import nrmse
 from catalyst_cli.core.stats import (NOT_SEPARATED, bootstrap_paired, t_interval,
                                      variance_components, verdict)
 from catalyst_cli.core.trajectories import references
@@ -142,3 +148,25 @@ def test_bad_input_exits_2_and_writes_nothing(argv, fragment, tmp_path):
     assert error_lines(err) == err.strip().splitlines() and len(error_lines(err)) == 1, err
     assert fragment in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_select_on_the_held_out_block(tmp_path):
+    root = tmp_path / "out"
+    code, out, err = in_process(["train", *CHEAP, "train.select=validation", "train.n_init=3",
+                                 "train.holdout_s=0.5"], root)
+    assert code == 0, err
+    folder = Path(out.strip().splitlines()[-1].split()[-1])
+    meta = json.loads((folder / "meta.json").read_text())
+    s = meta["summary"]
+    assert s["select"] == "validation" and len(s["holdout_nrmse"]) == 3
+    assert s["chosen_restart"] == int(np.argmin(s["holdout_nrmse"]))
+    # recomputed from the stored files: the saved model's error on the centred 0.5 s block
+    data = pd.read_parquet(root / "collect" / meta["inputs"]["collect"] / "dataset.parquet")
+    dof = sum(c.startswith("tau") and not c.startswith("tau_") for c in data.columns)
+    n_block = 500
+    begin = (len(data) - n_block) // 2
+    block = data.iloc[begin:begin + n_block]
+    X = block[[f"{k}{j}" for k in ("q", "qd", "qdd") for j in range(1, dof + 1)]].to_numpy()
+    tau = block[[f"tau{j}" for j in range(1, dof + 1)]].to_numpy()
+    err_block = float(np.mean(nrmse(tau, PPLM.load(folder / "model.npz").predict(X))))
+    assert err_block == pytest.approx(min(s["holdout_nrmse"]), rel=1e-9)

@@ -14,4 +14,7 @@ evaluate:
 train:
   n_init: 1
   max_iter: 30
+  n_fits: 1          # one fit per cell, whatever the paper-size default (tests count artifacts)
+  select: loglik     # the 20 s held-out block of the paper-size default exceeds a 4 s trajectory
+  holdout_s: 0.5
 seeds: [0]
