@@ -147,6 +147,8 @@ def _choose(recs: list[dict], how: str, case: str, metric: str) -> tuple[float, 
 
 CHOICES = {  # name -> (how, k); the config that gives it
     "one fit (n_init=1)": ("loglik", 1),
+    "best of 2 by likelihood (n_init=2, select=loglik)": ("loglik", 2),
+    "best of 2 on the held-out block (n_init=2, select=validation)": ("validation", 2),
     "best of 3 by likelihood (n_init=3, select=loglik)": ("loglik", 3),
     "best of 3 on the held-out block (n_init=3, select=validation)": ("validation", 3),
     "mean of 3 fits (n_fits=3, n_init=1)": ("mean", 3),
@@ -161,9 +163,8 @@ def analyse(path: Path) -> dict:
     cell = {(r["seed"], r["dataset"]): [] for r in recs}
     for r in sorted(recs, key=lambda r: r["restart"]):
         cell[(r["seed"], r["dataset"])].append(r)
-    seeds = [s for s in seeds if all(len(cell.get((s, d), [])) == len(cell[(seeds[0], d)])
-                                     for d in DATASETS)]
-    n_r = min(len(v) for v in cell.values())
+    seeds = [s for s in seeds if all((s, d) in cell for d in DATASETS)]
+    n_r = min(len(cell[(s, d)]) for s in seeds for d in DATASETS)  # the first n_r of every cell
     result = {"seeds": seeds, "restarts": n_r, "choices": {}}
     for name, (how, k) in CHOICES.items():
         if k > n_r:

@@ -49,12 +49,12 @@ class RobotConfig:
 class TrainConfig:
     n_components: Optional[int] = None  # null: C* from Stage 1
     reg_covar: float = 1e-6
-    n_init: int = 3
+    n_init: int = 1
     max_iter: int = 200
     tol: float = 1e-3
     em: str = "fast"
     standardize: bool = True
-    n_fits: int = 1  # independent EM fits per dataset and seed; the table averages them
+    n_fits: int = 3  # independent EM fits per dataset and seed; the table averages them
     fit: int = 0  # which of the n_fits this train artifact is (set by the table for each fit)
     select: str = "loglik"  # loglik | validation: how the best of the n_init restarts is chosen
     holdout_s: float = 20.0  # select=validation: the held-out contiguous block of training data, s

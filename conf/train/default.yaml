@@ -1,12 +1,13 @@
 # The PPLM fit, [q, qd, qdd] -> tau (paper Sec. II-B, Eqs. 1-4).
 n_components: null   # null: C* from Stage 1 (or stage1.c_star when pinned); e.g. 27 overrides
 reg_covar: 1.0e-06   # added to covariance diagonals, in the z-scored space
-n_init: 3            # EM restarts; the best log-likelihood wins (see README on fit stability)
+n_init: 1            # EM restarts per fit (select picks one); 1 with n_fits 3: see docs/statistics.md
 max_iter: 200
 tol: 1.0e-03
 em: fast             # fast | sklearn (scikit-learn's GaussianMixture; same iterates)
 standardize: true    # z-score inputs and outputs inside the fit; saved model is in physical units
-n_fits: 1            # independent EM fits per dataset and seed, each evaluated; the table averages them
+n_fits: 3            # independent EM fits per dataset and seed, each evaluated; the table averages them
+                     # (measured: the narrowest paired CI per CPU-second, docs/statistics.md)
 fit: 0               # which fit this is (0..n_fits-1; fit i > 0 seeds EM from SeedSequence([seed, 501, i]))
 select: loglik       # loglik | validation: choose among the n_init restarts by likelihood, or by
                      # torque nRMSE on a held-out block of the training trajectory (never the tests)
