@@ -53,11 +53,15 @@ class RobotConfig:
 class TrainConfig:
     n_components: Optional[int] = None  # null: C* from Stage 1
     reg_covar: float = 1e-6
-    n_init: int = 3
+    n_init: int = 1
     max_iter: int = 200
     tol: float = 1e-3
     em: str = "fast"
     standardize: bool = True
+    n_fits: int = 3  # independent EM fits per dataset and seed; the table averages them
+    fit: int = 0  # which of the n_fits this train artifact is (set by the table for each fit)
+    select: str = "loglik"  # loglik | validation: how the best of the n_init restarts is chosen
+    holdout_s: float = 20.0  # select=validation: the held-out contiguous block of training data, s
 
     def __post_init__(self):
         if self.n_components is not None:
@@ -68,6 +72,12 @@ class TrainConfig:
         require(self.tol > 0, "train.tol", self.tol, "must be > 0")
         require(self.em in EM_ENGINES, "train.em", self.em,
                 f"must be one of {', '.join(EM_ENGINES)}")
+        require(self.n_fits >= 1, "train.n_fits", self.n_fits, "must be >= 1")
+        require(0 <= self.fit < self.n_fits, "train.fit", self.fit,
+                f"must be in 0..n_fits-1 (n_fits={self.n_fits})")
+        require(self.select in ("loglik", "validation"), "train.select", self.select,
+                "must be 'loglik' or 'validation'")
+        require(self.holdout_s > 0, "train.holdout_s", self.holdout_s, "must be > 0")
 
 
 @dataclass
@@ -77,11 +87,15 @@ class TableConfig:
     decimals: int = 4
     figures: bool = True
     fig6_w_s: list[float] = field(default_factory=lambda: [0.0, 0.2, 2.0])
+    n_boot: int = 2000  # bootstrap replicates of the paired check (seeds x references)
+    boot_seed: int = 0  # its seed space: SeedSequence([boot_seed, 601])
 
     def __post_init__(self):
         require(len(self.datasets) > 0, "table.datasets", self.datasets, "must not be empty")
         require(len(self.cases) > 0, "table.cases", self.cases, "must not be empty")
         require(0 <= self.decimals <= 12, "table.decimals", self.decimals, "must be in 0..12")
+        require(self.n_boot >= 100, "table.n_boot", self.n_boot, "must be >= 100")
+        require(self.boot_seed >= 0, "table.boot_seed", self.boot_seed, "must be >= 0")
 
 
 @dataclass

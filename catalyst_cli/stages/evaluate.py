@@ -23,7 +23,7 @@ NOISE_TAG = 401  # seed space of the plant noise during evaluation: [seed, NOISE
 
 class Evaluate(Stage):
     name = "evaluate"
-    version = 1
+    version = 2  # 2: metrics.parquet gains torque_rmse_nm and fb_rms_nm
     reads = ("robot", "plant", "collect", "evaluate", "seed")
     summary_fields = ("case", "torque_nrmse", "tracking_nrmse", "c_fb_pct", "n_components")
 
@@ -63,6 +63,7 @@ class Evaluate(Stage):
         combined = rows[rows.joint == 0].mean(numeric_only=True)
         return {
             "case": case["name"],
+            "split": case.get("split", "test"),
             "references": list(series),
             "torque_nrmse": float(combined.torque_nrmse),
             "tracking_nrmse": float(combined.tracking_nrmse),
@@ -76,18 +77,19 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
 
     The same true plant as `collect` (its unmodeled effects and noise, seeded per reference).
     """
-    from catalyst_cli.core.trajectories import references
+    from catalyst_cli.core.trajectories import reference_tag, references
     from catalyst_cli.sim import Plant, PlantSpec, SimulationDiverged, run_feedforward_tracking
 
     case = plain(cfg.evaluate)
     nominal = cad_model(cfg)
     plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
+    tag = reference_tag(case)  # validation references get plant noise of their own seed space too
     series = {}
     with core_errors(f"evaluate={case['name']}"):
         refs = references(case, limits(cfg), cfg.seed)
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
-        rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, case["tag"], r]))
+        rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, tag, r]))
         try:
             out = run_feedforward_tracking(
                 plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
@@ -109,11 +111,28 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
 
 def metrics_from_series(series: dict[str, dict[str, np.ndarray]]) -> list[dict]:
     """metrics.parquet rows from the stored series: what `evaluate` writes, and how a reader
-    recomputes it."""
+    recomputes it.
+
+    Beside Eqs. 15-16 each row carries two absolute figures in N m, because C_FB alone can
+    mislead (a badly wrong feedforward forces an equally large feedback and reads about 50 %):
+    torque_rmse_nm = RMS(tau - tau_pred) and fb_rms_nm = RMS(tau_fb), per joint, and for joint 0
+    pooled over every joint and sample.
+    """
     from catalyst_cli.core.metrics import metrics_rows
 
     keys = ("q_ref", "q", "tau", "tau_pred", "tau_ff", "tau_fb")
-    return metrics_rows({name: {k: s[k] for k in keys} for name, s in series.items()})
+    rows = metrics_rows({name: {k: s[k] for k in keys} for name, s in series.items()})
+    absolute = {}
+    for name, s in series.items():
+        err2 = (np.asarray(s["tau"]) - np.asarray(s["tau_pred"])) ** 2
+        fb2 = np.asarray(s["tau_fb"]) ** 2
+        absolute[(name, 0)] = (np.sqrt(err2.mean()), np.sqrt(fb2.mean()))
+        for j in range(err2.shape[1]):
+            absolute[(name, j + 1)] = (np.sqrt(err2[:, j].mean()), np.sqrt(fb2[:, j].mean()))
+    for row in rows:
+        rmse, fb = absolute[(row["reference"], int(row["joint"]))]
+        row["torque_rmse_nm"], row["fb_rms_nm"] = float(rmse), float(fb)
+    return rows
 
 
 STAGE = Evaluate()

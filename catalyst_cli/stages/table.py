@@ -20,6 +20,9 @@ from catalyst_cli.store import catalog
 # The paper's columns and verdicts are shown only for the paper's arm, recognised by the robot
 # config's `name` (conf/robot/yaw_pitch_pitch.yaml): a robot of one's own has a name of its own.
 PAPER_ROBOT = "yaw_pitch_pitch"
+METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
+                  "torque_rmse_nm", "fb_rms_nm")
+BOOT_TAG = 601  # seed space of the pairs' bootstrap: SeedSequence([table.boot_seed, BOOT_TAG])
 
 
 class Table(Stage):
@@ -40,14 +43,18 @@ class Table(Stage):
                            "simulated datasets, so run train and evaluate on it instead")
         first = cfg.seeds[0]
         deps = {"stage1": job.upstream("stage1")}
+        n_fits = cfg.train.n_fits
         unused = None
         for d in cfg.table.datasets:
             for c in cfg.table.cases:
                 for s in cfg.seeds:
-                    deps[f"evaluate:{d}:{c}:{s}"], dropped = job.on_dataset(
-                        "evaluate", d, f"evaluate={c}", f"seed={s}")
-                    deps[f"diagnose:{d}:{c}:{s}"], _ = job.on_dataset(
-                        "diagnose", d, f"evaluate={c}", f"seed={s}")
+                    at = (f"evaluate={c}", f"seed={s}")
+                    if n_fits == 1:
+                        deps[f"evaluate:{d}:{c}:{s}"], dropped = job.on_dataset("evaluate", d, *at)
+                    for f in range(n_fits) if n_fits > 1 else ():  # the cell averages them
+                        deps[f"evaluate:{d}:{c}:{s}:{f}"], dropped = job.on_dataset(
+                            "evaluate", d, *at, f"train.fit={f}")
+                    deps[f"diagnose:{d}:{c}:{s}"], _ = job.on_dataset("diagnose", d, *at)
                     unused = dropped if unused is None else unused & dropped
         if unused:
             raise BadInput(f"{', '.join(sorted(unused))}: no dataset of table.datasets "
@@ -70,10 +77,11 @@ class Table(Stage):
         for name, built in inputs.items():
             if not name.startswith("evaluate:"):
                 continue
-            _, dataset, case, seed = name.split(":")
-            frame = catalog.load(built.path, "evaluate.metrics")
-            frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed)))
-            if case == cfg.table.cases[0]:
+            _, dataset, case, seed, *fit = name.split(":")
+            frame = catalog.load(built.path, "evaluate.metrics", extra=METRIC_COLUMNS)
+            frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed),
+                                       fit=int(fit[0]) if fit else 0))
+            if case == cfg.table.cases[0] and int(fit[0] if fit else 0) == 0:
                 n_components.setdefault(dataset, []).append(built.meta["summary"]["n_components"])
         metrics = pd.concat(frames, ignore_index=True)
         catalog.save(out, "table.metrics_all", metrics)
@@ -81,6 +89,7 @@ class Table(Stage):
         summary = report.summarise(metrics, targeted)
         n_seeds = len(cfg.seeds)
         d = cfg.table.decimals
+        pairs, variance, paired_md = self._paired(cfg, metrics, targeted, out)
         sections, headline = [], {}
         for case in cfg.table.cases:
             n = _table_number(case, cfg.table.cases)
@@ -93,6 +102,8 @@ class Table(Stage):
             catalog.save(out, "table.table_tex", report.to_latex(
                 table, case, d, n_seeds=n_seeds, targeted_joints=targeted) + "\n", n=n)
             sections.append(md)
+            if case in paired_md:
+                sections.append(paired_md[case])
             row = table[table.dataset == "catalyst"]
             if len(row):
                 headline[f"catalyst_{case}_torque"] = float(row.torque_error.iloc[0])
@@ -100,7 +111,7 @@ class Table(Stage):
         catalog.save(out, "table.per_joint_csv", per_joint)
         per_joint_md = report.per_joint_markdown(per_joint, targeted, d)
         catalog.save(out, "table.per_joint_md", per_joint_md + "\n")
-        items = report.verdicts(summary, targeted) if paper_arm else []
+        items = report.verdicts(summary, targeted, pairs, metrics) if paper_arm else []
         verdict_md = (report.render_verdicts(items) if paper_arm else
                       f"None: the paper's claims are about its arm (robot {PAPER_ROBOT}); this "
                       f"report is for robot {cfg.robot.name}.")
@@ -109,13 +120,28 @@ class Table(Stage):
                                     s1["c_range"])
         captions = self._figures(ctx, targeted) if cfg.table.figures else []
         text = "\n\n".join([*sections, "Per joint:\n\n" + per_joint_md, c_note,
+                            report.variance_markdown(variance, cfg.train.n_fits),
                             "Verdicts:\n\n" + verdict_md])
         catalog.save(out, "table.tables", text + "\n")  # what `catalyst table` prints
         diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17
         catalog.save(out, "table.report", _report(_provenance(ctx), text + "\n\n" + diag_text,
                                                   captions + diag_captions, _artifacts(ctx)))
         return {**headline, "c_star": s1["c_star"], "n_seeds": n_seeds,
+                "n_fits": int(cfg.train.n_fits), "split": cfg.evaluate.split,
                 "verdicts": {v["claim"]: v["ours"] for v in items}}
+
+    def _paired(self, cfg, metrics, targeted, out):
+        """pairs.csv and variance.csv, and the paired Markdown table of each case."""
+        from catalyst_cli import report
+
+        rng = np.random.default_rng(np.random.SeedSequence([cfg.table.boot_seed, BOOT_TAG]))
+        pairs = report.paired_comparisons(metrics, targeted, rng, n_boot=cfg.table.n_boot)
+        catalog.save(out, "table.pairs", pairs)
+        variance = report.variance_table(metrics, targeted)
+        catalog.save(out, "table.variance", variance)
+        md = {case: report.pairs_markdown(pairs, case, cfg.table.decimals)
+              for case in dict.fromkeys(pairs["case"])}
+        return pairs, variance, md
 
     def _figures(self, ctx: BuildContext, targeted: list[int]) -> list[tuple[str, str]]:
         from catalyst_cli import report

@@ -94,6 +94,15 @@ CATALOG: dict[str, Dataset] = {
     "table.diagnostics_correlations": Dataset("table", "diagnostics_correlations.csv", "csv",
                                               "Spearman correlation of each support measure "
                                               "with the torque nRMSE", ("case", "joint")),
+    "table.pairs": Dataset("table", "pairs.csv", "csv",
+                           "case, baseline, dataset, model, plant, metric, mean_diff, ci_low, "
+                           "ci_high, n_seeds, verdict, then half_width, boot_low, boot_high, "
+                           "n_references", ("case", "baseline", "dataset", "model", "plant",
+                                            "metric", "mean_diff", "ci_low", "ci_high",
+                                            "n_seeds", "verdict")),
+    "table.variance": Dataset("table", "variance.csv", "csv",
+                              "variance components: between seeds, between EM fits in a seed",
+                              ("case", "dataset")),
     "table.report": Dataset("table", "REPORT.md", "text",
                             "provenance, tables, figures, artifacts with build times"),
 }
