@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 from dataclasses import dataclass
 
 from joblib import Parallel, delayed
@@ -57,7 +58,7 @@ def run_many(jobs: list[Job], root: str, n_jobs: int, quiet: bool, force: bool =
     planner = Runner(Store(root))
     done: dict[int, Outcome] = {}
     for i, outcome in Parallel(n_jobs=min(n_jobs, len(jobs)), backend="loky",
-                               return_as="generator_unordered")(
+                               return_as="generator_unordered", initializer=_worker_signals)(
             delayed(_limited)(i, j, root, force, planner.key(j)) for i, j in enumerate(jobs)):
         done[i] = outcome
         if reporter is not None and not outcome.cached:
@@ -66,5 +67,25 @@ def run_many(jobs: list[Job], root: str, n_jobs: int, quiet: bool, force: bool =
 
 
 def _limited(i: int, job: Job, root: str, force: bool, expected_key: str) -> tuple[int, Outcome]:
-    with threadpool_limits(limits=1):
-        return i, run_one(job, root, quiet=True, force=force, expected_key=expected_key)
+    global _BUILDING
+    _BUILDING = True
+    try:
+        with threadpool_limits(limits=1):
+            return i, run_one(job, root, quiet=True, force=force, expected_key=expected_key)
+    finally:
+        _BUILDING = False
+
+
+# Ctrl-C reaches every process of the terminal's group. The parent reports it and stops the
+# workers; a worker only stops its build (so the store removes the temporary folder) and never
+# prints a traceback of its own while it waits for work.
+_BUILDING = False
+
+
+def _worker_signals() -> None:
+    signal.signal(signal.SIGINT, _interrupt_a_build)
+
+
+def _interrupt_a_build(signum, frame) -> None:
+    if _BUILDING:
+        raise KeyboardInterrupt

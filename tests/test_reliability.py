@@ -87,8 +87,11 @@ def test_ctrl_c_during_a_build_cleans_up_and_says_so(tmp_path, figures, request)
     and the interrupted build's temporary folder is gone without `catalyst gc`."""
     root = tmp_path / "out"
     args = ("stage1", *CHEAP)
+    # SIGINT at its default in the child, even if this suite runs where it is ignored (a
+    # background job of a non-interactive shell), which the child would inherit
     proc = subprocess.Popen(command(*args), env=env_for(root), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 120
         while not any((root / "stage1").glob(".tmp-*")) and time.monotonic() < deadline:

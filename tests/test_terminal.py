@@ -8,6 +8,7 @@ needs rebuilt left out or forced, so that only a few cheap artifacts are built h
 from __future__ import annotations
 
 import re
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -24,6 +25,12 @@ PROGRESS = re.compile(r"^\[(?P<done>\d+)/(?P<total>\d+)\] (?P<stage>[a-z0-9]+) "
                       r"(?P<left>\d+) left$")
 ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
 CHIRP = (TINY, "trajectory=chirp")
+
+
+def default_sigint() -> None:
+    """In the child: Ctrl-C interrupts, even when the suite itself runs where SIGINT is ignored
+    (a background job of a non-interactive shell), which the child would inherit."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def in_terminal(args, root: Path, timeout: float = 600) -> tuple[int, str]:
@@ -118,14 +125,16 @@ def test_quiet_prints_no_progress(tmp_path):
 
 
 def test_ctrl_c_keeps_the_finished_artifacts_and_says_so(tmp_path):
-    """Ctrl-C typed at the terminal (SIGINT to the whole foreground group) once Stage 1 is
-    built, while the Stage 2 wave runs in worker processes. The message must count what the
+    """Ctrl-C typed at the terminal (SIGINT to the whole foreground group) while the Stage 2
+    wave runs in worker processes. The message must count what the
     store holds afterwards, and everything it holds must be whole."""
     root = tmp_path / "out"
     child = pexpect.spawn(sys.executable, ["-m", "catalyst_cli", "reproduce", TINY],
                           env=env_for(root, TERM="xterm-256color"), encoding="utf-8",
-                          timeout=600, dimensions=(40, 160))
-    child.expect(r"\[1/\d+\] stage1 [0-9a-f]{16}: built")
+                          timeout=600, dimensions=(40, 160), preexec_fn=default_sigint)
+    # Once the wave's workers have started (they ignore Ctrl-C while they wait for work, and
+    # stop only their build): the first Stage 2 artifact is in.
+    child.expect(r"\[2/\d+\] stage2 [0-9a-f]{16} ")
     child.sendintr()
     out = child.before + child.after + child.read()
     child.close()
