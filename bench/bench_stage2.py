@@ -27,8 +27,9 @@ import yaml
 from threadpoolctl import threadpool_limits
 
 from catalyst_cli.config.opcet_settings import OpcetSettings
-from catalyst_cli.core.excitation.optimise import Limits, optimize_opcet
-from catalyst_cli.core.excitation._basis import HarmonicBasis, output_grid
+from catalyst_cli.core.excitation.optimise import JointLimits, optimize_opcet
+from catalyst_cli.core.excitation._basis import HarmonicBasis
+from catalyst_cli.core.trajectories import time_grid
 from catalyst_cli.core.excitation.losses import TargetMixture
 from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem
 from catalyst_cli.core.excitation.targets import align_rmse, ill_centered_setup
@@ -54,9 +55,9 @@ def _settings(name: str) -> OpcetSettings:
     return OpcetSettings.from_mapping(yaml.safe_load((ROOT / "conf/trajectory" / f"{name}.yaml").read_text()))
 
 
-def _limits() -> Limits:
+def _limits() -> JointLimits:
     robot = yaml.safe_load((ROOT / "conf/robot/yaw_pitch_pitch.yaml").read_text())
-    return Limits(*(np.asarray(robot[k], dtype=float) for k in ("q_min", "q_max", "qd_max", "qdd_max")))
+    return JointLimits(*(np.asarray(robot[k], dtype=float) for k in ("q_min", "q_max", "qd_max", "qdd_max")))
 
 
 def _row(name, value, unit, reference=None, ratio=None, note=""):
@@ -66,9 +67,9 @@ def _row(name, value, unit, reference=None, ratio=None, note=""):
 
 def _eval_times(settings, lim, targets, n=50):
     basis = HarmonicBasis(settings.t_fin, settings.harmonic_k)
-    grid = FullGrid(basis, output_grid(settings.t_fin, settings.dt))
+    grid = FullGrid(basis, time_grid(settings.t_fin, settings.dt))
     tgt = TargetMixture.build(targets[0], targets[1], targets[2], [0, 1])
-    lim_dep = Limits(*(a[targets[3]] for a in lim))
+    lim_dep = JointLimits(*(a[targets[3]] for a in lim))
     problem = GroupProblem(basis, settings, lim_dep, tgt, grid)
     x = 0.01 * np.random.default_rng(0).standard_normal(2 * basis.n_z)
     out = {}

@@ -9,8 +9,9 @@ import pytest
 import yaml
 
 from catalyst_cli.config.opcet_settings import OpcetSettings
-from catalyst_cli.core.excitation.optimise import Limits, optimize_opcet
-from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid, output_grid
+from catalyst_cli.core.excitation.optimise import JointLimits, optimize_opcet
+from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
+from catalyst_cli.core.trajectories import time_grid
 from catalyst_cli.core.excitation.losses import (TargetMixture, decorrelation_loss, gmm_losses,
                                             isotropy_loss, opcet_objective, range_loss,
                                             volume_loss)
@@ -22,7 +23,7 @@ from catalyst_cli.errors import BadInput
 
 CONF = Path(__file__).resolve().parents[1] / "conf" / "trajectory"
 CATALYST = yaml.safe_load((CONF / "catalyst.yaml").read_text())
-LIM = Limits(np.full(3, -1.5), np.full(3, 1.5), np.full(3, 5.0), np.full(3, 30.0))
+LIM = JointLimits(np.full(3, -1.5), np.full(3, 1.5), np.full(3, 5.0), np.full(3, 30.0))
 
 
 def _targets(C=4, seed=0):
@@ -131,9 +132,9 @@ def test_objective_gradient_in_parameters():
     """The whole chain phi -> (q, qd, qdd) on the loss grid -> Eq. 8, against finite differences."""
     s = _tiny()
     basis = HarmonicBasis(s.t_fin, s.harmonic_k)
-    grid = FullGrid(basis, output_grid(s.t_fin, s.dt))
+    grid = FullGrid(basis, time_grid(s.t_fin, s.dt))
     target = TargetMixture.build(*_targets()[:3], [0, 1])
-    problem = GroupProblem(basis, s, Limits(*(a[[1, 2]] for a in LIM)), target, grid)
+    problem = GroupProblem(basis, s, JointLimits(*(a[[1, 2]] for a in LIM)), target, grid)
     x = 0.05 * np.random.default_rng(0).standard_normal(2 * basis.n_z)
     f0, g = problem.fun(x)
     for i in range(0, len(x), 3):
@@ -170,7 +171,7 @@ def test_tour_order_is_a_permutation():
 def test_basis_end_conditions_and_derivatives():
     basis = HarmonicBasis(20.0, np.arange(1, 9))
     Z = np.random.default_rng(1).standard_normal((3, basis.n_z))
-    t = output_grid(20.0, 0.001)
+    t = time_grid(20.0, 0.001)
     q, qd, qdd = basis.evaluate(basis.phi(Z), t)
     for a in (q, qd, qdd):
         assert np.abs(a[[0, -1]]).max() < 1e-9
@@ -205,7 +206,7 @@ def test_catalyst_feasible_and_lowers_l_mu(tiny_catalyst):
 def test_tight_rate_limits_stay_feasible():
     """Rate limits that bind, and a row cap that stops the exchange early: every output sample
     still obeys the limits (the final check repairs what the exchange left)."""
-    lim = Limits(LIM.q_min, LIM.q_max, np.full(3, 0.8), np.full(3, 1.5))
+    lim = JointLimits(LIM.q_min, LIM.q_max, np.full(3, 0.8), np.full(3, 1.5))
     res = optimize_opcet(_tiny(), lim, _targets(), seed=1)
     _assert_feasible(res, lim)
     capped = optimize_opcet(_tiny(max_rows=3), lim, _targets(), seed=1)
@@ -258,15 +259,15 @@ def test_ill_centered_targets():
 def test_infeasible_and_bad_inputs():
     # core raises plain ValueError (not the CLI's BadInput); the config layer raises BadInput
     with pytest.raises(ValueError, match="infeasible"):
-        optimize_opcet(_tiny(), Limits(LIM.q_min, LIM.q_max, np.full(3, 1e-3),
+        optimize_opcet(_tiny(), JointLimits(LIM.q_min, LIM.q_max, np.full(3, 1e-3),
                                        np.full(3, 1e-3)), _targets(), seed=0)
     with pytest.raises(ValueError, match="q_min < 0 < q_max"):
-        optimize_opcet(_tiny(), Limits(np.zeros(3), LIM.q_max, LIM.qd_max, LIM.qdd_max),
+        optimize_opcet(_tiny(), JointLimits(np.zeros(3), LIM.q_max, LIM.qd_max, LIM.qdd_max),
                        _targets())
     with pytest.raises(ValueError, match="no target"):
         optimize_opcet(_tiny(), LIM, None)
     with pytest.raises(ValueError, match="positive"):
-        optimize_opcet(_tiny(), Limits(LIM.q_min, LIM.q_max, np.zeros(3), LIM.qdd_max),
+        optimize_opcet(_tiny(), JointLimits(LIM.q_min, LIM.q_max, np.zeros(3), LIM.qdd_max),
                        _targets())
     with pytest.raises(ValueError, match="whole number"):
         optimize_opcet(_tiny(dt=0.003), LIM, _targets())
@@ -317,4 +318,4 @@ def test_yaml_configs_build(name):
     assert s.uses_stage1 == (name == "catalyst")
     assert s.weights.uses_targets == (name != "spread")
     assert s.w_s == 0.2
-    assert len(output_grid(s.t_fin, s.dt)) == 180_001
+    assert len(time_grid(s.t_fin, s.dt)) == 180_001

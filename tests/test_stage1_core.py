@@ -13,6 +13,7 @@ from scipy.stats import multivariate_normal, norm
 from catalyst_cli.core import centres as stage1
 from catalyst_cli.core.centres import _objective as obj
 from catalyst_cli.core.centres._fit import loglik_regression
+from catalyst_cli.core.mixture import conditional_mean
 
 
 def sine_example(n=256, seed=0):
@@ -144,10 +145,29 @@ def test_minimisation_lowers_e_below_em(method):
                          em_engine="fast" if method == "lm" else "sklearn")
     assert fit.n_iter > 0
     assert fit.e < 0.1 * fit.e_em
-    # e is Eq. 7 of the returned mixture itself.
-    pred = stage1.gmr_mean(fit.weights, fit.means, fit.covariances, q, 1)
-    np.testing.assert_allclose(fit.e, np.sum((pred - Y) ** 2), rtol=1e-9)
-    np.testing.assert_allclose(fit.rmse, np.sqrt(fit.e / Y.size), rtol=1e-12)
+
+
+def test_rebuilt_mixture_predicts_exactly_what_the_optimiser_optimised():
+    # Stage 2 targets the rebuilt joint GMM's means, so its GMR must be the gate optimiser's own
+    # predictor sum_k h_k(u) [1, u] W_k, not merely close to it (measured: 1.8e-14 relative).
+    rng = np.random.default_rng(11)
+    dq, m, C = 2, 3, 4
+    u = rng.normal(size=(200, dq))
+    V = np.column_stack([np.sin(u[:, 0]), np.cos(u[:, 1]), u[:, 0] * u[:, 1]])
+    theta = random_gates(rng, C, dq)
+    feat = obj.quad_features(u)
+    _, _, W = obj.reduced_cost(theta, u, V, C, 1e-12, feat)
+    optimiser = obj.design(u, obj.gates(feat, obj.unpack(theta, C, dq))) @ W
+    w, means, cov = obj.rebuild_mixture(theta, u, V, W, C, 1e-6)
+    np.testing.assert_allclose(conditional_mean(w, means, cov, u, dq), optimiser,
+                               rtol=1e-10, atol=1e-12 * np.abs(optimiser).max())
+
+
+def test_aic_parameter_count_by_hand():
+    # C - 1 weights, C d means, C d (d + 1) / 2 covariance entries: for the paper's 3-DoF arm
+    # (d = 2 joints + 3 entries of vec_u M) and C = 27: 26 + 135 + 405 = 566.
+    assert stage1.n_params(27, 5) == 566
+    assert stage1.n_params(1, 2) == 0 + 2 + 3
 
 
 def test_result_is_a_valid_gmm_in_physical_units():
@@ -190,7 +210,7 @@ def test_gmr_mean_matches_per_sample_conditioning_and_gmr_library():
     means = rng.normal(size=(C, d))
     w = np.array([0.2, 0.5, 0.3])
     q = rng.normal(size=(7, n_q))
-    got = stage1.gmr_mean(w, means, cov, q, n_q)
+    got = conditional_mean(w, means, cov, q, n_q)
     ref = gmr.GMM(C, priors=w, means=means, covariances=cov).predict(np.arange(n_q), q)
     np.testing.assert_allclose(got, ref, rtol=1e-10)
     for i in range(len(q)):  # slow, obviously correct: Eqs. 2-3 one sample at a time

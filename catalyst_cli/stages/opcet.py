@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from catalyst_cli.config.opcet_settings import OpcetSettings
-from catalyst_cli.core.excitation import (HarmonicBasis, check_limits, check_reach, optimize_opcet,
-                                          output_grid)
+from catalyst_cli.core.excitation import HarmonicBasis, check_reach, optimize_opcet
 from catalyst_cli.core.excitation.targets import align_rmse, density_alignment, ill_centered_targets
-from catalyst_cli.core.trajectories import Trajectory
+from catalyst_cli.core.trajectories import Trajectory, as_limits, time_grid
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext
 from catalyst_cli.stages.common import cad_model, core_errors, limits, plain
@@ -26,9 +25,9 @@ def check_opcet(cfg) -> None:
     """
     settings = OpcetSettings.from_mapping(plain(cfg.trajectory))
     with core_errors("trajectory"):
-        output_grid(settings.t_fin, settings.dt)
+        time_grid(settings.t_fin, settings.dt)
     with core_errors("robot"):
-        lim = check_limits(tuple(limits(cfg).values()))
+        lim = as_limits(limits(cfg))
     dof = len(lim.q_min)
     if any(j > dof for j in settings.ill_joints):
         raise BadInput(f"trajectory.ill_joints {settings.ill_joints} names a joint beyond the "

@@ -28,6 +28,7 @@ class Stage1(Stage):
 
     def build(self, ctx: BuildContext) -> dict:
         from catalyst_cli.core import centres as s1
+        from catalyst_cli.core.mixture import conditional_mean
 
         cfg, p = ctx.cfg, ctx.cfg.stage1
         model, lim = cad_model(cfg), limits(cfg)
@@ -75,7 +76,7 @@ class Stage1(Stage):
                    "rmse", "fit_s", "loglik_joint", "loglik_regression", "n_iter"]]
         write_parquet(aic.reset_index(drop=True), ctx.out / "aic.parquet")
 
-        residual = s1.gmr_mean(best.weights, best.means, best.covariances, q_dep, len(dep)) - Y
+        residual = conditional_mean(best.weights, best.means, best.covariances, q_dep, len(dep)) - Y
         span = Y.max(axis=0) - Y.min(axis=0)
         return {
             "c_star": int(c_star),

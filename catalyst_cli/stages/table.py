@@ -94,7 +94,7 @@ class Table(Stage):
 
     def _figures(self, ctx: BuildContext, targeted: list[int]) -> list[tuple[str, str]]:
         from catalyst_cli import report
-        from catalyst_cli.core.centres import gmr_mean
+        from catalyst_cli.core.mixture import conditional_mean
 
         out, inputs = ctx.out, ctx.inputs
         s1 = inputs["stage1"]
@@ -106,7 +106,7 @@ class Table(Stage):
         dq = len(q_cols)
 
         def predict(Q):
-            return gmr_mean(psi["weights"], psi["means"], psi["covariances"], Q, dq)
+            return conditional_mean(psi["weights"], psi["means"], psi["covariances"], Q, dq)
 
         captions = [("fig3a", report.fig3a(qs, Ms, entries, predict, psi["means"][:, :dq],
                                            s1.meta["summary"]["rmse"], out / "fig3a",

@@ -4,8 +4,8 @@
 """
 
 from catalyst_cli.core.centres._sweep import (CRITERIA, Stage1Fit, drop_constant_entries, fit_one,
-                                             gmr_mean, n_params, sample_configurations,
+                                             n_params, sample_configurations,
                                              select_c_star, sweep, upper_triangle)
 
-__all__ = ["CRITERIA", "Stage1Fit", "drop_constant_entries", "fit_one", "gmr_mean", "n_params",
+__all__ = ["CRITERIA", "Stage1Fit", "drop_constant_entries", "fit_one", "n_params",
            "sample_configurations", "select_c_star", "sweep", "upper_triangle"]

@@ -11,10 +11,10 @@ import time
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import linalg
 
 from catalyst_cli.core.centres import _objective as obj
 from catalyst_cli.core.mixture.em import fit_gaussian_mixture
+from catalyst_cli.core.mixture._condition import conditional_mean
 from catalyst_cli.core.mixture._gaussian import LOG_2PI, log_gates, precision_cholesky
 from catalyst_cli.core.centres._minimise import Problem, minimise_lbfgs, minimise_lm
 
@@ -75,21 +75,6 @@ def loglik_regression(e: float, n: int, m: int) -> float:
     """
     var = max(e / (n * m), np.finfo(float).tiny)
     return -0.5 * n * m * (LOG_2PI + np.log(var) + 1.0)
-
-
-def gmr_predict(weights, means, covariances, x, n_in):
-    """GMR conditional mean (Eqs. 2-3). x (n, n_in); mixture over d > n_in dims.
-
-    Returns (n, d - n_in).
-    """
-    S_xx = covariances[:, :n_in, :n_in]
-    log_h, _ = log_gates(x, weights, means[:, :n_in], precision_cholesky(S_xx))
-    # A_k^T = (Sigma_k^xx)^-1 Sigma_k^xy, one Cholesky solve per component.
-    At = np.stack([linalg.cho_solve(linalg.cho_factor(S_xx[k]), covariances[k, :n_in, n_in:])
-                   for k in range(len(weights))])
-    diff = x[:, None, :] - means[None, :, :n_in]
-    local = means[None, :, n_in:] + np.einsum("nkd,kdm->nkm", diff, At)
-    return np.einsum("nk,nkm->nm", np.exp(log_h), local)
 
 
 def _seed_int(seed) -> int:
@@ -172,7 +157,7 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
     def to_physical(means, cov):
         return means * phys_scale + phys_shift, cov * np.outer(phys_scale, phys_scale)[None]
 
-    e_em = float(np.sum((gmr_predict(em.weights, *to_physical(em_means, em_cov), q, dq) - Y) ** 2))
+    e_em = float(np.sum((conditional_mean(em.weights, *to_physical(em_means, em_cov), q, dq) - Y) ** 2))
 
     # Step 2: minimise Eq. 7 over psi: the gates by LM (or L-BFGS), the local models in closed form.
     theta0 = obj.pack(np.log(em.weights), em_means[:, :dq],
@@ -193,7 +178,7 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
     W = pb.cost(theta)[2]
     weights, means_uv, cov_uv = obj.rebuild_mixture(theta, u, V, W, C, reg_covar)
     means, cov = to_physical(means_uv, cov_uv)
-    e = float(np.sum((gmr_predict(weights, means, cov, q, dq) - Y) ** 2))
+    e = float(np.sum((conditional_mean(weights, means, cov, q, dq) - Y) ** 2))
 
     # Joint log-likelihood, evaluated in the internal coordinates (better conditioned) and moved to
     # physical units with the Jacobian of the affine map.

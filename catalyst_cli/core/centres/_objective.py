@@ -13,7 +13,7 @@ Gate parameters theta, packed into one vector:
   mu    (C, dq)               input means mu_k^q
   P     (C, dq(dq+1)/2)       upper triangle of the precision factor, (Sigma_k^qq)^-1 = P P^T,
                               diagonal stored as its log so that it stays positive.
-All arrays here are in the internal (standardised) coordinates of `stage1.fit_one`.
+All arrays here are in the internal (standardised) coordinates of `_fit.fit_one`.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import numpy as np
 from scipy import linalg
 from scipy.special import logsumexp, softmax
 
-from catalyst_cli.core.mixture._gaussian import precision_cholesky
+from catalyst_cli.core.mixture._gaussian import precision_cholesky, quadratic_gate_coefficients
 
 
 @dataclass(frozen=True)
@@ -90,14 +90,9 @@ def quad_coefficients(gp: GateParams) -> np.ndarray:
 
     The constant -dq/2 log(2 pi) is left out: it cancels in the softmax.
     """
-    dq = gp.mu.shape[1]
     Lam = gp.prec_chol @ np.transpose(gp.prec_chol, (0, 2, 1))  # precision P P^T
-    b = np.einsum("kde,ke->kd", Lam, gp.mu)
     log_det = np.log(np.diagonal(gp.prec_chol, axis1=1, axis2=2)).sum(axis=1)
-    c = gp.alpha + log_det - 0.5 * np.einsum("kd,kd->k", gp.mu, b)
-    iu = np.triu_indices(dq)
-    quad = np.where(iu[0] == iu[1], -0.5, -1.0)[None, :] * Lam[:, iu[0], iu[1]]
-    return np.hstack([c[:, None], b, quad]).T
+    return quadratic_gate_coefficients(gp.alpha, Lam, gp.mu, log_det).T
 
 
 def gates(feat: np.ndarray, gp: GateParams) -> np.ndarray:

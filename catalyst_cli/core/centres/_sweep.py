@@ -20,14 +20,13 @@ from joblib import Parallel, delayed
 from scipy.stats import qmc
 from threadpoolctl import threadpool_limits
 
-from catalyst_cli.core.centres._fit import Stage1Fit, fit_one, gmr_predict, n_params
+from catalyst_cli.core.centres._fit import Stage1Fit, fit_one, n_params
 
 __all__ = [
     "CRITERIA",
     "Stage1Fit",
     "drop_constant_entries",
     "fit_one",
-    "gmr_mean",
     "n_params",
     "sample_configurations",
     "select_c_star",
@@ -161,23 +160,3 @@ def select_c_star(results: Sequence[Stage1Fit], criterion: str = "regression",
     c_star = int(Cs[order[0]])
     on_boundary = len(Cs) == 1 or c_star in (Cs.min(), Cs.max())
     return c_star, bool(on_boundary)
-
-
-def gmr_mean(weights, means, covariances, q, n_q: int) -> np.ndarray:
-    """GMR conditional mean E[y | q] of a joint mixture over [q, y] (Eqs. 2-3).
-
-    weights (C,), means (C, d), covariances (C, d, d), q (n, n_q). Returns (n, d - n_q).
-    """
-    weights = np.asarray(weights, dtype=float)
-    means = np.asarray(means, dtype=float)
-    covariances = np.asarray(covariances, dtype=float)
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    C, d = means.shape
-    if weights.shape != (C,) or covariances.shape != (C, d, d):
-        raise ValueError(f"weights {weights.shape}, means {means.shape} and covariances "
-                         f"{covariances.shape} do not describe one mixture")
-    if not 0 < n_q < d:
-        raise ValueError(f"n_q ({n_q}) must be between 1 and {d - 1}")
-    if q.shape[1] != n_q:
-        raise ValueError(f"q has {q.shape[1]} columns, expected n_q = {n_q}")
-    return gmr_predict(weights, means, covariances, q, n_q)

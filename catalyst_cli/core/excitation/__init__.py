@@ -4,10 +4,9 @@
 the ill-centred targets and the Fig. 3(c) alignment measure.
 """
 
-from catalyst_cli.core.excitation._basis import HarmonicBasis, output_grid
-from catalyst_cli.core.excitation._limits import Limits, check_limits, check_reach
+from catalyst_cli.core.excitation._basis import HarmonicBasis
+from catalyst_cli.core.excitation._limits import check_reach
 from catalyst_cli.core.excitation._params import OpcetParams
 from catalyst_cli.core.excitation.optimise import OpcetResult, optimize_opcet
 
-__all__ = ["HarmonicBasis", "Limits", "OpcetParams", "OpcetResult", "check_limits",
-           "check_reach", "optimize_opcet", "output_grid"]
+__all__ = ["HarmonicBasis", "OpcetParams", "OpcetResult", "check_reach", "optimize_opcet"]

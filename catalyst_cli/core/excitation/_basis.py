@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
+from catalyst_cli.core.trajectories._common import design_matrix
+
 
 
 def harmonic_indices(n_sinu: int, first: int = 1, step: int = 1,
@@ -34,24 +36,6 @@ def harmonic_indices(n_sinu: int, first: int = 1, step: int = 1,
     if len(np.unique(k)) != len(k):
         raise ValueError(f"harmonic indices must be distinct, got {k.tolist()}")
     return np.sort(k)
-
-
-def design_matrix(t: np.ndarray, omegas: np.ndarray, order: int) -> np.ndarray:
-    """Rows mapping phi_i = [a, b, q0] to the order-th time derivative of q_i at times t.
-
-    t : (n,); omegas : (n_s,). Returns (n, 2 n_s + 1).
-    """
-    wt = np.multiply.outer(np.asarray(t, dtype=float), omegas)
-    s, c = np.sin(wt), np.cos(wt)
-    n = wt.shape[0]
-    if order == 0:
-        return np.hstack([s, c, np.ones((n, 1))])
-    if order == 1:
-        return np.hstack([c * omegas, -s * omegas, np.zeros((n, 1))])
-    if order == 2:
-        w2 = omegas**2
-        return np.hstack([-s * w2, -c * w2, np.zeros((n, 1))])
-    raise ValueError(f"order ({order}) must be 0, 1 or 2")
 
 
 class HarmonicBasis:
@@ -114,16 +98,6 @@ class HarmonicBasis:
             for o in range(3):
                 out[o][lo:lo + chunk] = design_matrix(tt, self.omegas, o) @ phi.T
         return tuple(out)
-
-
-def output_grid(t_fin: float, dt: float) -> np.ndarray:
-    """The output sample times 0, dt, ..., T_fin, shape (round(T_fin / dt) + 1,)."""
-    if not dt > 0:
-        raise ValueError(f"dt ({dt}) must be positive")
-    n = int(round(t_fin / dt))
-    if n < 2 or abs(n * dt - t_fin) > 1e-9 * max(1.0, t_fin):
-        raise ValueError(f"t_fin ({t_fin}) must be a whole number (>= 2) of dt ({dt})")
-    return np.linspace(0.0, t_fin, n + 1)
 
 
 class LossGrid:

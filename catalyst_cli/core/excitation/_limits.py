@@ -2,36 +2,11 @@
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 from scipy.optimize import linprog
 
 from catalyst_cli.core.excitation._basis import HarmonicBasis
-
-
-class Limits(NamedTuple):
-    """Per-joint bounds, each (dof,): range in rad, velocity in rad/s, acceleration in rad/s^2."""
-
-    q_min: np.ndarray
-    q_max: np.ndarray
-    qd_max: np.ndarray
-    qdd_max: np.ndarray
-
-
-def check_limits(limits) -> Limits:
-    """Limits from (q_min, q_max, qd_max, qdd_max); ValueError naming the first bad value."""
-    q_min, q_max, qd_max, qdd_max = (np.atleast_1d(np.asarray(a, dtype=float)) for a in limits)
-    dof = q_min.shape[0]
-    for name, a in zip(Limits._fields, (q_min, q_max, qd_max, qdd_max)):
-        if a.shape != (dof,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"limit {name} must be a finite vector of length {dof}, got {a.tolist()}")
-    if np.any(qd_max <= 0) or np.any(qdd_max <= 0):
-        raise ValueError(f"qd_max {qd_max.tolist()} and qdd_max {qdd_max.tolist()} must be positive")
-    if np.any(q_min >= 0) or np.any(q_max <= 0):
-        raise ValueError(f"the end conditions q(0) = q(T_fin) = 0 need q_min < 0 < q_max per joint; "
-                       f"got q_min {q_min.tolist()}, q_max {q_max.tolist()}")
-    return Limits(q_min, q_max, qd_max, qdd_max)
+from catalyst_cli.core.trajectories._common import JointLimits
 
 
 def _bump_reach(basis: HarmonicBasis, qd_max, qdd_max) -> np.ndarray | None:
@@ -65,7 +40,7 @@ def _lp_reach(basis: HarmonicBasis, qd_max, qdd_max) -> np.ndarray:
     return out
 
 
-def check_reach(basis, lim: Limits, target, settings) -> np.ndarray:
+def check_reach(basis, lim: JointLimits, target, settings) -> np.ndarray:
     """ValueError when the rate limits cannot carry a joint to its targets or min_reach of its range.
 
     The cheap feasible bump settles most cases; only when it falls short does an LP over the whole

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
-from catalyst_cli.core.excitation._limits import Limits
+from catalyst_cli.core.trajectories._common import JointLimits, limit_factors
 from catalyst_cli.core.excitation.losses import opcet_objective
 from catalyst_cli.core.excitation._params import OpcetParams
 
@@ -28,7 +28,7 @@ class FullGrid:
         return q, qd, qdd
 
 
-def bounds(lim: Limits, q_hard: bool, shrink: float):
+def bounds(lim: JointLimits, q_hard: bool, shrink: float):
     """Per (order, joint) lower/upper bounds, shape (3, dof), tightened by `shrink` of the half-width."""
     half_q = 0.5 * (lim.q_max - lim.q_min)
     hi = np.vstack([lim.q_max - shrink * half_q, lim.qd_max * (1 - shrink), lim.qdd_max * (1 - shrink)])
@@ -58,7 +58,7 @@ class GroupProblem:
     SLSQP from pushing the trajectory through the limits between rows.
     """
 
-    def __init__(self, basis, settings: OpcetParams, lim: Limits, target, grid: FullGrid,
+    def __init__(self, basis, settings: OpcetParams, lim: JointLimits, target, grid: FullGrid,
                  fixed_va=None):
         self.basis, self.settings, self.lim, self.target, self.grid = basis, settings, lim, target, grid
         self.fixed_va = fixed_va     # (FQD, FQDD) on the loss grid of joints solved before, or None
@@ -142,15 +142,10 @@ class GroupProblem:
         return min(len(cand), max(room, 0))
 
 
-def feasible_scale(grid: FullGrid, basis, Z, lim: Limits, q_hard: bool = True,
+def feasible_scale(grid: FullGrid, basis, Z, lim: JointLimits, q_hard: bool = True,
                    margin: float = 0.0) -> float:
     """Largest s such that s * Z keeps every output sample within (1 - margin) of each limit
     (the range: within margin of its half-width from either bound)."""
     q, qd, qdd = grid.evaluate(basis.phi(Z))
     lo, hi = bounds(lim, q_hard, margin)
-    with np.errstate(divide="ignore"):
-        s = [np.min(hi[1] / np.abs(qd).max(axis=0)), np.min(hi[2] / np.abs(qdd).max(axis=0))]
-        if q_hard:
-            s += [np.min(np.where(q.max(0) > 0, hi[0] / q.max(0), np.inf)),
-                  np.min(np.where(q.min(0) < 0, lo[0] / q.min(0), np.inf))]
-    return float(min(s))
+    return float(np.min(limit_factors(q, qd, qdd, lo[0], hi[0], hi[1], hi[2])))

@@ -30,14 +30,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid, output_grid
-from catalyst_cli.core.excitation._limits import Limits, check_limits, check_reach
+from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
+from catalyst_cli.core.excitation._limits import check_reach
 from catalyst_cli.core.excitation.losses import TargetMixture, opcet_objective
 from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem, feasible_scale
 from catalyst_cli.core.excitation._params import OpcetParams
 from catalyst_cli.core.excitation._starts import sines_start, tour_start
+from catalyst_cli.core.trajectories._common import JointLimits, as_limits, time_grid
 
-__all__ = ["Limits", "OpcetParams", "OpcetResult", "optimize_opcet"]
+__all__ = ["JointLimits", "OpcetParams", "OpcetResult", "optimize_opcet"]
 
 @dataclass
 class OpcetResult:
@@ -117,9 +118,9 @@ def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> Opcet
     t0, c0 = time.perf_counter(), time.process_time()
     if not isinstance(settings, OpcetParams):
         raise TypeError(f"settings must be OpcetParams, got {type(settings).__name__}")
-    lim = check_limits(limits)
+    lim = as_limits(limits)
     basis = HarmonicBasis(settings.t_fin, settings.harmonic_k)
-    t_out = output_grid(settings.t_fin, settings.dt)
+    t_out = time_grid(settings.t_fin, settings.dt)
     target = None
     if settings.weights.uses_targets:
         if targets is None:
@@ -144,7 +145,7 @@ def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> Opcet
     loss_grid = LossGrid(basis, settings.n_grid)
     groups = _groups(dof, target)
     for (joints, tgt), g_seq in zip(groups, seq.spawn(len(groups))):
-        lim_g = Limits(*(a[joints] for a in lim))
+        lim_g = JointLimits(*(a[joints] for a in lim))
         Z_g, Z0[joints] = _optimise_group(settings, basis, grid, lim_g, tgt, g_seq, info, fixed)
         # Repair: scale down (the end conditions stay homogeneous) until every output sample keeps
         # half the margin; after a converged exchange this is a no-op.
@@ -190,7 +191,7 @@ def _groups(dof: int, target: TargetMixture | None):
     return [(dep, local)] + [(np.array([j]), None) for j in rest]
 
 
-def _optimise_group(settings, basis, grid, lim: Limits, target, seq, info, fixed):
+def _optimise_group(settings, basis, grid, lim: JointLimits, target, seq, info, fixed):
     """Best of n_starts SLSQP runs for one block; returns (Z, Z at its start), each (n_joints, n_z),
     and updates info."""
     best = None
@@ -207,7 +208,7 @@ def _optimise_group(settings, basis, grid, lim: Limits, target, seq, info, fixed
     return best[0], best[4]
 
 
-def _margins(q, qd, qdd, lim: Limits) -> dict:
+def _margins(q, qd, qdd, lim: JointLimits) -> dict:
     """Smallest relative distance to each limit over the samples, and the end-condition residual."""
     half = 0.5 * (lim.q_max - lim.q_min)
     q_m = np.minimum(lim.q_max - q.max(axis=0), q.min(axis=0) - lim.q_min) / half

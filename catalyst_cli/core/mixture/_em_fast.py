@@ -30,18 +30,14 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import linalg
+
+from catalyst_cli.core.mixture._gaussian import precision_cholesky  # the one copy
 
 _BLOCK_ELEMENTS = 1 << 17  # rows per block x C*d: the residual buffer (1 MiB) stays in L2 cache
 _LANES = 8  # fixed groups of blocks, each summed in order: results independent of thread count
 _LOG_2PI = math.log(2.0 * math.pi)
 _SPARSE_FRACTION = 0.25  # a component with at most this share of rows is summed over them alone
 _EPS10 = 10 * np.finfo(np.float64).eps  # scikit-learn adds this to nk so that no weight is zero
-
-_PD_MESSAGE = ("Fitting the mixture model failed because component {k} has an ill-defined "
-               "empirical covariance (for instance caused by singleton or collapsed samples). "
-               "Try to decrease the number of components, increase reg_covar, or scale the data.")
-
 
 @dataclass
 class EMState:
@@ -57,20 +53,6 @@ class EMState:
 # callback(init, n_iter, lower_bound, state) after each M step; `state` holds the new parameters
 # and lower_bound is the mean log-likelihood of the parameters before that M step, as in sklearn.
 Callback = Callable[[int, int, float, EMState], None]
-
-
-def precision_cholesky(covariances: np.ndarray) -> np.ndarray:
-    """scikit-learn's ``_compute_precision_cholesky`` for full covariances, shape (C, d, d)."""
-    C, d, _ = covariances.shape
-    out = np.empty_like(covariances)
-    eye = np.eye(d)
-    for k in range(C):
-        try:
-            chol = linalg.cholesky(covariances[k], lower=True)
-        except linalg.LinAlgError as exc:
-            raise ValueError(_PD_MESSAGE.format(k=k)) from exc
-        out[k] = linalg.solve_triangular(chol, eye, lower=True).T
-    return out
 
 
 class _Workspace:

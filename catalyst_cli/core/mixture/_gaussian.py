@@ -27,7 +27,9 @@ def precision_cholesky(covariances: np.ndarray) -> np.ndarray:
         try:
             chol = linalg.cholesky(cov, lower=True)
         except linalg.LinAlgError as exc:
-            raise ValueError(f"covariance of component {k} is not positive definite") from exc
+            raise ValueError(f"covariance of component {k} is not positive definite (in EM: "
+                             "collapsed samples; fewer components or a larger reg_covar may "
+                             "help)") from exc
         out[k] = linalg.solve_triangular(chol, eye, lower=True).T
     return out
 
@@ -57,3 +59,32 @@ def log_gates(X: np.ndarray, weights: np.ndarray, means: np.ndarray, prec_chol: 
     log_joint = log_gaussian(X, means, prec_chol) + np.log(weights)[None, :]
     log_p = logsumexp(log_joint, axis=1)
     return log_joint - log_p[:, None], log_p
+
+
+def quadratic_gate_coefficients(log_weights, precisions, means, half_logdet) -> np.ndarray:
+    """Coefficients of the gate log-densities as a quadratic in u (Eq. 3 without its constant).
+
+    ``log pi_k + log N(u | m_k, inv(Lam_k)) + (d/2) log 2 pi`` equals
+    ``coef[k] . [1, u, u_a u_b (a <= b)]``, so the logits of all components for a batch are one
+    matrix product with the features. Used by the GMR kernel and the Stage 1 objective.
+
+    Parameters
+    ----------
+    log_weights : array, shape (C,)
+    precisions : array, shape (C, d, d)
+        Lam_k, the inverse covariances.
+    means : array, shape (C, d)
+    half_logdet : array, shape (C,)
+        ``0.5 log |Lam_k|``.
+
+    Returns
+    -------
+    coef : array, shape (C, 1 + d + d (d + 1) / 2)
+    """
+    d = means.shape[1]
+    iu, ju = np.triu_indices(d)
+    lin = np.einsum("kde,ke->kd", precisions, means)
+    const = log_weights + half_logdet - 0.5 * np.einsum("kd,kd->k", means, lin)
+    # off-diagonal pairs appear twice in the quadratic form
+    quad = np.where(iu == ju, -0.5, -1.0)[None, :] * precisions[:, iu, ju]
+    return np.hstack([const[:, None], lin, quad])

@@ -8,7 +8,7 @@ Why not `core.gaussian.log_gates` for prediction: it forms the whitened residual
 against every component, an (n, C, d) array, and reduces it; that array dominates the cost. Here the
 Mahalanobis distance is expanded as a quadratic form,
 
-    -0.5 (u - nu_k)^T Lam_k (u - nu_k) = theta_k . [1, u, u_i u_j (i <= j)],
+    -0.5 (u - nu_k)^T Lam_k (u - nu_k) = gate_coef_k . [1, u, u_i u_j (i <= j)],
 
 so the log gates of all components are ONE matrix product of an (n, K) feature matrix with a
 (K, C) coefficient matrix, K = 1 + d + d(d+1)/2. The weighted local models sum_k h_k (A_k x + B_k)
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from catalyst_cli.core.mixture._gaussian import precision_cholesky
+from catalyst_cli.core.mixture._gaussian import precision_cholesky, quadratic_gate_coefficients
 
 # Rows per block of the batch kernel: the feature block (K x rows) stays in cache, and the
 # Python overhead per block (about d + 10 numpy calls) is amortised.
@@ -51,7 +51,7 @@ class GMRKernel:
     """Per-component constants of a GMR model, in the conditioning frame u = (x - shift) * inv_scale.
 
     shift, inv_scale : (dx,)   affine frame; the moment-matched mean and 1/std of the x-marginal.
-    theta : (C, K)             log pi_k + log N(x | mu_k^x, Sigma_k^xx) as a linear function of the
+    gate_coef : (C, K)         log pi_k + log N(x | mu_k^x, Sigma_k^xx) as a linear function of the
                                features [1, u, u_i u_j (i <= j)] (constant -0.5 dx log 2 pi dropped;
                                it cancels in the gates). K = 1 + dx + dx (dx + 1) / 2.
     local : (dy * C, 1 + dx)   row j*C + k holds [B~_kj, A~_kj] of the local model in the u frame.
@@ -63,7 +63,7 @@ class GMRKernel:
 
     shift: np.ndarray
     inv_scale: np.ndarray
-    theta: np.ndarray
+    gate_coef: np.ndarray
     local: np.ndarray
     mix: np.ndarray
     A: np.ndarray
@@ -125,16 +125,10 @@ class GMRKernel:
         B = B_u - A @ shift
 
         iu, ju = np.triu_indices(dx)
-        K = 1 + dx + iu.size
-        Lam_nu = np.einsum("kde,ke->kd", Lam, nu)
         log_w = np.full(C, _LOG_ZERO)
         np.log(w, out=log_w, where=w > 0)
-        theta = np.empty((C, K))
-        theta[:, 0] = log_w + half_logdet - 0.5 * np.einsum("kd,kd->k", nu, Lam_nu)
-        theta[:, 1 : 1 + dx] = Lam_nu
-        quad = -Lam[:, iu, ju]  # off-diagonal pairs appear twice in the quadratic form
-        quad[:, iu == ju] *= 0.5
-        theta[:, 1 + dx :] = quad
+        gate_coef = quadratic_gate_coefficients(log_w, Lam, nu, half_logdet)
+        K = gate_coef.shape[1]
 
         local = np.empty((dy, C, 1 + dx))
         local[:, :, 0] = B_u.T
@@ -148,7 +142,7 @@ class GMRKernel:
 
         block = int(np.clip(_BLOCK_BUDGET // K, _MIN_BLOCK, _MAX_BLOCK))
         return cls(
-            shift=shift, inv_scale=inv_scale, theta=np.ascontiguousarray(theta),
+            shift=shift, inv_scale=inv_scale, gate_coef=np.ascontiguousarray(gate_coef),
             local=np.ascontiguousarray(local.reshape(dy * C, 1 + dx)), mix=mix, A=A, B=B,
             cond_cov=cond_cov,
             iu=iu, ju=ju, block=block,
@@ -172,7 +166,7 @@ class GMRKernel:
 
     def _predict_blocks(self, X, return_cov, return_gates):
         n, dx = X.shape
-        C, dy, K = self.n_components, self.n_outputs, self.theta.shape[1]
+        C, dy, K = self.n_components, self.n_outputs, self.gate_coef.shape[1]
         mean = np.empty((n, dy))
         cov = np.empty((n, dy, dy)) if return_cov else None
         gates = np.empty((n, C)) if return_gates else None
@@ -181,25 +175,25 @@ class GMRKernel:
         shift, inv_scale = self.shift[:, None], self.inv_scale[:, None]
         for a in range(0, n, rows):
             b = min(n, a + rows)
-            phi = buf[:, : b - a]
-            phi[0] = 1.0
-            u = phi[1 : 1 + dx]
+            feat = buf[:, : b - a]
+            feat[0] = 1.0
+            u = feat[1 : 1 + dx]
             np.subtract(X[a:b].T, shift, out=u)
             u *= inv_scale
             o = 1 + dx
             for i in range(dx):  # features u_i u_j, j >= i, row by row (contiguous writes)
-                np.multiply(u[i:], u[i], out=phi[o : o + dx - i])
+                np.multiply(u[i:], u[i], out=feat[o : o + dx - i])
                 o += dx - i
-            g = self.theta @ phi  # (C, m): log pi_k N_k(x) up to a shared constant
+            g = self.gate_coef @ feat  # (C, m): log pi_k N_k(x) up to a shared constant
             g -= g.max(axis=0)  # log-sum-exp shift: the largest term becomes exp(0) = 1
             np.exp(g, out=g)
             if not (return_cov or return_gates):
-                # sum_k g_k (A~_k u + B~_k) = sum_i phi_i (sum_k g_k [B~_k, A~_k]_i): contract
+                # sum_k g_k (A~_k u + B~_k) = sum_i feat_i (sum_k g_k [B~_k, A~_k]_i): contract
                 # over the components first (one GEMM, whose last row is sum_k g_k), then over
                 # [1, u]; this never forms the (dy, C, m) array of local predictions.
                 r = self.mix @ g
                 lin = r[:-1].reshape(dy, 1 + dx, b - a)
-                lin *= phi[: 1 + dx]
+                lin *= feat[: 1 + dx]
                 m = lin.sum(axis=1)
                 m /= r[-1]
                 mean[a:b] = m.T
@@ -207,7 +201,7 @@ class GMRKernel:
             g /= g.sum(axis=0)
             if return_gates:
                 gates[a:b] = g.T
-            y_k = (self.local @ phi[: 1 + dx]).reshape(dy, C, b - a)  # A_k x + B_k
+            y_k = (self.local @ feat[: 1 + dx]).reshape(dy, C, b - a)  # A_k x + B_k
             m = np.einsum("jkm,km->jm", y_k, g)
             mean[a:b] = m.T
             if return_cov:
@@ -227,16 +221,16 @@ class GMRKernel:
         """Conditional mean for one input x, shape (dx,) finite float64 -> (dy,). Same maths as
         `predict` with the fewest numpy calls (the control-loop path)."""
         dx = self.shift.shape[0]
-        phi = np.empty(self.theta.shape[1])
-        phi[0] = 1.0
-        u = phi[1 : 1 + dx]
+        feat = np.empty(self.gate_coef.shape[1])
+        feat[0] = 1.0
+        u = feat[1 : 1 + dx]
         np.subtract(x, self.shift, out=u)
         u *= self.inv_scale
-        np.multiply(u[self.iu], u[self.ju], out=phi[1 + dx :])
-        g = self.theta @ phi
+        np.multiply(u[self.iu], u[self.ju], out=feat[1 + dx :])
+        g = self.gate_coef @ feat
         g -= g.max()
         np.exp(g, out=g)
-        y = self.local @ phi[: 1 + dx]
+        y = self.local @ feat[: 1 + dx]
         y = y.reshape(self.B.shape[1], -1) @ g
         y /= g.sum()
         return y

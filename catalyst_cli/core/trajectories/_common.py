@@ -1,4 +1,5 @@
-"""What every trajectory family shares: limits, the time grid, seed spaces and amplitude scaling.
+"""What every trajectory family (and the OPCET) shares: the joint limits, the time grid, the
+harmonic design matrix, seed spaces and scaling a trajectory into its limits.
 
 A trajectory is sampled on ``t = 0, dt, ..., t_fin`` (N = round(t_fin/dt) + 1 samples) and holds
 q, qd, qdd, each of shape (N, dof). Every family starts and ends at rest at q = 0.
@@ -6,8 +7,7 @@ q, qd, qdd, each of shape (N, dof). Every family starts and ends at rest at q = 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -31,9 +31,11 @@ class Trajectory(NamedTuple):
     qdd: np.ndarray
 
 
-@dataclass(frozen=True)
-class JointLimits:
-    """Per-joint limits, each shape (dof,): q_min < 0 < q_max, |qd| <= qd_max, |qdd| <= qdd_max."""
+class JointLimits(NamedTuple):
+    """Per-joint limits, each shape (dof,): q_min < 0 < q_max, |qd| <= qd_max, |qdd| <= qdd_max.
+
+    Range in rad, velocity in rad/s, acceleration in rad/s^2. The one limits type of core/.
+    """
 
     q_min: np.ndarray
     q_max: np.ndarray
@@ -46,10 +48,11 @@ class JointLimits:
 
 
 def as_limits(limits) -> JointLimits:
-    """Coerce a JointLimits, a mapping or any object with the four attributes; validate it."""
-    names = ("q_min", "q_max", "qd_max", "qdd_max")
-    if isinstance(limits, JointLimits):
-        values = [getattr(limits, n) for n in names]
+    """Coerce a JointLimits, a (q_min, q_max, qd_max, qdd_max) sequence, a mapping or any object
+    with the four attributes; validate it (ValueError naming the first bad value)."""
+    names = JointLimits._fields
+    if isinstance(limits, JointLimits) or (isinstance(limits, Sequence) and len(limits) == 4):
+        values = list(limits)
     elif isinstance(limits, Mapping):
         missing = [n for n in names if n not in limits]
         if missing:
@@ -72,7 +75,8 @@ def as_limits(limits) -> JointLimits:
         raise ValueError("limits describe zero joints")
     if np.any(q_min >= 0.0) or np.any(q_max <= 0.0):
         raise ValueError(
-            f"every joint must rest at q = 0 inside its range; got q_min {q_min.tolist()}, "
+            f"every joint must rest at q = 0 inside its range (the end conditions q(0) = "
+            f"q(T_fin) = 0 need q_min < 0 < q_max); got q_min {q_min.tolist()}, "
             f"q_max {q_max.tolist()}"
         )
     if np.any(qd_max <= 0.0) or np.any(qdd_max <= 0.0):
@@ -83,7 +87,11 @@ def as_limits(limits) -> JointLimits:
 
 
 def time_grid(t_fin: float, dt: float) -> np.ndarray:
-    """t = k * dt for k = 0..round(t_fin/dt); t_fin must be a whole number of steps. Shape (N,)."""
+    """The sample times 0, dt, ..., t_fin, shape (N,), N = round(t_fin / dt) + 1.
+
+    t_fin must be a whole number (>= 2) of steps dt. The grid of every trajectory family, the
+    OPCET and the test references.
+    """
     if not (np.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt ({dt}) must be positive")
     if not (np.isfinite(t_fin) and t_fin > 0.0):
@@ -92,7 +100,27 @@ def time_grid(t_fin: float, dt: float) -> np.ndarray:
     n_steps = round(steps)
     if n_steps < 2 or abs(steps - n_steps) > 1e-9 * max(1.0, steps):
         raise ValueError(f"t_fin ({t_fin}) must be a whole number (>= 2) of steps dt ({dt})")
-    return np.arange(n_steps + 1, dtype=float) * dt
+    return np.linspace(0.0, t_fin, n_steps + 1)
+
+
+def design_matrix(t: np.ndarray, omegas: np.ndarray, order: int) -> np.ndarray:
+    """Rows mapping harmonic coefficients [a, b, c] to the order-th derivative of
+    ``q(t) = sum_j a_j sin(w_j t) + b_j cos(w_j t) + c`` at times t.
+
+    t : (n,); omegas : (n_s,) rad/s; order : 0, 1 or 2. Returns (n, 2 n_s + 1). The multi-sine of
+    the OPCET and the Fourier test references are both this basis.
+    """
+    wt = np.multiply.outer(np.asarray(t, dtype=float), omegas)
+    s, c = np.sin(wt), np.cos(wt)
+    n = wt.shape[0]
+    if order == 0:
+        return np.hstack([s, c, np.ones((n, 1))])
+    if order == 1:
+        return np.hstack([c * omegas, -s * omegas, np.zeros((n, 1))])
+    if order == 2:
+        w2 = omegas**2
+        return np.hstack([-s * w2, -c * w2, np.zeros((n, 1))])
+    raise ValueError(f"order ({order}) must be 0, 1 or 2")
 
 
 def family_rng(seed: int, tag: int, *index: int) -> np.random.Generator:
@@ -120,6 +148,17 @@ def fit_scale(
     Returns c : (dof,) and, per joint, the name of the bound that sets c ("q", "qd" or "qdd").
     A family whose derivatives are linear in its amplitude uses this to scale a unit shape.
     """
+    stack = limit_factors(q, qd, qdd, q_lo, q_hi, qd_max, qdd_max)
+    if not np.all(np.isfinite(stack.min(axis=0))):
+        raise ValueError("a joint of the trajectory shape never moves; cannot scale it")
+    binding = [("q", "qd", "qdd")[i] for i in stack.argmin(axis=0)]
+    return stack.min(axis=0) * _SCALE_MARGIN, binding
+
+
+def limit_factors(q, qd, qdd, q_lo, q_hi, qd_max, qdd_max) -> np.ndarray:
+    """Per bound kind and joint, the factor that brings q, qd, qdd (N, dof) onto
+    q_lo / q_hi, qd_max, qdd_max (dof,): shape (3, dof), rows q, qd, qdd; inf where a signal is
+    zero (or a bound infinite). The one copy of scaling a trajectory into its limits."""
     with np.errstate(divide="ignore"):
         c_q = np.minimum(
             np.where(q.max(axis=0) > 0, q_hi / q.max(axis=0), np.inf),
@@ -127,11 +166,7 @@ def fit_scale(
         )
         c_qd = qd_max / np.abs(qd).max(axis=0)
         c_qdd = qdd_max / np.abs(qdd).max(axis=0)
-    stack = np.vstack([c_q, c_qd, c_qdd])
-    if not np.all(np.isfinite(stack.min(axis=0))):
-        raise ValueError("a joint of the trajectory shape never moves; cannot scale it")
-    binding = [("q", "qd", "qdd")[i] for i in stack.argmin(axis=0)]
-    return stack.min(axis=0) * _SCALE_MARGIN, binding
+    return np.vstack([c_q, c_qd, c_qdd])
 
 
 def describe(traj: Trajectory, limits) -> dict:

@@ -11,21 +11,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.core.trajectories._common import Trajectory, as_limits, fit_scale, time_grid
+from catalyst_cli.core.trajectories._common import (Trajectory, as_limits, design_matrix, fit_scale,
+                                                   time_grid)
 
 
 def fourier_basis(t: np.ndarray, order: int, base_frequency: float) -> np.ndarray:
     """Basis of q, qd, qdd: shape (3, len(t), 2*order + 1), columns [sin k w0 t, cos k w0 t, 1]."""
-    k = np.arange(1, order + 1)
-    w = 2.0 * np.pi * base_frequency * k
-    arg = np.outer(t, w)
-    s, c = np.sin(arg), np.cos(arg)
-    n = t.shape[0]
-    out = np.zeros((3, n, 2 * order + 1))
-    out[0, :, :order], out[0, :, order:2 * order], out[0, :, -1] = s, c, 1.0
-    out[1, :, :order], out[1, :, order:2 * order] = w * c, -w * s
-    out[2, :, :order], out[2, :, order:2 * order] = -(w**2) * s, -(w**2) * c
-    return out
+    w = 2.0 * np.pi * base_frequency * np.arange(1, order + 1)
+    return np.stack([design_matrix(t, w, o) for o in (0, 1, 2)])
 
 
 def rest_null_space(T: float, order: int, base_frequency: float) -> np.ndarray:
