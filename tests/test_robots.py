@@ -17,6 +17,7 @@ from catalyst_cli.sim import Plant, PlantSpec, RobotModel, dependent_joints
 ROOT = Path(__file__).resolve().parents[1]
 ROBOTS = sorted(p for p in (ROOT / "robots").iterdir() if p.is_dir())
 ARM = ROOT / "robots" / "yaw_pitch_pitch"
+EXACT_PLANT = yaml.safe_load((ROOT / "conf" / "plant" / "exact.yaml").read_text())
 
 
 def robot_conf(name: str) -> dict:
@@ -168,4 +169,4 @@ def test_broken_urdf_and_missing_files_are_bad_input(tmp_path):
     with pytest.raises(BadInput, match="no such file"):
         RobotModel.from_file(tmp_path / "absent.urdf")
     with pytest.raises(BadInput, match="no such file"):
-        Plant(tmp_path / "absent.xml", PlantSpec())
+        Plant(tmp_path / "absent.xml", PlantSpec.from_dict(EXACT_PLANT))

@@ -1,11 +1,15 @@
 """Schemas of the stage-owned config groups: stage1, trajectory (by family), plant, collect,
 evaluate. Types come from the fields; ranges from ``__post_init__``; cross-section checks
 (one value per joint) from ``check_consistency``.
+
+No field has a default: every value lives in conf/ (one home), so a YAML that lacks a key fails
+composition instead of silently taking a second copy of it. Only keys that some variants of a
+group leave out (the evaluate group's cubic-only and Fourier-only keys) default to None.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Optional
 
 from omegaconf import DictConfig
@@ -17,18 +21,18 @@ from catalyst_cli.config.opcet_settings import OpcetSettings
 
 @dataclass
 class Stage1Config:
-    n_samples: int = 2048
-    sampler: str = "sobol"
-    seed: int = 0
-    c_min: int = 5
-    c_max: int = 40
-    c_star: Optional[int] = None
-    aic: str = "regression"
-    n_init: int = 3
-    l_tol: float = 1e-5
-    max_iter: int = 500
-    reg_covar: float = 1e-6
-    constant_rtol: float = 1e-9
+    n_samples: int
+    sampler: str
+    seed: int
+    c_min: int
+    c_max: int
+    c_star: Optional[int]
+    aic: str
+    n_init: int
+    l_tol: float
+    max_iter: int
+    reg_covar: float
+    constant_rtol: float
 
     def __post_init__(self):
         require(self.n_samples >= 16, "stage1.n_samples", self.n_samples, "must be >= 16")
@@ -50,12 +54,12 @@ class Stage1Config:
 
 @dataclass
 class _Baseline:
-    name: str = "???"
-    family: str = "???"
-    uses_stage1: bool = False
-    t_fin: float = 180.0
-    dt: float = 0.001
-    tag: int = 0
+    name: str
+    family: str
+    uses_stage1: bool
+    t_fin: float
+    dt: float
+    tag: int
 
     def __post_init__(self):
         require(self.t_fin > 0, "trajectory.t_fin", self.t_fin, "must be > 0")
@@ -67,12 +71,12 @@ class _Baseline:
 
 @dataclass
 class ChirpConfig(_Baseline):
-    f0: float = 0.05
-    f1: float = 0.3
-    method: str = "linear"
-    tukey_alpha: float = 0.1
-    amplitude_fraction: float = 0.95
-    band_jitter: float = 0.3
+    f0: float
+    f1: float
+    method: str
+    tukey_alpha: float
+    amplitude_fraction: float
+    band_jitter: float
 
     def __post_init__(self):
         super().__post_init__()
@@ -87,11 +91,11 @@ class ChirpConfig(_Baseline):
 
 @dataclass
 class CubicConfig(_Baseline):
-    n_waypoints: int = 100
-    amplitude_fraction: float = 0.95
-    amplitude: Optional[float] = None
-    spacing_power: float = 0.5
-    min_scale: float = 0.5
+    n_waypoints: int
+    amplitude_fraction: float
+    amplitude: Optional[float]
+    spacing_power: float
+    min_scale: float
 
     def __post_init__(self):
         super().__post_init__()
@@ -109,20 +113,20 @@ TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": Cu
 
 @dataclass
 class PlantConfig:
-    substeps: int = 1
-    integrator: str = "rk4"
-    damping: Any = 0.0  # a scalar (every joint) or one value per joint
-    frictionloss: Any = 0.0
-    armature: Any = 0.0
-    mass_scale: Any = 1.0
-    com_offset: Any = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    payload_mass: float = 0.0
-    payload_radius: float = 0.03
-    payload_com: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    q_noise: Any = 0.0
-    qd_noise: Any = 0.0
-    qdd_noise: Any = 0.0
-    tau_noise: Any = 0.0
+    substeps: int
+    integrator: str
+    damping: Any  # a scalar (every joint) or one value per joint
+    frictionloss: Any
+    armature: Any
+    mass_scale: Any
+    com_offset: Any
+    payload_mass: float
+    payload_radius: float
+    payload_com: list[float]
+    q_noise: Any
+    qd_noise: Any
+    qdd_noise: Any
+    tau_noise: Any
 
     def __post_init__(self):
         require(self.substeps >= 1, "plant.substeps", self.substeps, "must be >= 1")
@@ -133,10 +137,10 @@ class PlantConfig:
 
 @dataclass
 class CollectConfig:
-    kp: Any = 400.0
-    kd: Any = 40.0
-    range_margin: float = 0.1
-    tag: int = 301
+    kp: Any
+    kd: Any
+    range_margin: float
+    tag: int
 
     def __post_init__(self):
         require(self.range_margin >= 0, "collect.range_margin", self.range_margin, "must be >= 0")
@@ -144,15 +148,15 @@ class CollectConfig:
 
 @dataclass
 class EvaluateConfig:
-    name: str = "???"
-    family: str = "???"
-    t_fin: float = 10.0
-    dt: float = 0.001
-    n_references: int = 3
-    amplitude: float = 0.5
-    kp: Any = 225.0
-    kd: Any = 30.0
-    tag: int = 0
+    name: str
+    family: str
+    t_fin: float
+    dt: float
+    n_references: int
+    amplitude: float
+    kp: Any
+    kd: Any
+    tag: int
     # cubic references
     n_waypoints: Optional[int] = None
     spacing_power: Optional[float] = None

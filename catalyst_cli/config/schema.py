@@ -1,4 +1,5 @@
 """Structured-config schemas: types come from the dataclass fields, ranges from ``__post_init__``.
+The values (defaults included) live only in conf/; no field has a default here.
 
 A section is merged into its dataclass (so an unknown key or a wrong type fails), then built as an
 object (so the range checks in ``__post_init__`` run). Each message names the full key and value.
@@ -6,7 +7,7 @@ object (so the range checks in ``__post_init__`` run). Each message names the fu
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf
@@ -19,13 +20,13 @@ from catalyst_cli.errors import BadInput
 
 @dataclass
 class RobotConfig:
-    name: str = "robot"
-    urdf: str = "???"
-    mjcf: str = "???"
-    q_min: list[float] = field(default_factory=list)
-    q_max: list[float] = field(default_factory=list)
-    qd_max: list[float] = field(default_factory=list)
-    qdd_max: list[float] = field(default_factory=list)
+    name: str
+    urdf: str
+    mjcf: str
+    q_min: list[float]
+    q_max: list[float]
+    qd_max: list[float]
+    qdd_max: list[float]
 
     def __post_init__(self):
         n = len(self.q_min)
@@ -38,13 +39,13 @@ class RobotConfig:
 
 @dataclass
 class TrainConfig:
-    n_components: Optional[int] = None  # null: C* from Stage 1
-    reg_covar: float = 1e-6
-    n_init: int = 3
-    max_iter: int = 200
-    tol: float = 1e-3
-    em: str = "fast"
-    standardize: bool = True
+    n_components: Optional[int]  # null: C* from Stage 1
+    reg_covar: float
+    n_init: int
+    max_iter: int
+    tol: float
+    em: str
+    standardize: bool
 
     def __post_init__(self):
         if self.n_components is not None:
@@ -58,11 +59,11 @@ class TrainConfig:
 
 @dataclass
 class TableConfig:
-    datasets: list[str] = field(default_factory=list)
-    cases: list[str] = field(default_factory=list)
-    decimals: int = 4
-    figures: bool = True
-    fig6_w_s: list[float] = field(default_factory=lambda: [0.0, 0.2, 2.0])
+    datasets: list[str]
+    cases: list[str]
+    decimals: int
+    figures: bool
+    fig6_w_s: list[float]
 
     def __post_init__(self):
         require(len(self.datasets) > 0, "table.datasets", self.datasets, "must not be empty")
@@ -72,9 +73,9 @@ class TableConfig:
 
 @dataclass
 class RootConfig:
-    seed: int = 0
-    seeds: list[int] = field(default_factory=lambda: [0])
-    n_jobs: int = 2
+    seed: int
+    seeds: list[int]
+    n_jobs: int
 
     def __post_init__(self):
         require(self.seed >= 0, "seed", self.seed, "must be >= 0")

@@ -32,8 +32,8 @@ EE_SITE = "ee"
 
 @dataclasses.dataclass(frozen=True)
 class PlantSpec:
-    """Unmodelled effects of the plant. Per-joint entries are a scalar (every joint) or a list of
-    one value per joint; units are SI (N·m·s/rad, N·m, kg·m², kg, m, rad, rad/s, rad/s², N·m).
+    """Unmodelled effects of the plant; types only, the values live in conf/plant. Per-joint
+    entries are a scalar (every joint) or a list of one value per joint; units are SI (N·m·s/rad, N·m, kg·m², kg, m, rad, rad/s, rad/s², N·m).
 
     substeps : physics steps per control step (the physics timestep is dt / substeps).
     integrator : "rk4" | "implicitfast" | "implicit" | "euler".
@@ -49,20 +49,20 @@ class PlantSpec:
         noise. q and qd noise enter the feedback loop; all four enter the recorded data.
     """
 
-    substeps: int = 2
-    integrator: str = "rk4"
-    damping: object = 0.0
-    frictionloss: object = 0.0
-    armature: object = 0.0
-    mass_scale: object = 1.0
-    com_offset: object = (0.0, 0.0, 0.0)
-    payload_mass: float = 0.0
-    payload_radius: float = 0.03
-    payload_com: object = (0.0, 0.0, 0.0)
-    q_noise: object = 0.0
-    qd_noise: object = 0.0
-    qdd_noise: object = 0.0
-    tau_noise: object = 0.0
+    substeps: int
+    integrator: str
+    damping: object
+    frictionloss: object
+    armature: object
+    mass_scale: object
+    com_offset: object
+    payload_mass: float
+    payload_radius: float
+    payload_com: object
+    q_noise: object
+    qd_noise: object
+    qdd_noise: object
+    tau_noise: object
 
     @classmethod
     def from_dict(cls, cfg: Mapping) -> PlantSpec:

@@ -40,6 +40,11 @@ _LOGLIK_BLOCK = 8192  # rows per block when scoring the training data (bounds an
 class PPLM(RegressorMixin, BaseEstimator):
     """Gaussian mixture regression of y on x (paper Sec. II-B, Eqs. 1-4), scikit-learn style.
 
+    The defaults are scikit-learn's ``GaussianMixture`` defaults (n_init=1, max_iter=100,
+    tol=1e-3, reg_covar=1e-6, its EM engine), so that the estimator alone behaves like
+    scikit-learn's. The pipeline's values live in one place, conf/train/default.yaml, and the train
+    stage passes every one of them explicitly (``stages.train.pplm_from_config``).
+
     Parameters
     ----------
     n_components : int, the number of components C (the paper's C* = 27 for the 3-DoF arm).
