@@ -45,9 +45,9 @@ def _table_dir(ref) -> Path:
     return Path(line["path"])
 
 
-def test_reproduction_runs_well_under_a_minute(ref):
-    # Measured on a 2-core machine under a load average of about 8 (other jobs): 25-50 s.
-    assert ref.info["wall_s"] < 90, ref.info
+def test_reproduction_runs_and_publishes_the_report(ref):
+    # The wall time is recorded, not asserted (measured on 2 cores under load: 25-50 s).
+    print(f"tiny reproduction: {ref.info['wall_s']:.1f} s wall")
     lines = ref.info["stdout"].strip().splitlines()
     assert lines[-2] == f"report {ref.root / 'report'}"
     last = LINE.match(lines[-1])
@@ -143,7 +143,7 @@ def test_metrics_recomputed_from_stored_series_equal_stored_metrics(ref, waves):
                                       check_exact=True)
 
 
-def test_second_run_is_all_cache_hits_and_takes_seconds(ref, tmp_path):
+def test_second_run_is_all_cache_hits(ref, tmp_path):
     # On a copy, so that tests reading the reference's report/ on another worker never see it
     # being swapped.
     root = copy_store(ref.root, tmp_path / "store")
@@ -155,9 +155,9 @@ def test_second_run_is_all_cache_hits_and_takes_seconds(ref, tmp_path):
     assert proc.returncode == 0, proc.stderr
     last = LINE.match(proc.stdout.strip().splitlines()[-1])
     assert last["state"] == "cached" and last["key"] == _table_dir(ref).name, source_note()
-    after = {(s, k): (ref.root / s / k / "meta.json").stat().st_mtime_ns
-             for s, k in artifact_dirs(ref.root)}
+    after = {(s, k): (root / s / k / "meta.json").stat().st_mtime_ns
+             for s, k in artifact_dirs(root)}
     assert after == before  # nothing rebuilt, nothing added
-    # a process start (about 1-2 s here) plus hashing every artifact once; measured 3-6 s
-    assert wall < 20, wall
+    # a process start plus hashing every artifact once; recorded, not asserted (measured 3-6 s)
+    print(f"all-cached reproduction: {wall:.1f} s wall")
     assert json.loads((root / "report" / "meta.json").read_text())["key"] == last["key"]

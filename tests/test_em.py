@@ -124,14 +124,16 @@ def test_zero_reg_covar_on_duplicates_fails_like_sklearn():
         fit_gaussian_mixture(X, 3, reg_covar=0.0, random_state=0, engine="fast")
 
 
-@pytest.mark.parametrize("max_iter, tol, converges", [
-    (100, 1e-3, True),  # converges after 11 iterations
-    (300, 1e-6, True),  # after 207: a long run of iterates must stay together
-    (150, 1e-6, False),
-    (5, 1e-3, False),
-    (4, 0.0, False),
+@pytest.mark.parametrize("max_iter, tol", [
+    (100, 1e-3),
+    (300, 1e-6),   # a long run of iterates must stay together
+    (150, 1e-6),
+    (5, 1e-3),
+    (4, 0.0),      # tol = 0 never converges: exactly max_iter iterations
 ])
-def test_convergence_and_max_iter_as_sklearn(max_iter, tol, converges):
+def test_convergence_and_max_iter_as_sklearn(max_iter, tol):
+    # scikit-learn's behaviour is the oracle, not iteration counts that depend on its version's
+    # KMeans: the same iteration count, convergence flag, bound and parameters.
     rng = np.random.default_rng(0)  # five overlapping blobs: EM converges slowly
     X = rng.normal(size=(5, 3))[rng.integers(5, size=600)] + rng.normal(size=(600, 3))
     fit = fit_gaussian_mixture(X, 5, max_iter=max_iter, tol=tol, random_state=2, engine="fast")
@@ -139,8 +141,9 @@ def test_convergence_and_max_iter_as_sklearn(max_iter, tol, converges):
     assert (fit.n_iter, fit.converged) == (gm.n_iter_, gm.converged_)
     assert_allclose(fit.lower_bound, gm.lower_bound_, rtol=LB_RTOL)
     assert_params(fit, gm)
-    assert fit.converged == converges
-    assert (fit.n_iter < max_iter) if converges else (fit.n_iter == max_iter)
+    assert (fit.n_iter < max_iter) if fit.converged else (fit.n_iter == max_iter)
+    if tol == 0.0:
+        assert not fit.converged and fit.n_iter == max_iter
 
 
 def test_n_init_keeps_the_best_start_as_sklearn():

@@ -98,3 +98,23 @@ def test_average_over_references():
     for a in avg:
         for key in ("torque_nrmse", "tracking_nrmse", "c_fb_pct"):
             assert a[key] == pytest.approx(np.mean([r[key] for r in rows if r["joint"] == a["joint"]]))
+
+
+def test_all_joints_mean_warns_when_it_drops_a_nan_joint():
+    from catalyst_cli.core.metrics import DroppedJointWarning, reference_metrics
+
+    t = np.linspace(0.0, 1.0, 101)
+    q_ref = np.column_stack([np.sin(t), np.zeros_like(t)])   # joint 2 never moves: range 0
+    q = q_ref + np.column_stack([0.01 * t, 0.02 * t])
+    tau = np.column_stack([np.cos(t), 2.0 + t])
+    tau_pred = tau + 0.1
+    with pytest.warns(DroppedJointWarning, match=r"joints \[2\]"):
+        rows = reference_metrics("r1", q_ref=q_ref, q=q, tau=tau, tau_pred=tau_pred, tau_ff=tau,
+                                 tau_fb=0.1 * tau)
+    all_joints, j1 = rows[0], rows[1]
+    # tracking: joint 2 is NaN (constant reference), so the all-joints figure is joint 1's alone
+    assert np.isnan(rows[2]["tracking_nrmse"])
+    assert all_joints["tracking_nrmse"] == pytest.approx(j1["tracking_nrmse"], rel=1e-15)
+    # hand value of joint 1: RMSE of 0.01 t over the range of sin t on [0, 1]
+    assert j1["tracking_nrmse"] == pytest.approx(0.01 * np.sqrt(np.mean(t**2)) / np.sin(1.0),
+                                                 rel=1e-12)

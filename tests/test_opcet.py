@@ -144,6 +144,31 @@ def test_objective_gradient_in_parameters():
         assert num == pytest.approx(g[i], rel=1e-4, abs=1e-6)
 
 
+def test_objective_gradient_with_the_guard_active_and_joints_held_fixed():
+    """Finite differences where the limit guard is on (samples past the tightened limits) and
+    l_vol's cov(Z_va) includes a joint solved before (``fixed_va``)."""
+    s = _tiny()
+    basis = HarmonicBasis(s.t_fin, s.harmonic_k)
+    grid = FullGrid(basis, time_grid(s.t_fin, s.dt))
+    lim = JointLimits(*(a[[1, 2]] for a in LIM))
+    rng = np.random.default_rng(4)
+    held = LossGrid(basis, s.n_grid).evaluate(0.3 * rng.standard_normal((1, basis.n_z)))
+    fixed = (held[1], held[2])                     # joint 0's qd, qdd on the loss grid
+    target = TargetMixture.build(*_targets()[:3], [0, 1])
+    problem = GroupProblem(basis, s, lim, target, grid, fixed)
+    x = 3.0 * rng.standard_normal(2 * basis.n_z)   # large: far past the rate limits
+    Q, QD, QDD = problem.loss_grid.evaluate(x.reshape(2, -1))
+    assert np.abs(QD).max() > lim.qd_max.max()     # the guard is active
+    bare = opcet_objective(Q, QD, QDD, s.weights, lim.q_min, lim.q_max, target, fixed)[0]
+    f0, g = problem.fun(x)
+    assert f0 > bare + 1.0
+    for i in range(0, len(x), 3):
+        e = np.zeros_like(x)
+        e[i] = 1e-6
+        num = (problem.fun(x + e)[0] - problem.fun(x - e)[0]) / 2e-6
+        assert num == pytest.approx(g[i], rel=1e-4, abs=1e-6 * max(1.0, abs(f0)))
+
+
 def test_fft_loss_grid_matches_dense():
     basis = HarmonicBasis(20.0, np.array([1, 2, 3, 5, 8, 13, 40]))
     fft = LossGrid(basis, 256)

@@ -11,16 +11,31 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
+import warnings
+
 import numpy as np
 
 SERIES_KEYS = ("q_ref", "q", "tau", "tau_pred", "tau_ff", "tau_fb")
 METRIC_KEYS = ("torque_nrmse", "tracking_nrmse", "c_fb_pct")
 
 
-def _mean(values) -> float:
-    """Mean of the finite entries; NaN when there are none (no warning)."""
+class DroppedJointWarning(UserWarning):
+    """An all-joints mean left out joints whose metric is NaN (e.g. a joint that never moved)."""
+
+
+def _mean(values, what: str | None = None) -> float:
+    """Mean of the finite entries; NaN when there are none.
+
+    With ``what`` given (the all-joints means), dropping entries warns: the figure then averages
+    fewer joints than the robot has.
+    """
     v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
+    keep = np.isfinite(v)
+    if what is not None and not keep.all():
+        warnings.warn(f"{what}: joints {(np.flatnonzero(~keep) + 1).tolist()} are NaN and left out "
+                      f"of the all-joints mean ({int(keep.sum())} of {v.size} joints remain)",
+                      DroppedJointWarning, stacklevel=3)
+    v = v[keep]
     return float(v.mean()) if v.size else float("nan")
 
 
@@ -103,8 +118,10 @@ def reference_metrics(
     # Choice: "all joints" nRMSE is the mean of the per-joint nRMSEs, so each joint weighs the
     # same whatever its torque or angle scale (pooling would let the joint with the largest range
     # set the figure). C_FB for all joints is Eq. 16 itself: its 2-norm pools the joints.
-    rows = [{"reference": reference, "joint": 0, "torque_nrmse": _mean(torque),
-             "tracking_nrmse": _mean(tracking), "c_fb_pct": cfb_all}]
+    rows = [{"reference": reference, "joint": 0,
+             "torque_nrmse": _mean(torque, f"{reference}: torque nRMSE"),
+             "tracking_nrmse": _mean(tracking, f"{reference}: tracking nRMSE"),
+             "c_fb_pct": cfb_all}]
     for j in range(torque.shape[0]):
         rows.append({"reference": reference, "joint": j + 1, "torque_nrmse": float(torque[j]),
                      "tracking_nrmse": float(tracking[j]), "c_fb_pct": float(cfb[j])})

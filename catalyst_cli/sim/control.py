@@ -71,7 +71,8 @@ def _check_inputs(plant, nominal, arrays: dict, dt, rng, range_margin):
 def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: bool, dt,
               range_margin):
     """The control loop. Returns S (n + 1, 3 dof) = [q, q̇, ctrl of the previous step] of the plant
-    (true values) and B (n, dof), the nominal bias at the measured state (CTC only).
+    (true values) and b_hat (n, dof), the nominal bias torque Ĉ(q, q̇)q̇ + ĝ(q) at the measured state
+    (CTC only).
 
     ctc=True:  q̈_cmd = A[k] + G s_meas,  τ = M̂ q̈_cmd + b̂  (one RNE call at q̈_cmd).
     ctc=False: τ = A[k] + G s_meas + b̂.
@@ -84,7 +85,7 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
     mujoco.mj_resetData(m, d)
     d.qpos[:], d.qvel[:] = q0, qd0
     S = np.empty((n + 1, 3 * dof))
-    B = np.empty((n, dof))
+    b_hat = np.empty((n, dof))
     NS = np.ascontiguousarray(np.hstack([noise["q"], noise["qd"]]))
     sm, pd, bias = np.empty(n2), np.empty(dof), np.empty(dof)
     ctrl, nacc = d.ctrl, dn.qacc
@@ -117,7 +118,7 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
                 if ctc:
                     add(pd, A[k], out=nacc)
                     rne(mn, dn, 1, ctrl)
-                    rne(mn, dn, 0, B[k])
+                    rne(mn, dn, 0, b_hat[k])
                     if has_armature:
                         mul(armature, nacc, out=pd)
                         add(ctrl, pd, out=ctrl)
@@ -131,7 +132,7 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
             _check_divergence(plant, S, start, stop + (stop == n), dt, range_margin, warnings)
     finally:
         mujoco.set_mju_user_warning(previous)
-    return S, B
+    return S, b_hat
 
 
 def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings):
@@ -152,7 +153,9 @@ def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings):
         return
     k = start + int(np.argmax(bad)) if np.any(bad) else stop
     names = plant.joint_names
-    if warnings and warnings[0][0] <= k * dt:
+    # With no bad sample, a warning reports the divergence wherever its time falls (a warning
+    # stamped past the chunk's end once sent k = stop into the sample branches: IndexError).
+    if warnings and (not np.any(bad) or warnings[0][0] <= k * dt):
         t, msg = warnings[0]
         j = _warning_joint(plant, msg)
         why = f"MuJoCo warning: {msg.split(' The simulation')[0].rstrip('.')}"
@@ -198,10 +201,10 @@ def run_computed_torque(plant: Plant, nominal: RobotModel, q_d, qd_d, qdd_d, *, 
     A = qdd_d + kp * q_d + kd * qd_d
     G = np.hstack([np.diag(-kp), np.diag(-kd)])
     noise = plant.sample_noise(len(q_d), rng)
-    S, B = _simulate(plant, nominal, A, G, q_d[0], qd_d[0], noise, ctc=True, dt=dt,
-                     range_margin=range_margin)
+    S, b_hat = _simulate(plant, nominal, A, G, q_d[0], qd_d[0], noise, ctc=True, dt=dt,
+                         range_margin=range_margin)
     out = _measured(S, noise, dof, dt)
-    out["tau"] = out["tau_applied"] - B
+    out["tau"] = out["tau_applied"] - b_hat
     return out
 
 

@@ -63,6 +63,8 @@ class Stage1Fit:
 
 def n_params(C: int, d: int) -> int:
     """Free parameters of a C-component full-covariance GMM in d dimensions."""
+    # Departure: AIC counts every block of Sigma_k, Sigma^yy included, although Eq. 7 never fits
+    # it (it is rebuilt from the residuals); the count of the joint GMM the paper names.
     return (C - 1) + C * d + C * d * (d + 1) // 2
 
 

@@ -137,6 +137,8 @@ def minimise_lm(pb: Problem, theta0, l_tol: float, max_iter: int):
         F_new = pb.cost(trial)[0] if trial is not None else np.inf
         if predicted > 0 and F_new < F:
             rho = (F - F_new) / predicted
+            # Departure: Algorithm 1 stops on Delta e <= l_tol; we take Delta e relative to e, so
+            # one l_tol serves any scale of M(q) (its entries span orders of magnitude).
             small = small + 1 if F - F_new <= l_tol * F else 0
             theta = trial
             F, grad, JtJ, _ = pb.system(theta)

@@ -132,6 +132,9 @@ def isotropy_loss(QD: np.ndarray, QDD: np.ndarray, eps_iso: float):
 
     Returns (value, grad_qd (n, dof), grad_qdd (n, dof)).
     """
+    # Departure: Eq. 13 is taken per joint (var of qd_i against var of qdd_i); cross-joint terms
+    # of the covariances are dropped. l_iso is unit-dependent: var(qd) = var(qdd) only at
+    # w = 1 rad/s, so it works against the high harmonics added for l_s (kept: paper's form).
     n = QD.shape[0]
     A, B = QD - QD.mean(axis=0), QDD - QDD.mean(axis=0)
     v1, v2 = np.mean(A**2, axis=0), np.mean(B**2, axis=0)
@@ -157,6 +160,8 @@ def decorrelation_loss(Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, tiny: flo
     The correlations of the z-scored samples are the Pearson correlations; ``tiny`` (rad^2 units)
     keeps a motionless joint finite. Returns (value, grad_q, grad_qd, grad_qdd), each (n, dof).
     """
+    # Departure: Eq. 14 per joint (q_i against its own qd_i, qdd_i); cross-joint correlations
+    # are dropped, since the joints are solved in blocks and l_vol already spreads them.
     n = Q.shape[0]
     X, A, B = Q - Q.mean(axis=0), QD - QD.mean(axis=0), QDD - QDD.mean(axis=0)
     f1, gq1, gqd = _corr2(X, A, n, tiny)

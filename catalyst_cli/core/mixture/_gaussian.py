@@ -27,9 +27,10 @@ def precision_cholesky(covariances: np.ndarray) -> np.ndarray:
         try:
             chol = linalg.cholesky(cov, lower=True)
         except linalg.LinAlgError as exc:
-            raise ValueError(f"covariance of component {k} is not positive definite (in EM: "
-                             "collapsed samples; fewer components or a larger reg_covar may "
-                             "help)") from exc
+            raise ValueError(f"covariance of component {k} is not positive definite: an "
+                             "ill-defined empirical covariance in EM (for instance collapsed "
+                             "samples); decrease the number of components, increase reg_covar, "
+                             "or scale the data") from exc
         out[k] = linalg.solve_triangular(chol, eye, lower=True).T
     return out
 
