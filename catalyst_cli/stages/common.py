@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import re
 from pathlib import Path
 
 import numpy as np
@@ -21,18 +22,25 @@ def plain(node):
 
 
 @contextlib.contextmanager
-def core_errors(section: str, error: type[BadInput] = BadInput):
+def core_errors(section: str, error: type[BadInput] = BadInput, keys: str | None = None):
     """Report core's ValueError/TypeError on a config section's values as bad input (exit 2).
 
-    core/ checks its arguments and raises ValueError or TypeError naming the argument; it does not
-    know the config. The stage wraps its core calls in this, so the message names the section.
+    core/ checks its arguments and raises ValueError or TypeError naming the argument
+    (``"t_fin (4.0005) must be ..."``); it does not know the config. The stage wraps its core
+    calls in this: a message that starts with an argument name gets the config prefix ``keys``
+    (default: ``section``, if it is a plain name), so it names the key (``trajectory.t_fin``);
+    any other message is prefixed with ``section``.
     """
     try:
         yield
     except CatalystError:
         raise
     except (ValueError, TypeError) as exc:
-        raise error(f"{section}: {exc}") from exc
+        text = str(exc)
+        prefix = keys if keys is not None else (section if section.isidentifier() else None)
+        if prefix and re.match(r"[a-z][a-z0-9_]* \(", text):
+            raise error(f"{prefix}.{text}") from exc
+        raise error(f"{section}: {text}") from exc
 
 
 def robot_section(cfg: DictConfig) -> dict:

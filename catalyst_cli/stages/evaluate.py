@@ -82,7 +82,7 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
     nominal = cad_model(cfg)
     plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
     series = {}
-    with core_errors(f"evaluate={case['name']}"):
+    with core_errors(f"evaluate={case['name']}", keys="evaluate"):
         refs = references(case, limits(cfg), cfg.seed)
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))

@@ -68,7 +68,7 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
     with core_errors("trajectory"):
         target = targets(ctx, settings)
     with ctx.reporter.task(f"stage2: OPCET, {settings.n_starts} starts", None), \
-            core_errors(f"trajectory={settings.name}"):
+            core_errors(f"trajectory={settings.name}", keys="trajectory"):
         res = optimize_opcet(settings, tuple(lim[k] for k in ("q_min", "q_max", "qd_max",
                                                                "qdd_max")), target,
                              seed=ctx.cfg.seed)

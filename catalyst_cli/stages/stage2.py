@@ -52,7 +52,7 @@ class Stage2(Stage):
 
             traj, summary = build_opcet(ctx)
         else:
-            with core_errors(f"trajectory={cfg.trajectory.name}"):
+            with core_errors(f"trajectory={cfg.trajectory.name}", keys="trajectory"):
                 traj = baselines.training_trajectory(plain(cfg.trajectory), limits(cfg), cfg.seed)
                 summary = baselines.describe(traj, limits(cfg))
             for j, c in enumerate(summary["coverage"], start=1):

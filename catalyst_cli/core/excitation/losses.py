@@ -19,7 +19,7 @@ class TargetMixture:
     """The fixed q-marginal of psi_opt over the dependent joints (Stage 1) or synthetic targets.
 
     weights (C,), means (C, d), covariances (C, d, d); dep_joints (d,) 0-based joint indices;
-    prec_chol (C, d, d) precomputed once (see gaussian.precision_cholesky).
+    prec_chol (C, d, d) precomputed once (see mixture._gaussian.precision_cholesky).
     """
 
     weights: np.ndarray

@@ -109,7 +109,7 @@ def _solve_start(problem: GroupProblem, Z0: np.ndarray):
 def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> OpcetResult:
     """Optimise one OPCET (Algorithm 2) and return it on the full output grid.
 
-    settings : OpcetParams (built by the config's OpcetSettings, a subclass).
+    settings : OpcetParams (the trajectory config group; its schema subclasses this).
     limits : (q_min, q_max, qd_max, qdd_max), each (dof,).
     targets : (weights (C,), means (C, d), covariances (C, d, d), dep_joints (d,) 0-based) or None.
         From Stage 1 this is the q-marginal of psi_opt. Needed whenever a lambda of l_m is non-zero.

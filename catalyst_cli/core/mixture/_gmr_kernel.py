@@ -4,7 +4,7 @@
 once; `GMRKernel.predict` then evaluates the conditional mean (Eqs. 2-4) and, on request, the
 conditional covariance for a batch of inputs without rebuilding anything.
 
-Why not `core.gaussian.log_gates` for prediction: it forms the whitened residuals of every sample
+Why not `_gaussian.log_gates` for prediction: it forms the whitened residuals of every sample
 against every component, an (n, C, d) array, and reduces it; that array dominates the cost. Here the
 Mahalanobis distance is expanded as a quadratic form,
 
