@@ -1,4 +1,5 @@
 """Structured-config schemas: types come from the dataclass fields, ranges from ``__post_init__``.
+The values (defaults included) live only in conf/; no field has a default here.
 
 A section is merged into its dataclass (so an unknown key or a wrong type fails), then built as an
 object (so the range checks in ``__post_init__`` run). Each message names the full key and value.
@@ -9,7 +10,7 @@ from __future__ import annotations
 import difflib
 import re
 from collections import Counter
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Optional
 
 from omegaconf import DictConfig, OmegaConf
@@ -30,13 +31,13 @@ def did_you_mean(word: str, options) -> str:
 
 @dataclass
 class RobotConfig:
-    name: str = "robot"
-    urdf: str = "???"
-    mjcf: str = "???"
-    q_min: list[float] = field(default_factory=list)
-    q_max: list[float] = field(default_factory=list)
-    qd_max: list[float] = field(default_factory=list)
-    qdd_max: list[float] = field(default_factory=list)
+    name: str
+    urdf: str
+    mjcf: str
+    q_min: list[float]
+    q_max: list[float]
+    qd_max: list[float]
+    qdd_max: list[float]
 
     def __post_init__(self):
         lists = {key: getattr(self, key) for key in ("q_min", "q_max", "qd_max", "qdd_max")}
@@ -51,17 +52,17 @@ class RobotConfig:
 
 @dataclass
 class TrainConfig:
-    n_components: Optional[int] = None  # null: C* from Stage 1
-    reg_covar: float = 1e-6
-    n_init: int = 1
-    max_iter: int = 200
-    tol: float = 1e-3
-    em: str = "fast"
-    standardize: bool = True
-    n_fits: int = 3  # independent EM fits per dataset and seed; the table averages them
-    fit: int = 0  # which of the n_fits this train artifact is (set by the table for each fit)
-    select: str = "loglik"  # loglik | validation: how the best of the n_init restarts is chosen
-    holdout_s: float = 20.0  # select=validation: the held-out contiguous block of training data, s
+    n_components: Optional[int]  # null: C* from Stage 1
+    reg_covar: float
+    n_init: int
+    max_iter: int
+    tol: float
+    em: str
+    standardize: bool
+    n_fits: int  # independent EM fits per dataset and seed; the table averages them
+    fit: int  # which of the n_fits this train artifact is (set by the table for each fit)
+    select: str  # loglik | validation: how the best of the n_init restarts is chosen
+    holdout_s: float  # select=validation: the held-out contiguous block of training data, s
 
     def __post_init__(self):
         if self.n_components is not None:
@@ -82,13 +83,13 @@ class TrainConfig:
 
 @dataclass
 class TableConfig:
-    datasets: list[str] = field(default_factory=list)
-    cases: list[str] = field(default_factory=list)
-    decimals: int = 4
-    figures: bool = True
-    fig6_w_s: list[float] = field(default_factory=lambda: [0.0, 0.2, 2.0])
-    n_boot: int = 2000  # bootstrap replicates of the paired check (seeds x references)
-    boot_seed: int = 0  # its seed space: SeedSequence([boot_seed, 601])
+    datasets: list[str]
+    cases: list[str]
+    decimals: int
+    figures: bool
+    fig6_w_s: list[float]
+    n_boot: int  # bootstrap replicates of the paired check (seeds x references)
+    boot_seed: int  # its seed space: SeedSequence([boot_seed, 601])
 
     def __post_init__(self):
         require(len(self.datasets) > 0, "table.datasets", self.datasets, "must not be empty")
@@ -100,10 +101,10 @@ class TableConfig:
 
 @dataclass
 class RootConfig:
-    seed: int = 0
-    seeds: list[int] = field(default_factory=lambda: [0])
-    n_jobs: int = 2
-    dataset: Optional[str] = None  # an imported dataset's id (catalyst import-dataset)
+    seed: int
+    seeds: list[int]
+    n_jobs: int
+    dataset: Optional[str]  # an imported dataset's id (catalyst import-dataset)
 
     def __post_init__(self):
         require(self.seed >= 0, "seed", self.seed, "must be >= 0")

@@ -85,7 +85,7 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
     plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
     tag = reference_tag(case)  # validation references get plant noise of their own seed space too
     series = {}
-    with core_errors(f"evaluate={case['name']}"):
+    with core_errors(f"evaluate={case['name']}", keys="evaluate"):
         refs = references(case, limits(cfg), cfg.seed)
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
