@@ -1,7 +1,7 @@
 """catalyst: CATALYST training-data generation for GMM/GMR models of manipulator dynamics."""
 
 __version__ = "0.1.0"
-__all__ = ["PPLM", "__version__"]
+__all__ = ["PPLM", "ParametricModel", "__version__"]
 
 
 def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
@@ -9,4 +9,8 @@ def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
         from catalyst_cli.core.mixture.gmr import PPLM
 
         return PPLM
+    if name == "ParametricModel":  # the LS-parametric model of train.model=ls (issue 19)
+        from catalyst_cli.sim.regressor import ParametricModel
+
+        return ParametricModel
     raise AttributeError(name)

@@ -54,8 +54,15 @@ class TrainConfig:
     tol: float = 1e-3
     em: str = "fast"
     standardize: bool = True
+    model: str = "pplm"  # pplm (the paper's) | ls (parametric least squares, issue 19)
+    rank_tol: float = 1e-8  # ls: relative pivot / singular-value tolerance of the base set
+    n_base_states: int = 1000  # ls: random states whose regressor defines the base set
 
     def __post_init__(self):
+        require(self.model in ("pplm", "ls"), "train.model", self.model,
+                "is not a known model (pplm | ls)")
+        require(0 < self.rank_tol < 1, "train.rank_tol", self.rank_tol, "must lie in (0, 1)")
+        require(self.n_base_states >= 1, "train.n_base_states", self.n_base_states, "must be >= 1")
         if self.n_components is not None:
             require(self.n_components >= 1, "train.n_components", self.n_components, "must be >= 1")
         require(self.reg_covar >= 0, "train.reg_covar", self.reg_covar, "must be >= 0")

@@ -36,10 +36,10 @@ class Evaluate(Stage):
         return {"train": job.upstream("train")}
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.core.mixture.gmr import PPLM
+        from catalyst_cli.stages.parametric import load_feedforward
 
         case = plain(ctx.cfg.evaluate)
-        model = PPLM.load(ctx.inputs["train"].path / "model.npz")
+        model = load_feedforward(ctx.inputs["train"].path / "model.npz")  # PPLM or LS (issue 19)
         from catalyst_cli.sim import SimulationDiverged
 
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
@@ -65,7 +65,7 @@ class Evaluate(Stage):
             "torque_nrmse": float(combined.torque_nrmse),
             "tracking_nrmse": float(combined.tracking_nrmse),
             "c_fb_pct": float(combined.c_fb_pct),
-            "n_components": int(model.weights_.shape[0]),
+            "n_components": int(model.weights_.shape[0]) if hasattr(model, "weights_") else None,
         }
 
 

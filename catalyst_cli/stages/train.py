@@ -18,9 +18,20 @@ class Train(Stage):
     summary_fields = ("n_components", "train_nrmse", "loglik", "fit_s")
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
 
+    def config(self, cfg):
+        from catalyst_cli.stages.parametric import train_config
+
+        return train_config(super().config(cfg), cfg)
+
+    def check(self, cfg):
+        if cfg.train.model == "ls":
+            from catalyst_cli.stages.parametric import check_ls
+
+            check_ls(cfg)
+
     def inputs(self, job: Job) -> dict[str, Job]:
         deps = {"collect": job.upstream("collect")}
-        if job.cfg.train.n_components is None:  # C* comes from Stage 1
+        if job.cfg.train.model == "pplm" and job.cfg.train.n_components is None:  # C* comes from Stage 1
             deps["stage1"] = job.upstream("stage1")
         return deps
 
@@ -28,6 +39,10 @@ class Train(Stage):
         from catalyst_cli.core.metrics import nrmse
 
         p = ctx.cfg.train
+        if p.model == "ls":
+            from catalyst_cli.stages.parametric import build_ls
+
+            return build_ls(ctx)
         dof = len(ctx.cfg.robot.q_min)
         dataset = ctx.inputs["collect"].path / "dataset.parquet"
         _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))

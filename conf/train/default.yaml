@@ -6,3 +6,7 @@ max_iter: 200
 tol: 1.0e-03
 em: fast             # fast | sklearn (scikit-learn's GaussianMixture; same iterates)
 standardize: true    # z-score inputs and outputs inside the fit; saved model is in physical units
+model: pplm          # pplm (the paper's PPLM) | ls (least squares on base inertial parameters plus
+                     # per-joint armature, viscous and Coulomb friction; docs/identification.md)
+rank_tol: 1.0e-08    # ls: |R_ii| / |R_00| below this in the pivoted QR is a dependent column
+n_base_states: 1000  # ls: random states (within the robot limits) whose regressor gives the base set
