@@ -157,3 +157,32 @@ def test_ls_bad_input_is_one_error_line_and_writes_no_model(override, fragment, 
     assert code == 2, err
     assert len(error_lines(err)) == 1 and fragment in err and "Traceback" not in err, err
     assert not [d for d in artifact_dirs(tmp_path / "out") if d[0] == "train"]
+
+
+def test_fourier_optimal_is_rest_to_rest_within_limits_and_raises_log_det(tmp_path):
+    import json
+
+    import pandas as pd
+
+    from catalyst_cli.config import compose
+
+    code, out, err = in_process(["train", TINY, "trajectory=fourier_optimal", "train.model=ls"],
+                                tmp_path)
+    assert code == 0, err
+    stage2 = _artifact(tmp_path, "stage2")
+    summary = json.loads((stage2 / "meta.json").read_text())["summary"]
+    assert summary["objective"] == "logdet" and summary["n_base"] == 22
+    assert summary["logdet"] > summary["logdet_start"]
+    traj = pd.read_parquet(stage2 / "trajectory.parquet")
+    cfg = compose([TINY, "trajectory=fourier_optimal"])
+    assert len(traj) == round(cfg.trajectory.t_fin / cfg.trajectory.dt) + 1
+    for kind, bound in (("q", None), ("qd", cfg.robot.qd_max), ("qdd", cfg.robot.qdd_max)):
+        block = traj[[f"{kind}{j}" for j in (1, 2, 3)]].to_numpy()
+        np.testing.assert_allclose(block[[0, -1]], 0.0, atol=1e-8)  # rest to rest
+        if bound is None:
+            assert np.all(block >= np.array(cfg.robot.q_min)) and np.all(block <= cfg.robot.q_max)
+        else:
+            assert np.all(np.abs(block) <= np.array(bound))
+    # The LS model identifies on it (the base regressor is full rank there).
+    train = json.loads((_artifact(tmp_path, "train") / "meta.json").read_text())["summary"]
+    assert train["n_base"] == 22 and np.isfinite(train["condition"])

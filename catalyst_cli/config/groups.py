@@ -104,7 +104,36 @@ class CubicConfig(_Baseline):
                 "must be in (0, 1]")
 
 
-TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig}
+@dataclass
+class FourierOptimalConfig(_Baseline):
+    """trajectory=fourier_optimal (issue 19): OPCET basis and limits, log-det objective."""
+
+    harmonics: list[float] = field(default_factory=list)
+    n_grid: int = 900
+    add_band: float = 0.05
+    max_rows: int = 600
+    guard: float = 1e4
+    max_exchange: int = 5
+    limit_margin: float = 1e-3
+    n_starts: int = 2
+    max_iter: int = 200
+    ftol: float = 1e-6
+    start_fill: float = 0.9
+    min_reach_fraction: float = 0.25
+    rank_tol: float = 1e-8
+    n_base_states: int = 1000
+
+    def __post_init__(self):
+        super().__post_init__()
+        require(len(self.harmonics) > 0, "trajectory.harmonics", self.harmonics,
+                "must list the harmonic indices k (w = 2 pi k / t_fin)")
+        require(0 < self.rank_tol < 1, "trajectory.rank_tol", self.rank_tol, "must lie in (0, 1)")
+        require(self.n_base_states >= 1, "trajectory.n_base_states", self.n_base_states,
+                "must be >= 1")
+
+
+TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig,
+                       "fourier_optimal": FourierOptimalConfig}
 
 
 @dataclass

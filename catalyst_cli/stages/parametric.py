@@ -50,9 +50,58 @@ def base_states(cfg, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return q, qd, qdd
 
 
+def full_regressor(reg):
+    """(q, qd, qdd) -> [Y_inertial | armature | viscous | Coulomb] columns, (n, dof, p + 3 dof)."""
+    from catalyst_cli.core.identification import joint_columns
+
+    def full(q, qd, qdd):
+        return np.concatenate([reg(q, qd, qdd), joint_columns(qd, qdd)], axis=2)
+
+    return full
+
+
+def base_set(cfg, reg, rank_tol: float, n_states: int):
+    """The base map from the regressor on seeded random states (train and fourier_optimal)."""
+    from catalyst_cli.core.identification import base_map
+
+    W = full_regressor(reg)(*base_states(cfg, n_states))
+    return base_map(W.reshape(-1, W.shape[-1]), rank_tol)
+
+
+def build_fourier_optimal(ctx):
+    """Stage 2 of trajectory=fourier_optimal: (t, q, qd, qdd) and the summary."""
+    from catalyst_cli.core.excitation import OpcetSettings
+    from catalyst_cli.core.excitation.information import optimize_information
+
+    cfg, t = ctx.cfg, ctx.cfg.trajectory
+    reg = _regressor(cfg)
+    bm = base_set(cfg, reg, float(t.rank_tol), int(t.n_base_states))
+    full = full_regressor(reg)
+
+    def base_regressor(q, qd, qdd):
+        return full(q, qd, qdd)[:, :, bm.independent]
+
+    # The OPCET's settings object carries the basis, limit and optimiser keys; its loss weights
+    # are unused (the information objective replaces Eq. 8).
+    settings = OpcetSettings(
+        name=t.name, family="opcet", uses_stage1=False, t_fin=t.t_fin, dt=t.dt,
+        harmonics=list(t.harmonics), n_grid=t.n_grid, n_con=0, add_band=t.add_band,
+        max_rows=t.max_rows, guard=t.guard, max_exchange=t.max_exchange,
+        limit_margin=t.limit_margin, q_hard=True, n_starts=t.n_starts, max_iter=t.max_iter,
+        ftol=t.ftol, start="sines", start_fill=t.start_fill,
+        min_reach_fraction=t.min_reach_fraction, seed_offset=t.tag)
+    start = time.perf_counter()
+    with ctx.reporter.task(f"stage2 {t.name}: log det over {bm.rank} base parameters", None):
+        res = optimize_information(settings, list(limits(cfg).values()), base_regressor, cfg.seed)
+    summary = {"objective": "logdet", "n_base": bm.rank, "logdet": res.logdet,
+               "logdet_start": res.logdet_start, "condition": res.condition,
+               "condition_start": res.condition_start, "repair_scale": res.repair_scale,
+               "n_iter": res.n_iter, "wall_s": round(time.perf_counter() - start, 3)}
+    return (res.t, res.q, res.qd, res.qdd), summary
+
+
 def build_ls(ctx) -> dict:
-    from catalyst_cli.core.identification import (base_map, identify, joint_column_names,
-                                                  joint_columns)
+    from catalyst_cli.core.identification import identify, joint_column_names
     from catalyst_cli.core.metrics import nrmse
     from catalyst_cli.sim.regressor import ParametricModel
 
@@ -60,12 +109,8 @@ def build_ls(ctx) -> dict:
     reg = _regressor(cfg)
     dof = reg.dof
     names = reg.names + joint_column_names(reg.joint_names)
-
-    def full(q, qd, qdd):
-        return np.concatenate([reg(q, qd, qdd), joint_columns(qd, qdd)], axis=2)
-
-    W_rand = full(*base_states(cfg, int(p.n_base_states))).reshape(-1, len(names))
-    bm = base_map(W_rand, float(p.rank_tol))
+    full = full_regressor(reg)
+    bm = base_set(cfg, reg, float(p.rank_tol), int(p.n_base_states))
     dataset = ctx.inputs["collect"].path / "dataset.parquet"
     _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau", "tau_applied"))
     start = time.perf_counter()

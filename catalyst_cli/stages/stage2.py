@@ -26,7 +26,9 @@ class Stage2(Stage):
         # targets are placed without Stage 1 on the joints M depends on, which reads the URDF.
         robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
         t = plain(cfg.trajectory)
-        if t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
+        if t["family"] == "fourier_optimal":  # the base regressor needs the URDF (issue 19)
+            robot = robot_section(cfg)
+        elif t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
             from catalyst_cli.core.excitation import OpcetSettings
 
             if OpcetSettings(**t).weights.uses_targets:
@@ -51,6 +53,10 @@ class Stage2(Stage):
             from catalyst_cli.stages.opcet import build_opcet
 
             traj, summary = build_opcet(ctx)
+        elif family == "fourier_optimal":
+            from catalyst_cli.stages.parametric import build_fourier_optimal
+
+            traj, summary = build_fourier_optimal(ctx)
         else:
             traj = baselines.training_trajectory(plain(cfg.trajectory), limits(cfg), cfg.seed)
             summary = baselines.describe(traj, limits(cfg))

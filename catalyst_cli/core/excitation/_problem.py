@@ -80,9 +80,7 @@ class GroupProblem:
     def fun(self, x):
         Z = x.reshape(self.dof, self.n_z)
         S = self.loss_grid.evaluate(Z)
-        total, _, G = opcet_objective(*S, self.weights, self.lim.q_min, self.lim.q_max, self.target,
-                                      self.fixed_va)
-        G = list(G)
+        total, G = self.loss(S)
         rho = self.settings.guard / len(S[0])
         for o in self.orders:
             over = (np.maximum(S[o] - self.hi[o], 0.0) - np.maximum(self.lo[o] - S[o], 0.0)) / self.scale[o]
@@ -93,6 +91,13 @@ class GroupProblem:
         if not np.isfinite(total):
             return 1e10, np.zeros_like(x)
         return total, grad.ravel()
+
+    def loss(self, S):
+        """The objective on the loss grid S = (Q, QD, QDD) and its gradients (Eq. 8 here; the
+        information objective of trajectory=fourier_optimal overrides it, issue 19)."""
+        total, _, G = opcet_objective(*S, self.weights, self.lim.q_min, self.lim.q_max, self.target,
+                                      self.fixed_va)
+        return total, list(G)
 
     def n_rows(self) -> int:
         return sum(len(v) for v in self.rows.values())
