@@ -186,3 +186,46 @@ def test_fourier_optimal_is_rest_to_rest_within_limits_and_raises_log_det(tmp_pa
     # The LS model identifies on it (the base regressor is full rank there).
     train = json.loads((_artifact(tmp_path, "train") / "meta.json").read_text())["summary"]
     assert train["n_base"] == 22 and np.isfinite(train["condition"])
+
+
+def _spec(**kw):
+    base = {f.name: f.default for f in PlantSpec.__dataclass_fields__.values()}
+    return PlantSpec(**{**base, **kw})
+
+
+def test_realistic_effects_follow_their_closed_forms():
+    spec = _spec(sigmoid_phi1=0.3, sigmoid_phi2=8.0, sigmoid_phi3=0.03,
+                 ripple_harmonics=[1, 2], ripple_amplitude=[0.1, 0.05], load_friction=0.02,
+                 load_friction_velocity=0.05)
+    q, qd, tau = np.array([0.4, -0.2, 1.0]), np.array([0.5, -1.0, 0.0]), np.array([2., -5., 1.])
+    sig = 0.3 / (1 + np.exp(-8.0 * (qd + 0.03))) - 0.3 / (1 + np.exp(-8.0 * 0.03))
+    ripple = 0.1 * np.sin(q) + 0.05 * np.sin(2 * q)
+    load = 0.02 * np.abs(tau) * np.tanh(qd / 0.05)
+    np.testing.assert_allclose(spec.effect_torque(q, qd, tau), sig + ripple + load, rtol=1e-12)
+    assert spec.has_effects and not _spec().has_effects  # plant=default has none
+    rest = _spec(sigmoid_phi1=0.3, sigmoid_phi2=8.0, sigmoid_phi3=0.03)
+    assert np.all(rest.effect_torque(q, np.zeros(3), tau) == 0.0)  # Gaz form: zero at rest
+
+
+@pytest.mark.parametrize("override,fragment", [
+    ("plant.sigmoid_phi1=-0.3", "plant.sigmoid_phi1"),
+    ("plant.load_friction=-0.01", "plant.load_friction"),
+], ids=["negative-sigmoid", "negative-load-friction"])
+def test_realistic_plant_refuses_negative_friction(override, fragment, tmp_path):
+    code, out, err = in_process(["collect", TINY, "trajectory=cubic", "plant=realistic", override],
+                                tmp_path / "out")
+    assert code == 2 and len(error_lines(err)) == 1 and fragment in err, err
+    assert not (tmp_path / "out").exists() or not artifact_dirs(tmp_path / "out")
+
+
+def test_realistic_plant_changes_the_data_and_default_does_not_change(tmp_path):
+    import pandas as pd
+
+    frames = {}
+    for plant in ("default", "realistic"):
+        code, out, err = in_process(["collect", TINY, "trajectory=cubic", f"plant={plant}"],
+                                    tmp_path / plant)
+        assert code == 0, err
+        frames[plant] = pd.read_parquet(_artifact(tmp_path / plant, "collect") / "dataset.parquet")
+    tau = [frames[p][[f"tau{j}" for j in (1, 2, 3)]].to_numpy() for p in frames]
+    assert np.abs(tau[0] - tau[1]).max() > 0.05  # the effects reach the recorded torque

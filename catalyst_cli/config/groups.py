@@ -152,6 +152,14 @@ class PlantConfig:
     qd_noise: Any = 0.0
     qdd_noise: Any = 0.0
     tau_noise: Any = 0.0
+    # plant=realistic only (issue 19); absent keys are off, so other plants' keys are unchanged.
+    sigmoid_phi1: Any = None
+    sigmoid_phi2: Any = None
+    sigmoid_phi3: Any = None
+    ripple_amplitude: Any = None
+    ripple_harmonics: Any = None
+    load_friction: Any = None
+    load_friction_velocity: Optional[float] = None
 
     def __post_init__(self):
         require(self.substeps >= 1, "plant.substeps", self.substeps, "must be >= 1")

@@ -95,6 +95,7 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
     kin, com, vel, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_rne
     add, mul, dot = np.add, np.multiply, np.dot
     sub = plant.spec.substeps
+    effects = plant.spec.has_effects
     if not ctc:
         nacc[:] = 0.0
     warnings: list[tuple[float, str]] = []
@@ -125,6 +126,8 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
                     rne(mn, dn, 0, bias)
                     add(pd, A[k], out=ctrl)
                     add(ctrl, bias, out=ctrl)
+                if effects:  # plant=realistic: held over the control period like the torque
+                    d.qfrc_applied[:] = -plant.spec.effect_torque(row[:dof], row[dof:n2], ctrl)
                 step(m, d, sub)
             if stop == n:
                 get(m, d, S[n], _SIG_PLANT)

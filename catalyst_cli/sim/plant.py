@@ -26,6 +26,8 @@ _INTEGRATORS = {
 }
 _PER_JOINT = ("damping", "frictionloss", "armature", "mass_scale",
               "q_noise", "qd_noise", "qdd_noise", "tau_noise")
+_OPTIONAL = ("sigmoid_phi1", "sigmoid_phi2", "sigmoid_phi3", "ripple_amplitude",
+             "ripple_harmonics", "load_friction", "load_friction_velocity")
 _PAYLOAD_BODY = "catalyst_payload"
 EE_SITE = "ee"
 
@@ -63,18 +65,27 @@ class PlantSpec:
     qd_noise: object = 0.0
     qdd_noise: object = 0.0
     tau_noise: object = 0.0
+    # Effects outside the parametric model class (plant=realistic, issue 19; docs/identification.md).
+    # Optional: None (absent from the config) is off, so plant=default is as before.
+    sigmoid_phi1: object = None   # N·m, Gaz et al. 2019 friction amplitude per joint
+    sigmoid_phi2: object = None   # s/rad, its steepness
+    sigmoid_phi3: object = None   # rad/s, its velocity offset (asymmetry)
+    ripple_amplitude: object = None  # N·m per joint and harmonic: list per joint of lists
+    ripple_harmonics: object = None  # cycles per joint revolution, e.g. [1, 2, 3]
+    load_friction: object = None  # dimensionless, extra Coulomb friction per N·m of motor torque
+    load_friction_velocity: float = 0.05  # rad/s, tanh smoothing of that friction's sign
 
     @classmethod
     def from_dict(cls, cfg: Mapping) -> PlantSpec:
         """Build from a plain mapping (e.g. a resolved conf/plant group); every key is required."""
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(cfg) - set(names))
-        missing = sorted(set(names) - set(cfg))
+        missing = sorted(set(names) - set(cfg) - set(_OPTIONAL))
         if unknown:
             raise BadInput(f"plant config has unknown keys {unknown}; expected {names}")
         if missing:
             raise BadInput(f"plant config lacks keys {missing}")
-        return cls(**{n: _plain(cfg[n]) for n in names})
+        return cls(**{n: _plain(cfg[n]) for n in names if n in cfg})
 
     def __post_init__(self):
         if int(self.substeps) != self.substeps or self.substeps < 1:
@@ -96,11 +107,53 @@ class PlantSpec:
             if v.shape[-1:] != (3,) or v.ndim > (2 if name == "com_offset" else 1):
                 raise BadInput(f"plant.{name} ({getattr(self, name)}) must be [x, y, z]"
                                + (" or a list of them" if name == "com_offset" else ""))
+        self._check_effects()
         if not (self.payload_mass >= 0 and self.payload_radius > 0):
             raise BadInput(
                 f"plant.payload_mass ({self.payload_mass}) must be >= 0 and plant.payload_radius "
                 f"({self.payload_radius}) > 0"
             )
+
+    def _check_effects(self) -> None:
+        sig = [getattr(self, f"sigmoid_phi{i}") for i in (1, 2, 3)]
+        if any(v is not None for v in sig) and any(v is None for v in sig):
+            raise BadInput("plant.sigmoid_phi1, sigmoid_phi2 and sigmoid_phi3 go together")
+        for name, low in (("sigmoid_phi1", 0.0), ("sigmoid_phi2", 0.0), ("ripple_amplitude", 0.0),
+                          ("load_friction", 0.0)):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            a = np.asarray(v, dtype=float)
+            if not np.all(np.isfinite(a)) or np.any(a < low):
+                raise BadInput(f"plant.{name} ({v}) must be non-negative (a friction or ripple "
+                               "magnitude)")
+        if (self.ripple_amplitude is None) != (self.ripple_harmonics is None):
+            raise BadInput("plant.ripple_amplitude and plant.ripple_harmonics go together")
+        if not self.load_friction_velocity > 0:
+            raise BadInput(f"plant.load_friction_velocity ({self.load_friction_velocity}) must be "
+                           "positive")
+
+    @property
+    def has_effects(self) -> bool:
+        """Whether any effect outside the parametric class is on (plant=realistic)."""
+        return any(getattr(self, n) is not None for n in _OPTIONAL[:-1])
+
+    def effect_torque(self, q, qd, tau_motor) -> np.ndarray:
+        """The torque the realistic effects take from the joints at one state, shape (dof,):
+        sigmoid friction (Gaz et al. 2019) + position ripple + load-dependent friction."""
+        dof = len(q)
+        out = np.zeros(dof)
+        if self.sigmoid_phi1 is not None:
+            p1, p2, p3 = (self.per_joint(f"sigmoid_phi{i}", dof) for i in (1, 2, 3))
+            out += p1 / (1 + np.exp(-p2 * (qd + p3))) - p1 / (1 + np.exp(-p2 * p3))
+        if self.ripple_amplitude is not None:
+            k = np.asarray(self.ripple_harmonics, dtype=float)
+            amp = np.broadcast_to(np.asarray(self.ripple_amplitude, dtype=float), (dof, k.size))
+            out += np.sum(amp * np.sin(np.multiply.outer(q, k)), axis=1)
+        if self.load_friction is not None:
+            mu = self.per_joint("load_friction", dof)
+            out += mu * np.abs(tau_motor) * np.tanh(qd / self.load_friction_velocity)
+        return out
 
     def per_joint(self, name: str, dof: int) -> np.ndarray:
         """The entry ``name`` as an array of shape (dof,); a scalar applies to every joint."""
