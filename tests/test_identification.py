@@ -116,7 +116,8 @@ def test_ls_model_npz_predicts_the_compensated_torque(ls_chain):
     model = ParametricModel.load(train / "model.npz")
     with np.load(train / "model.npz") as f:
         assert {"beta", "independent", "dependent", "K", "rank_tol", "viscous", "coulomb",
-                "armature", "rel_std", "condition"} <= set(f.files)
+                "armature", "rel_std", "condition", "robot", "joint_names", "units",
+                "output"} <= set(f.files)
     data = pd.read_parquet(_artifact(ls_chain, "collect") / "dataset.parquet")
     cols = [[f"{k}{j}" for j in (1, 2, 3)] for k in ("q", "qd", "qdd", "tau")]
     X = np.hstack([data[c].to_numpy() for c in cols[:3]])

@@ -135,7 +135,12 @@ def build_ls(ctx) -> dict:
                   rank_tol=bm.rank_tol, theta_cad=theta_cad, beta_cad=bm.base(theta_cad),
                   rel_std=fit.rel_std, condition=fit.condition, sigma=fit.sigma,
                   names=np.array(names), base_names=np.array(base_names),
-                  robot_urdf=np.array(reg.urdf), gravity=reg.gravity, **terms)
+                  robot_urdf=np.array(reg.urdf), gravity=reg.gravity, **terms,
+                  # The metadata INTERFACE.md lists for every model.npz.
+                  robot=np.array(str(cfg.robot.name)), joint_names=np.array(reg.joint_names),
+                  units=np.array("q rad, qd rad/s, qdd rad/s^2, tau N m"),
+                  output=np.array("tau_applied - C_cad(q, qd) qd - g_cad(q): the compensated "
+                                  "torque of Eq. 6"))
     model = ParametricModel(arrays, reg, reg.bias)
     model.save(ctx.out / "model.npz")
     per_joint = nrmse(s["tau"], W @ fit.beta - reg.bias(s["q"], s["qd"]))
