@@ -20,6 +20,7 @@ from catalyst_cli.sim import (
     run_computed_torque,
     run_feedforward_tracking,
 )
+from catalyst_cli.sim.plant import EFFECT_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM = ROOT / "robots" / "yaw_pitch_pitch"
@@ -138,7 +139,8 @@ def test_shape_and_argument_errors(nominal):
 def test_plant_configs_have_the_same_keys_and_parse():
     keys = {name: set(yaml.safe_load((ROOT / "conf/plant" / f"{name}.yaml").read_text()))
             for name in ("default", "exact")}
-    assert keys["default"] == keys["exact"] == {f.name for f in dataclasses.fields(PlantSpec)}
+    required = {f.name for f in dataclasses.fields(PlantSpec)} - set(EFFECT_KEYS)  # issue 19
+    assert keys["default"] == keys["exact"] == required
     assert not plant_spec("exact").has_noise and plant_spec("default").has_noise
 
 

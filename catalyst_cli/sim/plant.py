@@ -26,7 +26,8 @@ _INTEGRATORS = {
 }
 _PER_JOINT = ("damping", "frictionloss", "armature", "mass_scale",
               "q_noise", "qd_noise", "qdd_noise", "tau_noise")
-_OPTIONAL = ("sigmoid_phi1", "sigmoid_phi2", "sigmoid_phi3", "ripple_amplitude",
+# Optional plant keys of the effects outside the parametric class (plant=realistic, issue 19).
+EFFECT_KEYS = ("sigmoid_phi1", "sigmoid_phi2", "sigmoid_phi3", "ripple_amplitude",
              "ripple_harmonics", "load_friction", "load_friction_velocity")
 _PAYLOAD_BODY = "catalyst_payload"
 EE_SITE = "ee"
@@ -80,7 +81,7 @@ class PlantSpec:
         """Build from a plain mapping (e.g. a resolved conf/plant group); every key is required."""
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(cfg) - set(names))
-        missing = sorted(set(names) - set(cfg) - set(_OPTIONAL))
+        missing = sorted(set(names) - set(cfg) - set(EFFECT_KEYS))
         if unknown:
             raise BadInput(f"plant config has unknown keys {unknown}; expected {names}")
         if missing:
@@ -136,7 +137,7 @@ class PlantSpec:
     @property
     def has_effects(self) -> bool:
         """Whether any effect outside the parametric class is on (plant=realistic)."""
-        return any(getattr(self, n) is not None for n in _OPTIONAL[:-1])
+        return any(getattr(self, n) is not None for n in EFFECT_KEYS[:-1])
 
     def effect_torque(self, q, qd, tau_motor) -> np.ndarray:
         """The torque the realistic effects take from the joints at one state, shape (dof,):

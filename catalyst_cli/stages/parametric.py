@@ -101,11 +101,14 @@ def build_fourier_optimal(ctx):
 
 
 def build_ls(ctx) -> dict:
+    """Train with train.model=ls: writes model.npz, returns the summary (identification quality:
+    scaled condition number, relative standard deviations, friction terms)."""
     from catalyst_cli.core.identification import identify, joint_column_names
     from catalyst_cli.core.metrics import nrmse
     from catalyst_cli.sim.regressor import ParametricModel
 
     cfg, p = ctx.cfg, ctx.cfg.train
+    t0 = time.perf_counter()
     reg = _regressor(cfg)
     dof = reg.dof
     names = reg.names + joint_column_names(reg.joint_names)
@@ -156,6 +159,7 @@ def build_ls(ctx) -> dict:
         "beta": {n: float(v) for n, v in zip(base_names, fit.beta)},
         **{kind: [None if np.isnan(v) else float(v) for v in terms[kind]] for kind in terms},
         "regressor_s": round(regressor_s, 3),
+        "fit_s": round(time.perf_counter() - t0, 3),  # base set, regressor, solve and save
         "train_nrmse": float(np.mean(per_joint)),
         "train_nrmse_per_joint": [float(v) for v in per_joint],
         "n_rows": int(len(s["q"])),

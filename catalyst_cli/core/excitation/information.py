@@ -26,6 +26,9 @@ _FD_STEP = 1e-6  # relative to each limit: central differences of the regressor 
 
 
 class InformationResult(NamedTuple):
+    """The optimised trajectory on the output grid, with log det and condition number of its
+    base regressor on the loss grid, at the optimum and at the start."""
+
     t: np.ndarray
     q: np.ndarray
     qd: np.ndarray

@@ -26,6 +26,7 @@ def joint_columns(qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
 
 
 def joint_column_names(joint_names) -> list[str]:
+    """Names of the :func:`joint_columns`, e.g. ``joint1.armature``, in their column order."""
     return [f"{j}.{kind}" for kind in ("armature", "viscous", "coulomb") for j in joint_names]
 
 
