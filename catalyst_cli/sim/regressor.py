@@ -4,8 +4,8 @@
 [m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz] (Pinocchio's order; c and I in the
 joint frame, I about its origin). Pinocchio was chosen over exact differencing of MuJoCo's
 inverse dynamics by measurement (bench/bench_regressor.py, docs/identification.md): both agree
-with mj_inverse to ~1e-12 on the 3-DoF arm, and Pinocchio is ~60x faster (about 1 s against 69 s
-for 180,001 rows). Armature, viscous and Coulomb columns are added in core.identification.
+with mj_inverse (2.8e-14 and 1.3e-12 N·m on the 3-DoF arm), and Pinocchio is 73x faster
+(0.82 s against 59 s for 180,001 rows). Armature, viscous and Coulomb columns are added in core.identification.
 """
 
 from __future__ import annotations
