@@ -9,10 +9,6 @@ import numpy as np
 
 from catalyst_cli.core.identification._base import BaseMap, joint_columns
 
-_ARRAYS = ("beta", "independent", "dependent", "K", "rank_tol", "theta_cad", "rel_std",
-           "condition", "viscous", "coulomb", "armature")
-
-
 class ParametricModel:
     """τ_c(q, q̇, q̈) = W_b(q, q̇, q̈) β − (Ĉ(q, q̇) q̇ + ĝ(q)): the same quantity as the PPLM.
 
