@@ -109,7 +109,36 @@ class CubicConfig(_Baseline):
                 "must be in (0, 1]")
 
 
-TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig}
+@dataclass
+class FourierOptimalConfig(_Baseline):
+    """trajectory=fourier_optimal (issue 19): OPCET basis and limits, log-det objective."""
+
+    harmonics: list[float]
+    n_grid: int
+    add_band: float
+    max_rows: int
+    guard: float
+    max_exchange: int
+    limit_margin: float
+    n_starts: int
+    max_iter: int
+    ftol: float
+    start_fill: float
+    min_reach_fraction: float
+    rank_tol: float
+    n_base_states: int
+
+    def __post_init__(self):
+        super().__post_init__()
+        require(len(self.harmonics) > 0, "trajectory.harmonics", self.harmonics,
+                "must list the harmonic indices k (w = 2 pi k / t_fin)")
+        require(0 < self.rank_tol < 1, "trajectory.rank_tol", self.rank_tol, "must lie in (0, 1)")
+        require(self.n_base_states >= 1, "trajectory.n_base_states", self.n_base_states,
+                "must be >= 1")
+
+
+TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig,
+                       "fourier_optimal": FourierOptimalConfig}
 
 
 @dataclass
@@ -128,6 +157,14 @@ class PlantConfig:
     qd_noise: Any
     qdd_noise: Any
     tau_noise: Any
+    # plant=realistic only (issue 19); absent keys are off, so other plants' keys are unchanged.
+    sigmoid_phi1: Any = None
+    sigmoid_phi2: Any = None
+    sigmoid_phi3: Any = None
+    ripple_amplitude: Any = None
+    ripple_harmonics: Any = None
+    load_friction: Any = None
+    load_friction_velocity: Optional[float] = None
 
     def __post_init__(self):
         require(self.substeps >= 1, "plant.substeps", self.substeps, "must be >= 1")

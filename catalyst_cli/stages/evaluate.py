@@ -37,11 +37,11 @@ class Evaluate(Stage):
         return {"train": job.upstream("train")}
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.core.mixture.gmr import PPLM
+        from catalyst_cli.stages.parametric import load_feedforward
 
         case = plain(ctx.cfg.evaluate)
-        with core_errors("train", CorruptArtifact):
-            model = PPLM.load(catalog.path(ctx.inputs["train"].path, "train.model"))
+        with core_errors("train", CorruptArtifact):  # the PPLM or the LS model (issue 19)
+            model = load_feedforward(catalog.path(ctx.inputs["train"].path, "train.model"))
         from catalyst_cli.sim import SimulationDiverged
 
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
@@ -68,7 +68,7 @@ class Evaluate(Stage):
             "torque_nrmse": float(combined.torque_nrmse),
             "tracking_nrmse": float(combined.tracking_nrmse),
             "c_fb_pct": float(combined.c_fb_pct),
-            "n_components": int(model.weights_.shape[0]),
+            "n_components": int(model.weights_.shape[0]) if hasattr(model, "weights_") else None,
         }
 
 

@@ -28,7 +28,9 @@ class Stage2(Stage):
         check_robot_limits(cfg)
         robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
         t = plain(cfg.trajectory)
-        if t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
+        if t["family"] == "fourier_optimal":  # the base regressor needs the URDF (issue 19)
+            robot = robot_section(cfg)
+        elif t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
             from catalyst_cli.config.opcet_settings import OpcetSettings
 
             if OpcetSettings.from_mapping(t).weights.uses_targets:
@@ -53,6 +55,10 @@ class Stage2(Stage):
             from catalyst_cli.stages.opcet import build_opcet
 
             traj, summary = build_opcet(ctx)
+        elif family == "fourier_optimal":
+            from catalyst_cli.stages.parametric import build_fourier_optimal
+
+            traj, summary = build_fourier_optimal(ctx)
         else:
             with core_errors(f"trajectory={cfg.trajectory.name}", keys="trajectory"):
                 traj = baselines.training_trajectory(plain(cfg.trajectory), limits(cfg), cfg.seed)

@@ -28,22 +28,28 @@ class Train(Stage):
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
 
     def config(self, cfg):
+        from catalyst_cli.stages.parametric import train_config
+
         out = super().config(cfg)
         train = dict(out["train"])
         train.pop("n_fits", None)  # how many fits the table asks for; fit i is the same artifact
         if train.get("select") != "validation":
             train.pop("holdout_s", None)  # unused by likelihood selection
-        return {**out, "train": train}
+        return train_config({**out, "train": train}, cfg)
 
     def check(self, cfg):
         p = cfg.train
+        if p.model == "ls":
+            from catalyst_cli.stages.parametric import check_ls
+
+            check_ls(cfg)
         if p.select == "validation":  # before anything is built: the block must fit the data
             traj = cfg.trajectory
             holdout_rows(p.holdout_s, traj.dt, int(round(traj.t_fin / traj.dt)) + 1)
 
     def inputs(self, job: Job) -> dict[str, Job]:
         deps = {"collect": job.upstream("collect")}
-        if job.cfg.train.n_components is None:  # C* comes from Stage 1
+        if job.cfg.train.model == "pplm" and job.cfg.train.n_components is None:  # C* comes from Stage 1
             deps["stage1"] = job.upstream("stage1")
         return deps
 
@@ -51,6 +57,10 @@ class Train(Stage):
         from catalyst_cli.core.metrics import nrmse
 
         p = ctx.cfg.train
+        if p.model == "ls":
+            from catalyst_cli.stages.parametric import build_ls
+
+            return build_ls(ctx)
         dof = len(ctx.cfg.robot.q_min)
         dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
         t, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))

@@ -12,3 +12,7 @@ fit: 0               # which fit this is (0..n_fits-1; fit i > 0 seeds EM from S
 select: loglik       # loglik | validation: choose among the n_init restarts by likelihood, or by
                      # torque nRMSE on a held-out block of the training trajectory (never the tests)
 holdout_s: 20.0      # select=validation: length of that block (s), centred in the trajectory
+model: pplm          # pplm (the paper's PPLM) | ls (least squares on base inertial parameters plus
+                     # per-joint armature, viscous and Coulomb friction; docs/identification.md)
+rank_tol: 1.0e-08    # ls: |R_ii| / |R_00| below this in the pivoted QR is a dependent column
+n_base_states: 1000  # ls: random states (within the robot limits) whose regressor gives the base set
