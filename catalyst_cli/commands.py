@@ -37,16 +37,19 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
     store = Store()
     if not multirun:
         job = _job(stage, overrides)
-        outcome = run_one(job, str(store.root), reporter.quiet, force)
+        if job.cfg.launcher.name == "local":  # in this process, with progress bars
+            outcome = run_one(job, str(store.root), reporter.quiet, force)
+        else:
+            [outcome] = run_many([job], str(store.root), reporter, force)
         printed = STAGES[stage].printed
         if printed:
             print((Path(outcome.path) / printed).read_text().rstrip())
         print(outcome.line())
         return [outcome]
     jobs = [_job(stage, tuple(point)) for point in expand_sweep(overrides)]
-    n_jobs = jobs[0].cfg.n_jobs
-    reporter.info(f"sweep: {len(jobs)} points on {min(n_jobs, len(jobs))} workers")
-    outcomes = run_many(jobs, str(store.root), n_jobs, reporter.quiet, force)
+    reporter.info(f"sweep: {len(jobs)} points on launcher={jobs[0].cfg.launcher.name}, "
+                  f"n_jobs={jobs[0].cfg.n_jobs}")
+    outcomes = run_many(jobs, str(store.root), reporter, force)
     print_sweep(stage, outcomes)
     return outcomes
 

@@ -1,31 +1,14 @@
-"""Run many jobs on the configured number of workers (sweep points, the reproduction's waves)."""
+"""Run one stage command in this process, or many jobs (sweep points, the reproduction) through
+the launcher's artifact graph."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-from joblib import Parallel, delayed
-from threadpoolctl import threadpool_limits
-
 from catalyst_cli.errors import RuntimeFailure
+from catalyst_cli.launch import Outcome, execute
 from catalyst_cli.progress import Reporter
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
-
-
-@dataclass(frozen=True)
-class Outcome:
-    job: Job
-    key: str
-    cached: bool
-    seconds: float
-    path: str
-    summary: dict
-
-    def line(self) -> str:
-        state = "cached" if self.cached else "built"
-        return f"{self.job.stage} {self.key} {state} {self.seconds:.2f}s {self.path}"
 
 
 def run_one(job: Job, root: str, quiet: bool, force: bool = False,
@@ -38,23 +21,13 @@ def run_one(job: Job, root: str, quiet: bool, force: bool = False,
             f"conf/ or a robot file changed while the run was in progress: {job.stage} "
             f"{' '.join(job.overrides)} now has key {runner.key(job)}, planned {expected_key}; "
             f"rerun the command")
-    built = runner.ensure(job, force=force)
-    return Outcome(job, built.meta["key"], built.cached, built.seconds, str(built.path),
-                   built.meta.get("summary", {}))
+    return Outcome.of(job, runner.ensure(job, force=force))
 
 
-def run_many(jobs: list[Job], root: str, n_jobs: int, quiet: bool, force: bool = False
+def run_many(jobs: list[Job], root: str, reporter: Reporter, force: bool = False
              ) -> list[Outcome]:
-    """Each job in its own process when there are several; one BLAS thread per worker."""
+    """Every job's artifact, with whatever upstream is missing, on the configured launcher:
+    sweeps and the reproduction take this one path (``force`` rebuilds the jobs themselves)."""
     if not jobs:
         return []
-    if len(jobs) == 1 or n_jobs == 1:
-        return [run_one(j, root, quiet, force) for j in jobs]
-    planner = Runner(Store(root))
-    return Parallel(n_jobs=min(n_jobs, len(jobs)), backend="loky")(
-        delayed(_limited)(j, root, force, planner.key(j)) for j in jobs)
-
-
-def _limited(job: Job, root: str, force: bool, expected_key: str) -> Outcome:
-    with threadpool_limits(limits=1):
-        return run_one(job, root, quiet=True, force=force, expected_key=expected_key)
+    return execute(Runner(Store(root), reporter), jobs, force=force, reporter=reporter)

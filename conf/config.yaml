@@ -8,6 +8,7 @@ defaults:
   - train: default
   - evaluate: case1
   - table: default
+  - launcher: local  # where the graph runs; no stage reads it (docs/cluster.md)
   - _self_
   - experiment: paper
   # Family-specific sizes of an experiment (e.g. sizes/tiny_catalyst.yaml), when it has them.

@@ -6,6 +6,9 @@ object (so the range checks in ``__post_init__`` run). Each message names the fu
 
 from __future__ import annotations
 
+import copy
+import functools
+import json
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -80,6 +83,40 @@ class TableConfig:
 
 
 @dataclass
+class LauncherConfig:
+    """Where the artifact graph runs (conf/launcher). No stage reads it: no key depends on it."""
+
+    name: str = "local"
+    retries: int = 2
+    address: Optional[str] = None
+    scheduler_file: Optional[str] = None
+    queue: Optional[str] = None
+    account: Optional[str] = None
+    cores: int = 1
+    memory: str = "4GB"
+    walltime: str = "01:00:00"
+    max_jobs: int = 1
+    lifetime_margin: int = 10
+    lifetime_stagger: int = 5
+    job_extra: list[str] = field(default_factory=list)
+    local_directory: Optional[str] = None
+    log_directory: Optional[str] = None
+
+    def __post_init__(self):
+        require(self.name in ("local", "dask", "slurm"), "launcher.name", self.name,
+                "must be 'local', 'dask' or 'slurm'")
+        require(self.retries >= 0, "launcher.retries", self.retries, "must be >= 0")
+        if self.address is not None:
+            require("://" in self.address, "launcher.address", self.address,
+                    "must be a scheduler address such as tcp://host:8786")
+        for key in ("cores", "max_jobs"):
+            require(getattr(self, key) >= 1, f"launcher.{key}", getattr(self, key), "must be >= 1")
+        for key in ("lifetime_margin", "lifetime_stagger"):
+            require(getattr(self, key) >= 0, f"launcher.{key}", getattr(self, key),
+                    "must be >= 0 (minutes)")
+
+
+@dataclass
 class RootConfig:
     seed: int = 0
     seeds: list[int] = field(default_factory=lambda: [0])
@@ -93,7 +130,8 @@ class RootConfig:
         require(self.n_jobs >= 1, "n_jobs", self.n_jobs, "must be >= 1")
 
 
-SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table": TableConfig}
+SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table": TableConfig,
+                             "launcher": LauncherConfig}
 
 
 def validate(cfg: DictConfig) -> DictConfig:
@@ -108,7 +146,7 @@ def validate(cfg: DictConfig) -> DictConfig:
     out = {}
     for name, value in cfg.items():
         if name in sections:
-            out[name] = _check(name, sections[name], value)
+            out[name] = copy.deepcopy(_check(name, sections[name], value))
         elif isinstance(value, DictConfig):
             raise BadInput(f"unknown config section {name!r}")
     root = {k: v for k, v in cfg.items() if k not in sections}
@@ -123,6 +161,14 @@ def validate(cfg: DictConfig) -> DictConfig:
 
 
 def _check(name: str, schema: type, value) -> dict:
+    # Validation is a pure function of the section: a sweep over seeds re-checks no section.
+    plain = OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
+    return _check_plain(name, schema, json.dumps(plain, sort_keys=True))
+
+
+@functools.lru_cache(maxsize=4096)
+def _check_plain(name: str, schema: type, text: str) -> dict:
+    value = OmegaConf.create(json.loads(text))
     prefix = f"{name}." if name else ""
     try:
         merged = OmegaConf.merge(OmegaConf.structured(schema), value)

@@ -1,7 +1,7 @@
 """`catalyst reproduce`: every artifact the tables need, in dependency order, then the report.
 
-Artifacts of one stage do not depend on each other, so each stage's missing artifacts are built
-as one parallel wave (joblib, ``n_jobs`` workers); upstream waves finish first.
+The missing artifacts form one graph (catalyst_cli/launch): each is built as soon as its inputs
+are, on the configured launcher (``launcher=local|dask|slurm``), so stages overlap.
 """
 
 from __future__ import annotations
@@ -38,27 +38,16 @@ def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
 
 
 def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter: Reporter):
+    """Build every missing artifact of the table's graph on the configured launcher (one task
+    per artifact, started when its inputs are built), then publish the report."""
     target = Job("table", overrides)
-    n_jobs = target.cfg.n_jobs
-    runner = Runner(store, reporter)
-    waves = plan(runner, target)
     start = time.perf_counter()
-    for stage in ORDER[:-1]:
-        missing = [j for k, j in waves[stage].items() if store.status(stage, k) != "ok"]
-        have = len(waves[stage]) - len(missing)
-        reporter.info(f"{stage}: {len(waves[stage])} artifacts, {have} cached, "
-                      f"building {len(missing)}")
-        t0 = time.perf_counter()
-        for outcome in run_many(missing, str(store.root), n_jobs, reporter.quiet):
-            reporter.info(f"  {outcome.line()}")
-        if missing:
-            reporter.info(f"  {stage} wave: {time.perf_counter() - t0:.1f}s")
-    built = runner.ensure(target, force=force)
-    report = publish_report(built.path, store.root / "report")
-    state = "cached" if built.cached else "built"
+    [outcome] = run_many([target], str(store.root), reporter, force=force)
+    report = publish_report(Path(outcome.path), store.root / "report")
     print(f"report {report}")
-    print(f"table {built.meta['key']} {state} {time.perf_counter() - start:.2f}s {built.path}")
-    return built
+    state = "cached" if outcome.cached else "built"
+    print(f"table {outcome.key} {state} {time.perf_counter() - start:.2f}s {outcome.path}")
+    return outcome
 
 
 def publish_report(artifact: Path, dest: Path) -> Path:

@@ -51,7 +51,14 @@ class Runner:
             if status == "ok":
                 return self.store.build(stage.name, key, _never)
         inputs = {n: self.ensure(j) for n, j in stage.inputs(job).items()}
-        cfg = job.cfg
+        return self.build(job, key, inputs, force=force)
+
+    def build(self, job: Job, key: str, inputs: dict[str, Built], *, cfg=None,
+              force: bool = False) -> Built:
+        """Build ``job``'s artifact under ``key`` from ``inputs`` already in the store (a
+        launcher's worker: ``cfg`` is the config the driver composed, nothing is recomposed)."""
+        stage = self.stage(job.stage)
+        cfg = job.cfg if cfg is None else cfg
 
         def make(tmp):
             start = time.perf_counter()

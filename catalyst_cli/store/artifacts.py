@@ -8,8 +8,11 @@ match the sha256 sums in its ``meta.json``.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
+import socket
+import threading
 import time
 import uuid
 from dataclasses import dataclass
@@ -24,6 +27,11 @@ META = "meta.json"
 TMP_PREFIX = ".tmp-"
 TRASH_PREFIX = ".trash-"
 LOCKS = ".locks"
+HOST = socket.gethostname().replace("/", "_")
+# A build renews its temporary folder's mtime every LEASE_RENEW_S; gc on another host leaves
+# the folder alone until LEASE_S have passed without renewal (room for clock skew and slow I/O).
+LEASE_RENEW_S = 60.0
+LEASE_S = 15 * 60.0
 REQUIRED_META = ("stage", "key", "inputs", "config", "created", "wall_s", "versions", "git",
                  "seed", "files", "summary")
 
@@ -152,17 +160,27 @@ class Store:
 
     def _publish(self, stage: str, key: str, make: Callable[[Path], dict]) -> dict:
         final = self.path(stage, key)
-        tmp = final.parent / f"{TMP_PREFIX}{key}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        # The host name in the folder name tells gc on another host to go by the lease instead.
+        tmp = final.parent / f"{TMP_PREFIX}{key}-{HOST}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
         tmp.mkdir(parents=True)
         try:
-            meta = make(tmp)
+            with _lease(tmp):
+                meta = make(tmp)
             meta["files"] = {p.name: sha256_file(p) for p in sorted(tmp.iterdir()) if p.is_file()}
             meta = {"stage": stage, "key": key, **meta}
             write_json(tmp / META, meta)
             if final.exists():  # only --force or a damaged copy gets here: replace, don't merge
                 self._discard(final)
             self._verified.discard((stage, key))
-            os.rename(tmp, final)
+            try:
+                os.rename(tmp, final)
+            except OSError:
+                if not final.is_dir():
+                    raise
+                # Another host published this key meanwhile (flock does not hold across hosts on
+                # every shared filesystem): keep its artifact, never delete it.
+                shutil.rmtree(tmp, ignore_errors=True)
+                return self.verify(stage, key)
             _fsync_dir(final.parent)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -177,11 +195,15 @@ class Store:
 
     # -- cleaning ------------------------------------------------------------------------------
     def leftovers(self) -> list[Path]:
-        """Temporary and trash folders that no live build owns (their key's lock is free)."""
+        """Temporary and trash folders that no live build owns: their key's lock is free and,
+        for a build folder, its process is gone (this host) or its lease has expired (another
+        host: a free lock there proves nothing where flock is local to each node)."""
         out = []
         for folder in sorted(self.root.glob(f"*/{TMP_PREFIX}*")) + sorted(
                 self.root.glob(f"*/{TRASH_PREFIX}*")):
             key = folder.name.split("-")[1]
+            if folder.name.startswith(TMP_PREFIX) and _building(folder):
+                continue
             lock = self.lock(folder.parent.name, key)
             try:
                 lock.acquire(timeout=0)
@@ -196,6 +218,47 @@ class Store:
             shutil.rmtree(folder, ignore_errors=True)
         else:
             self._discard(folder)
+
+
+@contextlib.contextmanager
+def _lease(folder: Path):
+    """Renew ``folder``'s mtime every LEASE_RENEW_S while the build runs: its lease."""
+    stop = threading.Event()
+
+    def renew():
+        while not stop.wait(LEASE_RENEW_S):
+            try:
+                os.utime(folder)
+            except OSError:
+                return
+
+    thread = threading.Thread(target=renew, name=f"lease {folder.name}", daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        stop.set()
+        thread.join()
+
+
+def _building(folder: Path) -> bool:
+    """Whether a ``.tmp-<key>-<host>-<pid>-<id>`` folder may belong to a build in progress."""
+    parts = folder.name[len(TMP_PREFIX):].split("-")
+    if len(parts) < 4:  # no host in the name (an older store): the lock decides
+        return False
+    host, pid = "-".join(parts[1:-2]), parts[-2]
+    if host != HOST:
+        try:
+            return time.time() - folder.stat().st_mtime < LEASE_S
+        except FileNotFoundError:
+            return False
+    try:
+        os.kill(int(pid), 0)
+    except (ProcessLookupError, ValueError):
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _fsync_dir(path: Path) -> None:

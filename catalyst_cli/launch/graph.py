@@ -1,0 +1,71 @@
+"""The artifact graph of a command: one node per artifact missing from the store.
+
+Planning walks from the targets through ``Stage.inputs`` like ``make``: an artifact already in
+the store (and intact) gets no node, and nothing upstream of it is visited. Each node carries
+the config the driver composed and the key it planned, so a worker neither composes the config
+again nor re-derives its upstream chain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from omegaconf import DictConfig
+
+from catalyst_cli.stages.base import Job
+from catalyst_cli.stages.runner import Runner
+
+
+@dataclass(eq=False)
+class Node:
+    """One artifact to build: ``<stage>-<key>`` is its task name on every launcher."""
+
+    job: Job
+    key: str
+    cfg: DictConfig  # composed once by the driver
+    inputs: dict[str, tuple[str, str]]  # input name -> (stage, key) of the upstream artifact
+    needs: tuple[str, ...]  # names of the upstream nodes (inputs not yet in the store)
+    force: bool = False
+
+    @property
+    def stage(self) -> str:
+        return self.job.stage
+
+    @property
+    def name(self) -> str:
+        return f"{self.job.stage}-{self.key}"
+
+
+@dataclass
+class Graph:
+    nodes: dict[str, Node] = field(default_factory=dict)  # in topological order
+    present: set[str] = field(default_factory=set)  # names of artifacts already in the store
+
+    def dependants(self, name: str) -> list[str]:
+        return [n for n, node in self.nodes.items() if name in node.needs]
+
+
+def plan(runner: Runner, targets: list[Job], force: bool = False) -> Graph:
+    """The nodes ``targets`` need. ``force`` rebuilds the targets only, as ``Runner.ensure``."""
+    graph = Graph()
+
+    def visit(job: Job, is_target: bool) -> str | None:
+        key = runner.key(job)
+        name = f"{job.stage}-{key}"
+        if name in graph.nodes:
+            return name
+        if name in graph.present:
+            return None
+        if not (force and is_target) and runner.store.status(job.stage, key) == "ok":
+            graph.present.add(name)
+            return None
+        upstream = runner.stage(job.stage).inputs(job)
+        needs = [visit(j, False) for j in upstream.values()]
+        graph.nodes[name] = Node(job, key, job.cfg,
+                                 {n: (j.stage, runner.key(j)) for n, j in upstream.items()},
+                                 tuple(dict.fromkeys(n for n in needs if n)), force and is_target)
+        return name
+
+    for target in targets:
+        visit(target, True)
+    return graph

@@ -1,0 +1,101 @@
+"""launcher=local: the driver's own process (one worker) or a pool of ``n_jobs`` processes.
+
+The pool is scheduled here, node by node as its upstream nodes finish, so a failing node does
+not stop the ones beside it (a loky wave used to kill them). A worker that dies breaks the
+whole pool: every node running in it is charged one retry and resubmitted to a fresh pool.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from collections import Counter
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Callable
+
+from catalyst_cli.launch.graph import Graph
+from catalyst_cli.launch.task import Result, UpstreamNotVisible, run_node
+
+# Stages whose build runs its own joblib loop over n_jobs processes (Stage 1's sweep over C):
+# in a pool such a node runs alone, so the loop's processes do not oversubscribe the cores.
+FAN_OUT = frozenset({"stage1"})
+
+
+def run_local(graph: Graph, root: str, n_jobs: int, retries: int, env: dict,
+              on_result: Callable[[Result], None], quiet: bool) -> dict[str, Result]:
+    if n_jobs == 1 or len(graph.nodes) == 1:
+        return _in_process(graph, root, retries, env, on_result, quiet)
+    return _pool(graph, root, min(n_jobs, len(graph.nodes)), retries, env, on_result)
+
+
+def _in_process(graph, root, retries, env, on_result, quiet) -> dict[str, Result]:
+    results: dict[str, Result] = {}
+    for name, node in graph.nodes.items():
+        for attempt in range(retries + 1):
+            try:
+                res = run_node(node, root, env, *[results[n] for n in node.needs], quiet=quiet,
+                               single_thread=False)
+                break
+            except UpstreamNotVisible as exc:
+                res = Result(name, "failed", error=f"{exc} (after {attempt + 1} attempts)")
+        results[name] = res
+        on_result(res)
+    return results
+
+
+def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
+    results: dict[str, Result] = {}
+    waiting = list(graph.nodes)  # not yet submitted, in topological order
+    attempts: Counter[str] = Counter()
+    running: dict = {}  # future -> node name
+    pool = None
+    try:
+        while waiting or running:
+            if pool is None:
+                pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+            for name in list(waiting):
+                node = graph.nodes[name]
+                if not all(n in results for n in node.needs):
+                    continue
+                upstream = [results[n] for n in node.needs]
+                if not all(u.ok for u in upstream):  # skipped without a process
+                    waiting.remove(name)
+                    results[name] = run_node(node, root, env, *upstream)
+                    on_result(results[name])
+                    continue
+                alone = node.stage in FAN_OUT
+                if len(running) >= workers or (alone and running) or any(
+                        graph.nodes[r].stage in FAN_OUT for r in running.values()):
+                    break  # wait: keep the topological order, so a fan-out node is not starved
+                waiting.remove(name)
+                running[pool.submit(run_node, node, root, env, *upstream)] = name
+            if not running:
+                continue
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            broken = False
+            for future in done:
+                name = running.pop(future)
+                try:
+                    res = future.result()
+                except (UpstreamNotVisible, BrokenProcessPool) as exc:
+                    broken |= isinstance(exc, BrokenProcessPool)
+                    attempts[name] += 1
+                    if attempts[name] <= retries:
+                        waiting.insert(0, name)
+                        continue
+                    why = "its worker died" if isinstance(exc, BrokenProcessPool) else str(exc)
+                    res = Result(name, "failed", error=f"{why} (after {retries} retries)")
+                results[name] = res
+                on_result(res)
+            if broken:  # the pool is unusable: the nodes still running go back in the queue
+                for name in list(running.values()):
+                    attempts[name] += 1
+                    waiting.insert(0, name)
+                running.clear()
+                pool.shutdown(wait=False, cancel_futures=True)
+                pool = None
+                waiting.sort(key=list(graph.nodes).index)
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return results
