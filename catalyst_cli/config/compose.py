@@ -64,10 +64,10 @@ def _compose(overrides: tuple[str, ...], state: tuple) -> DictConfig:
         # What Hydra does after merging the defaults list, with Hydra's own function: the
         # value overrides (key=value, +key, ~key) go onto the merged tree in order.
         ConfigLoaderImpl._apply_overrides_to_config(values, raw)
-        raw = OmegaConf.create(OmegaConf.to_container(raw, resolve=True))
+        plain = OmegaConf.to_container(raw, resolve=True)
     except (HydraException, OmegaConfBaseException, ValueError) as exc:
         raise BadInput(_first_line(exc)) from exc
-    return validate(raw)
+    return validate(plain)
 
 
 @functools.lru_cache(maxsize=512)
@@ -97,8 +97,15 @@ def _is_value_override(o) -> bool:
 
 def parse(overrides) -> list:
     """Parse overrides with Hydra's grammar; BadInput on a syntax error."""
+    return [_parse_one(line) for line in overrides]
+
+
+@functools.lru_cache(maxsize=8192)
+def _parse_one(line: str):
+    # Each override parses on its own (Hydra's parse_overrides loops over them the same way);
+    # planning parses the same few lines hundreds of times.
     try:
-        return OverridesParser.create().parse_overrides(list(overrides))
+        return OverridesParser.create().parse_overrides([line])[0]
     except HydraException as exc:
         raise BadInput(_first_line(exc)) from exc
 

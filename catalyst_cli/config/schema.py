@@ -134,8 +134,11 @@ SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table"
                              "launcher": LauncherConfig}
 
 
-def validate(cfg: DictConfig) -> DictConfig:
-    """Check every section against its schema; returns the typed config. Raises BadInput."""
+def validate(cfg: DictConfig | dict) -> DictConfig:
+    """Check every section of a resolved config (a DictConfig or its plain container) against
+    its schema; returns the typed, read-only config. Raises BadInput."""
+    if OmegaConf.is_config(cfg):
+        cfg = OmegaConf.to_container(cfg, resolve=True)
     sections = dict(SECTIONS)
     from catalyst_cli.config import groups  # the schemas of the stage-owned groups
 
@@ -147,10 +150,10 @@ def validate(cfg: DictConfig) -> DictConfig:
     for name, value in cfg.items():
         if name in sections:
             out[name] = copy.deepcopy(_check(name, sections[name], value))
-        elif isinstance(value, DictConfig):
+        elif isinstance(value, dict):
             raise BadInput(f"unknown config section {name!r}")
     root = {k: v for k, v in cfg.items() if k not in sections}
-    out.update(_check("", RootConfig, OmegaConf.create(root)))
+    out.update(_check("", RootConfig, root))
     typed = OmegaConf.create(out)
     try:
         groups.check_consistency(typed)
@@ -162,8 +165,7 @@ def validate(cfg: DictConfig) -> DictConfig:
 
 def _check(name: str, schema: type, value) -> dict:
     # Validation is a pure function of the section: a sweep over seeds re-checks no section.
-    plain = OmegaConf.to_container(value, resolve=True) if OmegaConf.is_config(value) else value
-    return _check_plain(name, schema, json.dumps(plain, sort_keys=True))
+    return _check_plain(name, schema, json.dumps(value, sort_keys=True))
 
 
 @functools.lru_cache(maxsize=4096)
