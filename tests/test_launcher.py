@@ -182,31 +182,36 @@ def test_a_worker_killed_mid_task_gets_its_task_retried(tmp_path):
     runner = Runner(Store(tmp_path))
     job = Job("train", (*CHEAP, "launcher=dask", "launcher.retries=2"))
     graph = plan(runner, [job])
-    victim = next(n for n in graph.nodes if n.startswith("collect-"))
     with dask.config.set({"distributed.scheduler.allowed-failures": 2}), distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, \
             distributed.Client(cluster) as client:
-        killed = []
-
-        def kill_when_running():  # SIGKILL the worker process that runs the collect task
-            deadline = time.monotonic() + 300
-            while time.monotonic() < deadline and not killed:
-                for address, keys in client.processing().items():
-                    if victim in keys:
-                        pid = client.run(os.getpid, workers=[address])[address]
-                        os.kill(pid, signal.SIGKILL)
-                        killed.append(pid)
-                        return
-                time.sleep(0.02)
-
-        watcher = threading.Thread(target=kill_when_running, daemon=True)
-        watcher.start()
+        pids = list(client.run(os.getpid).values())
+        killed = _kill_during_build(tmp_path / "collect", lambda: pids)
         launcher = OmegaConf.merge(job.cfg.launcher, {"address": cluster.scheduler_address})
         results = run_graph(graph, str(tmp_path), launcher, 2, _quiet())
-        watcher.join(timeout=5)
-    assert killed, "the collect task was never seen running"
+        assert set(client.run(os.getpid).values()).isdisjoint(pids)  # replaced by the nannies
+    assert killed, "no collect build was seen in progress"
     assert all(r.ok for r in results.values()), results
     assert ("train", runner.key(job)) in set(artifact_dirs(tmp_path))
+
+
+def _kill_during_build(folder: Path, pids) -> list:
+    """SIGKILL ``pids`` (all workers) once a build's temporary folder appears in ``folder``;
+    returns the list it fills."""
+    killed = []
+
+    def watch():
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline:
+            if list(folder.glob(f"{TMP_PREFIX}*")):
+                for pid in pids():
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
+                return
+            time.sleep(0.01)
+
+    threading.Thread(target=watch, daemon=True).start()
+    return killed
 
 
 def _quiet():
@@ -219,3 +224,17 @@ def test_a_rerun_with_everything_present_plans_no_task(tiny_reference):
     runner = Runner(Store(Path(tiny_reference.root)))
     graph = plan(runner, [Job("table", (TINY,))])
     assert graph.nodes == {} and len(graph.present) == 1  # the table: nothing upstream visited
+
+
+def test_a_local_pool_worker_killed_mid_task_gets_its_task_retried(tmp_path):
+    import multiprocessing
+
+    runner = Runner(Store(tmp_path))
+    job = Job("train", (*CHEAP, "launcher=local", "launcher.retries=2", "n_jobs=2"))
+    graph = plan(runner, [job])
+    killed = _kill_during_build(tmp_path / "collect",
+                                lambda: [c.pid for c in multiprocessing.active_children()])
+    results = run_graph(graph, str(tmp_path), job.cfg.launcher, 2, _quiet())
+    assert killed, "no collect build was seen in progress"
+    assert all(r.ok for r in results.values()), results
+    assert ("train", runner.key(job)) in set(artifact_dirs(tmp_path))

@@ -32,6 +32,9 @@ def run_dask(graph: Graph, root: str, launcher, n_jobs: int, env: dict,
             futures[name] = client.submit(
                 run_node, node, root, env, *[futures[n] for n in node.needs], key=name,
                 retries=launcher.retries, pure=False,
+                # Below joblib's tasks (priority 0): Stage 1's fits, on every chain's critical
+                # path, go before the stages queued behind them.
+                priority=-1,
                 # Stage 1's sweep over C goes to the cluster's workers through joblib's Dask
                 # backend (the task secedes from its worker thread while it waits).
                 fan_out="dask" if node.stage in FAN_OUT else None)
@@ -39,6 +42,8 @@ def run_dask(graph: Graph, root: str, launcher, n_jobs: int, env: dict,
         for future in distributed.as_completed(list(futures.values())):
             if future.status == "finished":
                 res = future.result()
+            elif future.status != "error":  # cancelled: the scheduler or the client went away
+                res = Result(future.key, "failed", error=f"task {future.status}")
             else:  # raised after its retries, or its worker died too often
                 exc = future.exception()
                 why = (f"its worker died {launcher.retries + 1} times"
