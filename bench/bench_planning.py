@@ -28,10 +28,10 @@ STORE = Path(os.environ.get("CATALYST_OUTPUTS", ROOT / "outputs")).resolve() / "
 WARM = ("experiment=tiny",)
 
 _PLAN = """
-import json, sys, time
+import importlib, json, sys, time
 from unittest import mock
-import catalyst_cli.config.compose as compose
-import catalyst_cli.config.schema as schema
+compose = importlib.import_module("catalyst_cli.config.compose")  # the package exports a
+schema = importlib.import_module("catalyst_cli.config.schema")    # function of that name
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store

@@ -114,6 +114,26 @@ def test_gc_spares_a_build_in_progress_on_another_host_until_its_lease_expires(t
     assert sorted(store.leftovers()) == sorted([other, mine_dead])
 
 
+def test_publishing_keeps_an_artifact_another_host_published_meanwhile(tmp_path):
+    import shutil
+
+    def make(tag):
+        def write(tmp):
+            (tmp / "x.txt").write_text(tag)
+            if tag == "ours":  # the other host publishes while this build runs
+                shutil.copytree(tmp_path / "other" / "s" / key, tmp_path / "shared" / "s" / key)
+            return {"inputs": {}, "config": {}, "created": "now", "wall_s": 0.0, "versions": {},
+                    "git": None, "seed": 0, "summary": {"tag": tag}}
+        return write
+
+    key = "d" * 16
+    Store(tmp_path / "other").build("s", key, make("theirs"))
+    built = Store(tmp_path / "shared").build("s", key, make("ours"))
+    assert built.meta["summary"] == {"tag": "theirs"}
+    assert (tmp_path / "shared" / "s" / key / "x.txt").read_text() == "theirs"
+    assert not list((tmp_path / "shared" / "s").glob(f"{TMP_PREFIX}*"))
+
+
 def test_a_worker_that_cannot_see_an_upstream_artifact_fails_the_task_and_builds_nothing(
         tmp_path):
     runner = Runner(Store(tmp_path))

@@ -141,7 +141,7 @@ class Store:
                 cached = None if force else self._cached(stage, key, on_corrupt, locked=True)
                 if cached is not None:
                     return Built(self.path(stage, key), True, time.perf_counter() - start, cached)
-                meta = self._publish(stage, key, make)
+                meta = self._publish(stage, key, make, force)
         except Timeout as exc:
             raise CorruptArtifact(f"timed out waiting for another run building {stage}/{key}") from exc
         return Built(self.path(stage, key), False, time.perf_counter() - start, meta)
@@ -158,7 +158,8 @@ class Store:
             self._discard(self.path(stage, key))
             return None
 
-    def _publish(self, stage: str, key: str, make: Callable[[Path], dict]) -> dict:
+    def _publish(self, stage: str, key: str, make: Callable[[Path], dict],
+                 force: bool = False) -> dict:
         final = self.path(stage, key)
         # The host name in the folder name tells gc on another host to go by the lease instead.
         tmp = final.parent / f"{TMP_PREFIX}{key}-{HOST}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -169,7 +170,13 @@ class Store:
             meta["files"] = {p.name: sha256_file(p) for p in sorted(tmp.iterdir()) if p.is_file()}
             meta = {"stage": stage, "key": key, **meta}
             write_json(tmp / META, meta)
-            if final.exists():  # only --force or a damaged copy gets here: replace, don't merge
+            if final.exists() and not force:
+                # Another host published this key meanwhile (flock does not hold across hosts
+                # on every shared filesystem; a damaged copy was discarded before the build):
+                # keep its artifact, never delete it.
+                shutil.rmtree(tmp, ignore_errors=True)
+                return self.verify(stage, key)
+            if final.exists():  # --force: replace, don't merge
                 self._discard(final)
             self._verified.discard((stage, key))
             try:
@@ -177,9 +184,7 @@ class Store:
             except OSError:
                 if not final.is_dir():
                     raise
-                # Another host published this key meanwhile (flock does not hold across hosts on
-                # every shared filesystem): keep its artifact, never delete it.
-                shutil.rmtree(tmp, ignore_errors=True)
+                shutil.rmtree(tmp, ignore_errors=True)  # published meanwhile, as above
                 return self.verify(stage, key)
             _fsync_dir(final.parent)
         except BaseException:
