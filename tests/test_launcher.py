@@ -197,22 +197,48 @@ def test_a_failure_publishes_its_siblings_and_skips_its_dependants(launcher, tmp
 
 
 def test_a_worker_killed_mid_task_gets_its_task_retried(tmp_path):
-    import dask
+    import subprocess
+    import sys
 
-    runner = Runner(Store(tmp_path))
-    job = Job("train", (*CHEAP, "launcher=dask", "launcher.retries=2"))
-    graph = plan(runner, [job])
-    with dask.config.set({"distributed.scheduler.allowed-failures": 2}), distributed.LocalCluster(
-            n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        pids = list(client.run(os.getpid).values())
-        killed = _kill_during_build(tmp_path / "collect", lambda: pids)
-        launcher = OmegaConf.merge(job.cfg.launcher, {"address": cluster.scheduler_address})
-        results = run_graph(graph, str(tmp_path), launcher, 2, _quiet())
-        assert set(client.run(os.getpid).values()).isdisjoint(pids)  # replaced by the nannies
-    assert killed, "no collect build was seen in progress"
-    assert all(r.ok for r in results.values()), results
-    assert ("train", runner.key(job)) in set(artifact_dirs(tmp_path))
+    import psutil
+
+    # A running scheduler and two single-thread workers under a nanny, in their own processes
+    # (launcher.scheduler_file); the scheduler allows two worker deaths per task.
+    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "2"}
+    sched_file = tmp_path / "scheduler.json"
+    dask_cli = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    procs = [subprocess.Popen([*dask_cli, "--scheduler-file", str(sched_file), "--port", "0",
+                               "--dashboard-address", ":0"], env=env, start_new_session=True)]
+    try:
+        deadline = time.monotonic() + 120
+        while not sched_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        procs.append(subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
+             str(sched_file), "--nthreads", "1", "--nworkers", "2"], env=env,
+            start_new_session=True))
+        nanny = psutil.Process(procs[1].pid)
+
+        def workers():  # the worker processes under the nannies
+            return [p.pid for p in nanny.children(recursive=True)
+                    if "spawn_main" in " ".join(p.cmdline())]
+
+        while len(workers()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        before = set(workers())
+        runner = Runner(Store(tmp_path / "store"))
+        job = Job("train", (*CHEAP, "launcher=dask", "launcher.retries=2",
+                            f"launcher.scheduler_file={sched_file}"))
+        graph = plan(runner, [job])
+        killed = _kill_during_build(tmp_path / "store" / "collect", workers)
+        results = run_graph(graph, str(tmp_path / "store"), job.cfg.launcher, 2, _quiet())
+        assert killed and set(killed) <= before, "no collect build was seen in progress"
+        assert all(r.ok for r in results.values()), results
+        assert ("train", runner.key(job)) in set(artifact_dirs(tmp_path / "store"))
+    finally:
+        for proc in procs:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
 
 
 def _kill_during_build(folder: Path, pids) -> list:

@@ -141,7 +141,7 @@ class Store:
                 cached = None if force else self._cached(stage, key, on_corrupt, locked=True)
                 if cached is not None:
                     return Built(self.path(stage, key), True, time.perf_counter() - start, cached)
-                meta = self._publish(stage, key, make, force)
+                meta = self._publish(stage, key, make)
         except Timeout as exc:
             raise CorruptArtifact(f"timed out waiting for another run building {stage}/{key}") from exc
         return Built(self.path(stage, key), False, time.perf_counter() - start, meta)
@@ -158,9 +158,9 @@ class Store:
             self._discard(self.path(stage, key))
             return None
 
-    def _publish(self, stage: str, key: str, make: Callable[[Path], dict],
-                 force: bool = False) -> dict:
+    def _publish(self, stage: str, key: str, make: Callable[[Path], dict]) -> dict:
         final = self.path(stage, key)
+        replacing = final.exists()  # --force (a damaged copy was discarded before)
         # The host name in the folder name tells gc on another host to go by the lease instead.
         tmp = final.parent / f"{TMP_PREFIX}{key}-{HOST}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
         tmp.mkdir(parents=True)
@@ -170,7 +170,7 @@ class Store:
             meta["files"] = {p.name: sha256_file(p) for p in sorted(tmp.iterdir()) if p.is_file()}
             meta = {"stage": stage, "key": key, **meta}
             write_json(tmp / META, meta)
-            if final.exists() and not force:
+            if final.exists() and not replacing:
                 # Another host published this key meanwhile (flock does not hold across hosts
                 # on every shared filesystem; a damaged copy was discarded before the build):
                 # keep its artifact, never delete it.
