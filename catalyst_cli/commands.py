@@ -41,8 +41,10 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
     store = Store()
     if not multirun:
         job = _job(stage, overrides)
-        reporter.plan(_to_build(Runner(store), [job], force, upstream=True), stage)
-        outcome = run_one(job, str(store.root), reporter.quiet, force, reporter=reporter)
+        if job.cfg.launcher.name == "local":  # in this process, with progress bars
+            outcome = run_one(job, str(store.root), reporter.quiet, force)
+        else:
+            [outcome] = run_many([job], str(store.root), reporter, force)
         reporter.close()
         printed = STAGES[stage].printed
         if printed:
@@ -50,12 +52,9 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
         print(outcome.line())
         return [outcome]
     jobs = [_job(stage, tuple(point)) for point in expand_sweep(overrides)]
-    n_jobs = jobs[0].cfg.n_jobs
-    reporter.info(f"sweep: {len(jobs)} points on {min(n_jobs, len(jobs))} workers")
-    # Workers build a point's missing upstream artifacts unseen: count only the points there.
-    in_process = len(jobs) == 1 or n_jobs == 1
-    reporter.plan(_to_build(Runner(store), jobs, force, upstream=in_process), stage)
-    outcomes = run_many(jobs, str(store.root), n_jobs, reporter.quiet, force, reporter=reporter)
+    reporter.info(f"sweep: {len(jobs)} points on launcher={jobs[0].cfg.launcher.name}, "
+                  f"n_jobs={jobs[0].cfg.n_jobs}")
+    outcomes = run_many(jobs, str(store.root), reporter, force)
     reporter.close()
     print_sweep(stage, outcomes)
     return outcomes

@@ -9,6 +9,7 @@ defaults:
   - evaluate: case1
   - diagnose: default
   - table: default
+  - launcher: local  # where the graph runs; no stage reads it (docs/cluster.md)
   - _self_
   - experiment: paper
   # Family-specific sizes of an experiment (e.g. sizes/tiny_catalyst.yaml), when it has them.

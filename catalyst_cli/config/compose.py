@@ -12,6 +12,7 @@ message: the available options, a close match, a hint to quote a list the shell 
 from __future__ import annotations
 
 import contextlib
+import copy
 import functools
 import os
 from pathlib import Path
@@ -60,22 +61,73 @@ def user_root() -> Path:
 
 
 def compose(overrides: tuple[str, ...] | list[str] = ()) -> DictConfig:
-    """The validated, resolved config for these Hydra overrides."""
-    return _compose(tuple(overrides), config_dirs()).copy()
+    """The validated, resolved config for these Hydra overrides (read-only, shared: do not copy).
+
+    Cached by the overrides, the config folders and the state of their files (``conf_state``):
+    editing, adding or removing a file under any of them invalidates every entry.
+    """
+    dirs = config_dirs()
+    return _compose(tuple(overrides), dirs, conf_state(dirs))
 
 
-@functools.lru_cache(maxsize=256)
-def _compose(overrides: tuple[str, ...], dirs: tuple[Path, ...]) -> DictConfig:
-    for o in parse(overrides):  # syntax errors and sweeps first, with Hydra's own parser
+def conf_state(dirs: tuple[Path, ...] | None = None) -> tuple:
+    """(folder, relative path, mtime in ns, size) of every file of the config folders: the
+    compose cache's key. An edit gives a new mtime, so a fresh composition."""
+    out = []
+    for root in dirs if dirs is not None else config_dirs():
+        for folder, _, files in os.walk(root):
+            for name in files:
+                st = os.stat(os.path.join(folder, name))
+                out.append((str(root), os.path.relpath(os.path.join(folder, name), root),
+                            st.st_mtime_ns, st.st_size))
+    return tuple(sorted(out))
+
+
+@functools.lru_cache(maxsize=8192)
+def _compose(overrides: tuple[str, ...], dirs: tuple[Path, ...], state: tuple) -> DictConfig:
+    parsed = parse(overrides)  # syntax errors and sweeps first, with Hydra's own parser
+    for o in parsed:
         if o.is_sweep_override():
             raise BadInput(f"{o.input_line!r} is a sweep; run it with -m/--multirun")
+    groups = tuple(o.input_line for o in parsed if not _is_value_override(o, dirs))
+    values = [o for o in parsed if _is_value_override(o, dirs)]
+    raw = copy.deepcopy(_merged(groups, dirs, state))
     try:
-        with _search_path(dirs):
-            raw = hydra_compose("config", overrides=list(overrides))
+        # What Hydra does after merging the defaults list, with Hydra's own function: the
+        # value overrides (key=value, +key, ~key) go onto the merged tree in order.
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl  # private: hydra 1.3
+
+        ConfigLoaderImpl._apply_overrides_to_config(values, raw)
+        plain = OmegaConf.to_container(raw, resolve=True)
     except (HydraException, OmegaConfBaseException, ValueError) as exc:
         raise BadInput(_explain(exc, overrides, dirs)) from exc
-    raw = OmegaConf.create(OmegaConf.to_container(raw, resolve=True))
-    return validate(raw)
+    return validate(plain)
+
+
+@functools.lru_cache(maxsize=512)
+def _merged(groups: tuple[str, ...], dirs: tuple[Path, ...], state: tuple) -> DictConfig:
+    """Hydra's composition of the defaults list under these group overrides, before the value
+    overrides: one Hydra compose per distinct group choice (the slow part, 0.3-0.5 s)."""
+    try:
+        with _search_path(dirs):
+            # Compose without value overrides, then set struct as Hydra does before it applies
+            # them (config_loader_impl: struct mode, then _apply_overrides_to_config).
+            cfg = hydra_compose("config", overrides=list(groups))
+    except (HydraException, OmegaConfBaseException, ValueError) as exc:
+        raise BadInput(_explain(exc, groups, dirs)) from exc
+    OmegaConf.set_struct(cfg, True)
+    return cfg
+
+
+def _is_value_override(o, dirs: tuple[Path, ...]) -> bool:
+    """Whether Hydra treats the override as a config value rather than a group choice (its rule
+    is ``repo.group_exists``). Anything that may touch the defaults list counts as a group
+    choice, which is always exact (it is then part of one Hydra composition)."""
+    key = o.key_or_group
+    return (o.package is None and not key.startswith("hydra") and not o.is_sweep_override()
+            and not isinstance(o.value(), dict)
+            and not any((d / key).is_dir() or (d / key.replace(".", "/")).is_dir()
+                        for d in dirs))
 
 
 @contextlib.contextmanager
@@ -103,9 +155,16 @@ def _search_path(dirs: tuple[Path, ...]):
 def parse(overrides) -> list:
     """Parse overrides with Hydra's grammar; BadInput on a syntax error."""
     try:
-        return OverridesParser.create().parse_overrides(list(overrides))
-    except HydraException as exc:
+        return [_parse_one(line) for line in overrides]
+    except HydraException as exc:  # the hint needs the neighbouring arguments
         raise BadInput(_split_list_hint(list(overrides)) or _hydra_lines(exc)) from exc
+
+
+@functools.lru_cache(maxsize=8192)
+def _parse_one(line: str):
+    # Each override parses on its own (Hydra's parse_overrides loops over them the same way);
+    # planning parses the same few lines hundreds of times.
+    return OverridesParser.create().parse_overrides([line])[0]
 
 
 def expand_sweep(overrides) -> list[list[str]]:

@@ -1,7 +1,7 @@
 """`catalyst reproduce`: every artifact the tables need, in dependency order, then the report.
 
-Artifacts of one stage do not depend on each other, so each stage's missing artifacts are built
-as one parallel wave (joblib, ``n_jobs`` workers); upstream waves finish first.
+The missing artifacts form one graph (catalyst_cli/launch): each is built as soon as its inputs
+are, on the configured launcher (``launcher=local|dask|slurm``), so stages overlap.
 
 Overrides mean what a user means by them (``report_overrides``): ``seed=3`` is a one-seed run,
 ``seeds=0,1`` is the list of seeds, ``trajectory.K=V`` changes every training dataset whose
@@ -12,6 +12,7 @@ with exit 2 rather than ignored.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from catalyst_cli.config import parse
 from catalyst_cli.errors import BadInput
@@ -77,36 +78,22 @@ def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
 
 
 def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter: Reporter):
-    """Build every artifact the report needs (all of them again with ``force``), then publish
+    """Build every artifact the report needs (all of them again with ``force``) on the
+    configured launcher (one task per artifact, started when its inputs are built), then publish
     the report to ``<root>/report/<experiment>-<robot>-<table key>/`` and ``report/latest``."""
     target = Job("table", report_overrides(overrides))
-    n_jobs = target.cfg.n_jobs
-    runner = Runner(store, reporter)
-    waves = plan(runner, target)
     start = time.perf_counter()
-    missing = {s: [j for k, j in waves[s].items() if force or store.status(s, k) != "ok"]
-               for s in ORDER}
-    reporter.plan(sum(map(len, missing.values())) + (force and not missing["table"]), "reproduce")
-    for stage in ORDER[:-1]:
-        have = len(waves[stage]) - len(missing[stage])
-        reporter.info(f"{stage}: {len(waves[stage])} artifacts, {have} cached, "
-                      f"building {len(missing[stage])}")
-        t0 = time.perf_counter()
-        run_many(missing[stage], str(store.root), n_jobs, reporter.quiet, force,
-                 reporter=reporter)
-        if missing[stage]:
-            reporter.info(f"  {stage} wave: {time.perf_counter() - t0:.1f}s")
-    built = runner.ensure(target, force=force)
+    [outcome] = run_many([target], str(store.root), reporter, force=force, force_upstream=force)
     reporter.close()
-    report = publish_report(store, built, target)
-    state = "cached" if built.cached else "built"
+    report = publish_report(store, outcome, target)
     print(f"report {report}")
-    print(f"table {built.meta['key']} {state} {time.perf_counter() - start:.2f}s {built.path}")
-    return built
+    state = "cached" if outcome.cached else "built"
+    print(f"table {outcome.key} {state} {time.perf_counter() - start:.2f}s {outcome.path}")
+    return outcome
 
 
 def publish_report(store: Store, built, target: Job):
     """Publish the table artifact as ``report/<experiment>-<robot>-<table key>/`` (the store
     copies it and repoints ``report/latest``), so a tiny run never replaces the paper's report."""
-    name = f"{experiment_name(target.overrides)}-{target.cfg.robot.name}-{built.meta['key']}"
-    return store.publish_report(built.path, name)
+    name = f"{experiment_name(target.overrides)}-{target.cfg.robot.name}-{built.key}"
+    return store.publish_report(Path(built.path), name)
