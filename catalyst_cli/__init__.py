@@ -14,7 +14,7 @@ def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
 
         return Feedforward
     if name == "ParametricModel":  # the LS-parametric model of train.model=ls (issue 19)
-        from catalyst_cli.sim.regressor import ParametricModel
+        from catalyst_cli.parametric import ParametricModel
 
         return ParametricModel
     raise AttributeError(name)

@@ -29,11 +29,14 @@ def _refused(args, tmp_path) -> str:
     return error_lines(err)[0]
 
 
-@pytest.mark.parametrize("command", ["stage1", "reproduce"])
-def test_an_unknown_group_option_lists_the_available_ones(command, tmp_path):
-    line = _refused([command, TINY, "trajectory=cubci"], tmp_path)
-    assert f"Available options: {_options('trajectory')}" in line
-    assert "did you mean cubic?" in line
+# reproduce refuses trajectory= itself (it trains on every dataset), so it is asked about plant=
+@pytest.mark.parametrize("command, group, typo, meant", [("stage1", "trajectory", "cubci", "cubic"),
+                                                          ("reproduce", "plant", "defualt",
+                                                           "default")])
+def test_an_unknown_group_option_lists_the_available_ones(command, group, typo, meant, tmp_path):
+    line = _refused([command, TINY, f"{group}={typo}"], tmp_path)
+    assert f"Available options: {_options(group)}" in line
+    assert f"did you mean {meant}?" in line
 
 
 def test_the_options_of_every_group_are_listed(tmp_path):

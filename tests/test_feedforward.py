@@ -138,10 +138,10 @@ def test_bad_metadata_is_refused_on_load(tmp_path):
     model = linear_model(np.ones((3, 9)), np.zeros(3))
     arrays = model.to_arrays()
     np.savez(tmp_path / "m.npz", **arrays, units=np.array(["rad"] * 5))
-    with pytest.raises(BadInput, match="one unit per column"):
+    with pytest.raises(ValueError, match="one unit per column"):
         PPLM.load(tmp_path / "m.npz")
     np.savez(tmp_path / "n.npz", **arrays, robot=np.arange(3))
-    with pytest.raises(BadInput, match="robot must be a string"):
+    with pytest.raises(ValueError, match="robot must be a string"):
         PPLM.load(tmp_path / "n.npz")
     with pytest.raises(ValueError, match="unknown"):
         model.to_arrays({"colour": "red"})

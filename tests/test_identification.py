@@ -3,17 +3,18 @@ and the LS-parametric model through train and evaluate on the tiny pipeline."""
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
 import numpy as np
+import yaml
 import pytest
 
 from reliability_tools import TINY, artifact_dirs, error_lines, in_process
 
 from catalyst_cli import ParametricModel
 from catalyst_cli.core.identification import base_map, identify, joint_columns
-from catalyst_cli.errors import BadInput
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel
 from catalyst_cli.sim.regressor import InertialRegressor
 
@@ -49,7 +50,7 @@ def test_regressor_times_theta_is_mujoco_inverse_dynamics(arm):
 
 
 def test_armature_columns_match_mujoco_armature():
-    spec = {f.name: f.default for f in PlantSpec.__dataclass_fields__.values()}
+    spec = _default_plant("exact")
     armature = [0.01, 0.02, 0.03]
     plant = Plant(ARM3 / "robot.xml", PlantSpec(**{**spec, "armature": armature}))
     robot = RobotModel.from_file(ARM3 / "robot.urdf")
@@ -97,7 +98,7 @@ def test_friction_is_recovered_exactly_from_noise_free_data():
 
 def test_identify_refuses_a_rank_deficient_regressor():
     W = np.random.default_rng(0).normal(size=(200, 3))
-    with pytest.raises(BadInput, match="rank-deficient"):
+    with pytest.raises(ValueError, match="rank-deficient"):
         identify(np.hstack([W, W[:, :1] * 2.0]), W.sum(axis=1), 1e-8)
 
 
@@ -189,9 +190,15 @@ def test_fourier_optimal_is_rest_to_rest_within_limits_and_raises_log_det(tmp_pa
     assert train["n_base"] == 22 and np.isfinite(train["condition"])
 
 
+def _default_plant(name: str = "default") -> dict:
+    """A plant config's values (they live only in conf/), every effect of plant=realistic off."""
+    cfg = yaml.safe_load((ROBOTS.parent / "conf" / "plant" / f"{name}.yaml").read_text())
+    return {**{f.name: f.default for f in PlantSpec.__dataclass_fields__.values()
+               if f.default is not dataclasses.MISSING}, **cfg}
+
+
 def _spec(**kw):
-    base = {f.name: f.default for f in PlantSpec.__dataclass_fields__.values()}
-    return PlantSpec(**{**base, **kw})
+    return PlantSpec(**{**_default_plant(), **kw})
 
 
 def test_realistic_effects_follow_their_closed_forms():

@@ -215,11 +215,13 @@ FILES = {  # payload files of each artifact of the CHEAP chain (checked against 
     "collect": ["dataset.parquet"],
     "train": ["model.npz"],
     "evaluate": ["metrics.parquet", "series.parquet"],
-    "table": ["REPORT.md", "metrics_all.parquet", "pairs.csv", "per_joint.csv", "per_joint.md",
-              "table1.csv", "table1.md", "table1.tex", "tables.md", "variance.csv", "verdicts.md"],
+    "diagnose": ["along.parquet", "diagnostics.parquet"],
+    "table": ["REPORT.md", "diagnostics.csv", "diagnostics_correlations.csv",
+              "metrics_all.parquet", "pairs.csv", "per_joint.csv", "per_joint.md", "table1.csv",
+              "table1.md", "table1.tex", "tables.md", "variance.csv", "verdicts.md"],
 }
 CONSUMER = {"stage1": "train", "stage2": "collect", "collect": "train", "train": "evaluate",
-            "evaluate": "table", "table": "table"}
+            "evaluate": "table", "diagnose": "table", "table": "table"}
 ALL_CORRUPTIONS = [(s, f, d) for s in STAGES for f in [*FILES[s], "meta.json"] for d in DAMAGES]
 DEFAULT_CORRUPTIONS = [(s, [*FILES[s], "meta.json"][(i + j) % (len(FILES[s]) + 1)], d)
                        for i, s in enumerate(STAGES) for j, d in enumerate(DAMAGES)]

@@ -18,7 +18,6 @@ from catalyst_cli.core.metrics import nrmse
 from catalyst_cli.core.stats import (NOT_SEPARATED, bootstrap_paired, t_interval,
                                      variance_components, verdict)
 from catalyst_cli.core.trajectories import references
-from catalyst_cli.errors import BadInput
 
 T_975_2 = 4.302652729749464  # Student t 97.5 % quantile, 2 degrees of freedom (printed tables: 4.303)
 T_975_4 = 2.7764451051977987  # 4 degrees of freedom (tables: 2.776)
@@ -50,7 +49,7 @@ def test_paired_interval_equals_scipys_paired_t_test():
 def test_t_interval_one_seed_and_nan():
     assert np.isnan(t_interval([0.4])[1:]).all() and t_interval([0.4])[0] == 0.4
     assert np.isnan(t_interval([0.1, np.nan, 0.3])[1])
-    with pytest.raises(BadInput):
+    with pytest.raises(ValueError):
         t_interval([])
 
 
@@ -83,7 +82,7 @@ def test_bootstrap_is_seeded_and_refuses_a_global_state():
     one = bootstrap_paired(d, np.random.default_rng(7))
     assert one == bootstrap_paired(d, np.random.default_rng(7))
     assert one != bootstrap_paired(d, np.random.default_rng(8))
-    with pytest.raises(BadInput, match="Generator"):
+    with pytest.raises(ValueError, match="Generator"):
         bootstrap_paired(d, 7)
     assert np.isnan(bootstrap_paired(d[:1], np.random.default_rng(0))).all()
 
@@ -127,9 +126,9 @@ def test_validation_references_come_from_their_own_seed_space():
     # the validation split draws exactly what the test split draws under the validation tag
     same = references(_case(tag=251, validation_tag=None), LIMITS, 0)
     np.testing.assert_array_equal(same[0][2], val[0][2])
-    with pytest.raises(BadInput, match="validation_tag"):
+    with pytest.raises(ValueError, match="validation_tag"):
         references(_case(split="validation", validation_tag=201), LIMITS, 0)
-    with pytest.raises(BadInput, match="split"):
+    with pytest.raises(ValueError, match="split"):
         references(_case(split="train"), LIMITS, 0)
 
 

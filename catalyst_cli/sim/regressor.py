@@ -18,7 +18,6 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from catalyst_cli.core.identification import ParametricModel as _Parametric
 from catalyst_cli.errors import BadInput
 from catalyst_cli.sim.robot import _RIGID_BODY_ONLY, RobotModel
 
@@ -101,19 +100,6 @@ class InertialRegressor:
         for i in range(q.shape[0]):
             out[i] = rnea(m, d, q[i], qd[i], zero)
         return out
-
-
-class ParametricModel(_Parametric):
-    """The LS-parametric model bound to its robot (see core.identification.ParametricModel)."""
-
-    @classmethod
-    def load(cls, path) -> ParametricModel:
-        """Read a model.npz written by ``train.model=ls``."""
-        arrays = cls.read_arrays(path)
-        if "robot_urdf" not in arrays:
-            raise BadInput(f"{os.fspath(path)}: not an LS-parametric model (no robot_urdf)")
-        reg = InertialRegressor(str(arrays["robot_urdf"]), arrays["gravity"], os.fspath(path))
-        return cls(arrays, reg, reg.bias)
 
 
 # --- The measured alternative: exact differencing of MuJoCo's inverse dynamics ----------------

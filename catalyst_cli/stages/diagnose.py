@@ -146,7 +146,7 @@ def report_section(ctx: BuildContext) -> tuple[str, list[tuple[str, str]]]:
         _, dataset, case, seed = name.split(":")
         frames.append(catalog.load(built.path, "diagnose.diagnostics", extra=tuple(COLUMNS))
                       .assign(dataset=dataset, seed=int(seed)))
-        if int(seed) == first:
+        if int(seed) == first and ctx.cfg.table.figures:  # the error overlay is a figure
             a = catalog.load(built.path, "diagnose.along")
             along.setdefault(case, {})[dataset] = a[a.reference == a.reference.iloc[0]]
     if not frames:

@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from catalyst_cli.config import resolve_path
-from catalyst_cli.stages.common import cad_model, limits, read_states, robot_section
+from catalyst_cli.stages.common import cad_model, core_errors, limits, read_states, robot_section
 from catalyst_cli.store import catalog
 
 BASE_STATES_TAG = 501  # seed space of the base-set states: SeedSequence([seed, BASE_STATES_TAG])
@@ -71,12 +71,13 @@ def base_set(cfg, reg, rank_tol: float, n_states: int):
 
 def build_fourier_optimal(ctx):
     """Stage 2 of trajectory=fourier_optimal: (t, q, qd, qdd) and the summary."""
-    from catalyst_cli.core.excitation import OpcetSettings
+    from catalyst_cli.core.excitation import OpcetParams
     from catalyst_cli.core.excitation.information import optimize_information
 
     cfg, t = ctx.cfg, ctx.cfg.trajectory
     reg = _regressor(cfg)
-    bm = base_set(cfg, reg, float(t.rank_tol), int(t.n_base_states))
+    with core_errors("trajectory"):
+        bm = base_set(cfg, reg, float(t.rank_tol), int(t.n_base_states))
     full = full_regressor(reg)
 
     def base_regressor(q, qd, qdd):
@@ -84,16 +85,21 @@ def build_fourier_optimal(ctx):
 
     # The OPCET's settings object carries the basis, limit and optimiser keys; its loss weights
     # are unused (the information objective replaces Eq. 8).
-    settings = OpcetSettings(
-        name=t.name, family="opcet", uses_stage1=False, t_fin=t.t_fin, dt=t.dt,
+    # (OpcetParams has no defaults: the OPCET-only ones are set to values it does not use here.)
+    settings = OpcetParams(
+        t_fin=t.t_fin, dt=t.dt, n_sinu=0, harmonic_first=1, harmonic_step=1, harmonics_extra=[],
         harmonics=list(t.harmonics), n_grid=t.n_grid, n_con=0, add_band=t.add_band,
         max_rows=t.max_rows, guard=t.guard, max_exchange=t.max_exchange,
-        limit_margin=t.limit_margin, q_hard=True, n_starts=t.n_starts, max_iter=t.max_iter,
-        ftol=t.ftol, start="sines", start_fill=t.start_fill,
-        min_reach_fraction=t.min_reach_fraction, seed_offset=t.tag)
+        limit_margin=t.limit_margin, q_hard=True, n_starts=t.n_starts, n_starts_free=t.n_starts,
+        max_iter=t.max_iter, ftol=t.ftol, start="sines", start_fill=t.start_fill,
+        tour_transit=0.5, min_reach_fraction=t.min_reach_fraction, lambda_mu=0.0,
+        lambda_l2=0.0, lambda_nll=0.0, lambda_iso=0.0, lambda_decol=0.0, w_r=0.0, w_s=0.0,
+        eps=1e-6, eps_iso=1e-6, seed_offset=t.tag)
     start = time.perf_counter()
     with ctx.reporter.task(f"stage2 {t.name}: log det over {bm.rank} base parameters", None):
-        res = optimize_information(settings, list(limits(cfg).values()), base_regressor, cfg.seed)
+        with core_errors("trajectory"):
+            res = optimize_information(settings, list(limits(cfg).values()), base_regressor,
+                                       cfg.seed)
     summary = {"objective": "logdet", "n_base": bm.rank, "logdet": res.logdet,
                "logdet_start": res.logdet_start, "condition": res.condition,
                "condition_start": res.condition_start, "repair_scale": res.repair_scale,
@@ -106,7 +112,7 @@ def build_ls(ctx) -> dict:
     scaled condition number, relative standard deviations, friction terms)."""
     from catalyst_cli.core.identification import identify, joint_column_names
     from catalyst_cli.core.metrics import nrmse
-    from catalyst_cli.sim.regressor import ParametricModel
+    from catalyst_cli.parametric import ParametricModel
 
     cfg, p = ctx.cfg, ctx.cfg.train
     t0 = time.perf_counter()
@@ -114,7 +120,8 @@ def build_ls(ctx) -> dict:
     dof = reg.dof
     names = reg.names + joint_column_names(reg.joint_names)
     full = full_regressor(reg)
-    bm = base_set(cfg, reg, float(p.rank_tol), int(p.n_base_states))
+    with core_errors("train"):
+        bm = base_set(cfg, reg, float(p.rank_tol), int(p.n_base_states))
     dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
     _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau", "tau_applied"))
     start = time.perf_counter()
@@ -124,7 +131,8 @@ def build_ls(ctx) -> dict:
     base_names = [_base_name(names, i, bm) for i in range(bm.rank)]
     # The full torque is identified (the rigid body is linear in θ); predict subtracts the CAD
     # bias to return Eq. 6's compensated torque, the PPLM's output.
-    fit = identify(W.reshape(-1, bm.rank), s["tau_applied"], float(p.rank_tol), base_names)
+    with core_errors("train"):
+        fit = identify(W.reshape(-1, bm.rank), s["tau_applied"], float(p.rank_tol), base_names)
     theta_cad = np.concatenate([reg.theta, np.zeros(3 * dof)])
     terms = {}
     for kind, offset in (("armature", 0), ("viscous", dof), ("coulomb", 2 * dof)):
@@ -181,7 +189,7 @@ def load_feedforward(path):
     with zipfile.ZipFile(path) as z:
         parametric = "robot_urdf.npy" in z.namelist()
     if parametric:
-        from catalyst_cli.sim.regressor import ParametricModel
+        from catalyst_cli.parametric import ParametricModel
 
         return ParametricModel.load(path)
     from catalyst_cli.core.mixture.gmr import PPLM

@@ -16,11 +16,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid, output_grid
-from catalyst_cli.core.excitation._limits import Limits, check_limits, check_reach
+from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
+from catalyst_cli.core.excitation._limits import check_reach
 from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem, feasible_scale
-from catalyst_cli.core.excitation._settings import OpcetSettings
+from catalyst_cli.core.excitation._params import OpcetParams
 from catalyst_cli.core.excitation.optimise import _solve_start, _start
+from catalyst_cli.core.trajectories._common import JointLimits, as_limits, time_grid
 
 _FD_STEP = 1e-6  # relative to each limit: central differences of the regressor in the states
 
@@ -53,7 +54,7 @@ def information(W: np.ndarray) -> tuple[float, float]:
 class InformationProblem(GroupProblem):
     """GroupProblem with −log det(A) as its loss; ``regressor(q, qd, qdd)`` -> (n, dof, r)."""
 
-    def __init__(self, basis, settings, lim: Limits, grid: FullGrid, regressor: Callable):
+    def __init__(self, basis, settings, lim: JointLimits, grid: FullGrid, regressor: Callable):
         super().__init__(basis, settings, lim, None, grid)
         self.regressor = regressor
 
@@ -81,15 +82,15 @@ class InformationProblem(GroupProblem):
         return -float(logdet), G
 
 
-def optimize_information(settings: OpcetSettings, limits, regressor: Callable,
+def optimize_information(settings: OpcetParams, limits, regressor: Callable,
                          seed: int = 0) -> InformationResult:
     """The finite Fourier series of ``settings`` (harmonics, limits, rest-to-rest ends) that
     maximises log det of the base regressor's information matrix, from settings.n_starts seeded
     random-phase starts; the best wins. Returns it on the full output grid."""
-    lim = check_limits(limits)
+    lim = as_limits(limits)
     basis = HarmonicBasis(settings.t_fin, settings.harmonic_k)
     check_reach(basis, lim, None, settings)
-    grid = FullGrid(basis, output_grid(settings.t_fin, settings.dt))
+    grid = FullGrid(basis, time_grid(settings.t_fin, settings.dt))
     seq = np.random.SeedSequence([int(seed), int(settings.seed_offset)])
     best, n_iter = None, 0
     for child in seq.spawn(settings.n_starts):

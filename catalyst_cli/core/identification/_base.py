@@ -7,7 +7,6 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg
 
-from catalyst_cli.errors import BadInput
 
 
 def joint_columns(qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
@@ -60,7 +59,7 @@ def base_map(W: np.ndarray, rank_tol: float) -> BaseMap:
     parameters, numerically).
     """
     if not 0 < rank_tol < 1:
-        raise BadInput(f"train.rank_tol ({rank_tol}) must lie in (0, 1)")
+        raise ValueError(f"rank_tol ({rank_tol}) must lie in (0, 1)")
     W = np.asarray(W, dtype=float)
     _, R, piv = scipy.linalg.qr(W, mode="economic", pivoting=True)
     d = np.abs(np.diag(R))
@@ -85,19 +84,19 @@ def identify(Wb: np.ndarray, y: np.ndarray, rank_tol: float, names=None) -> Iden
     The quality figures follow the identification literature (e.g. Swevers et al. 1997):
     σ̂² = |y − W_b β̂|² / (N − r), cov(β̂) = σ̂² (W_bᵀ W_b)⁻¹, relative standard deviation
     100 · std/|β̂| in percent, and the condition number of W_b with unit-norm columns (so units
-    do not enter it). BadInput if that scaled regressor is rank-deficient at ``rank_tol``.
+    do not enter it). ValueError if that scaled regressor is rank-deficient at ``rank_tol``.
     """
     Wb, y = np.asarray(Wb, dtype=float), np.asarray(y, dtype=float).reshape(-1)
     scale = np.linalg.norm(Wb, axis=0)
     names = names if names is not None else [str(i) for i in range(Wb.shape[1])]
     if np.any(scale == 0):
         dead = [names[i] for i in np.flatnonzero(scale == 0)]
-        raise BadInput(f"the regressor on this dataset is rank-deficient: {dead} are not "
+        raise ValueError(f"the regressor on this dataset is rank-deficient: {dead} are not "
                        "excited (all-zero columns)")
     Ws = Wb / scale
     s = np.linalg.svd(Ws, compute_uv=False)
     if s[-1] <= rank_tol * s[0]:
-        raise BadInput(f"the base regressor on this dataset is rank-deficient at "
+        raise ValueError(f"the base regressor on this dataset is rank-deficient at "
                        f"train.rank_tol={rank_tol:g} (singular-value ratio {s[-1] / s[0]:.3g}); "
                        "the trajectory does not excite every base parameter")
     coef, *_ = np.linalg.lstsq(Ws, y, rcond=None)
