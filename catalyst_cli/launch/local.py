@@ -17,7 +17,8 @@ from catalyst_cli.launch.graph import Graph
 from catalyst_cli.launch.task import Result, UpstreamNotVisible, run_node
 
 # Stages whose build runs its own joblib loop over n_jobs processes (Stage 1's sweep over C):
-# in a pool such a node runs alone, so the loop's processes do not oversubscribe the cores.
+# such a node runs alone, in the driver's process, so the loop's processes do not oversubscribe
+# the cores.
 FAN_OUT = frozenset({"stage1"})
 
 
@@ -68,6 +69,21 @@ def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
                         graph.nodes[r].stage in FAN_OUT for r in running.values()):
                     break  # wait: keep the topological order, so a fan-out node is not starved
                 waiting.remove(name)
+                if alone:
+                    # A fan-out node runs in the driver's own process: its joblib loop gets the
+                    # cores, and no pool worker is left holding loky processes it cannot join
+                    # at exit (that deadlocked the pool's shutdown).
+                    for attempt in range(retries + 1):
+                        try:
+                            res = run_node(node, root, env, *upstream, quiet=True,
+                                           single_thread=False)
+                            break
+                        except UpstreamNotVisible as exc:
+                            res = Result(name, "failed",
+                                         error=f"{exc} (after {attempt + 1} attempts)")
+                    results[name] = res
+                    on_result(res)
+                    break  # re-scan: its dependants may be ready now
                 running[pool.submit(run_node, node, root, env, *upstream)] = name
             if not running:
                 continue
