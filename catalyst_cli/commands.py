@@ -42,7 +42,8 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
     if not multirun:
         job = _job(stage, overrides)
         if job.cfg.launcher.name == "local":  # in this process, with progress bars
-            outcome = run_one(job, str(store.root), reporter.quiet, force)
+            reporter.plan(_to_build(Runner(store), [job], force, upstream=True), stage)
+            outcome = run_one(job, str(store.root), reporter.quiet, force, reporter=reporter)
         else:
             [outcome] = run_many([job], str(store.root), reporter, force)
         reporter.close()

@@ -25,11 +25,11 @@ def run_one(job: Job, root: str, quiet: bool, force: bool = False,
 
 
 def run_many(jobs: list[Job], root: str, reporter: Reporter, force: bool = False,
-             force_upstream: bool = False) -> list[Outcome]:
+             force_upstream: bool = False, label: str | None = None) -> list[Outcome]:
     """Every job's artifact, with whatever upstream is missing, on the configured launcher:
     sweeps and the reproduction take this one path (``force`` rebuilds the jobs themselves,
     ``force_upstream`` every artifact they need as well)."""
     if not jobs:
         return []
     return execute(Runner(Store(root), reporter), jobs, force=force, reporter=reporter,
-                   force_upstream=force_upstream)
+                   force_upstream=force_upstream, label=label)

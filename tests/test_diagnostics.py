@@ -155,9 +155,9 @@ def test_tiny_reproduction_writes_the_diagnostics(tiny_reference):
         for col in ("oos_fraction", "oos_fraction_9d", "slow_test", "slow_train"):
             assert frame[col].between(0, 1).all()
         assert (frame.std_rms > 0).all() and np.isfinite(frame.torque_nrmse).all()
-    report = (tiny_reference.root / "report" / "REPORT.md").read_text()
+    report = (tiny_reference.root / "report" / "latest" / "REPORT.md").read_text()
     assert "## Support diagnostics" in report and "Spearman" in report
-    assert (tiny_reference.root / "report" / "diag_error_case1.png").stat().st_size > 0
+    assert (tiny_reference.root / "report" / "latest" / "diag_error_case1.png").stat().st_size > 0
 
 
 def test_diagnose_writes_figures(tiny_reference, tmp_path):

@@ -419,7 +419,7 @@ def test_fig5_and_fig6(tmp_path):
 
 
 def test_tiny_reproduction_writes_pairs(tiny_reference):
-    report = tiny_reference.root / "report"
+    report = tiny_reference.root / "report" / "latest"
     pairs = pd.read_csv(report / "pairs.csv")
     assert list(pairs.columns[:11]) == ["case", "baseline", "dataset", "model", "plant", "metric",
                                         "mean_diff", "ci_low", "ci_high", "n_seeds", "verdict"]

@@ -22,14 +22,14 @@ __all__ = ["Graph", "Node", "Outcome", "Result", "execute", "plan", "run_graph"]
 
 
 def execute(runner: Runner, targets: list[Job], *, force: bool, reporter: Reporter,
-            force_upstream: bool = False) -> list[Outcome]:
+            force_upstream: bool = False, label: str | None = None) -> list[Outcome]:
     """Plan the graph of ``targets``, build what is missing, and return one outcome per target.
 
     Raises RuntimeFailure (exit 1) naming what failed and what was skipped.
     """
     start = time.perf_counter()
     graph = plan(runner, targets, force, force_upstream)
-    reporter.plan(len(graph.nodes), targets[0].stage)
+    reporter.plan(len(graph.nodes), label or targets[0].stage)
     stages = {}
     for node in graph.nodes.values():
         stages[node.stage] = stages.get(node.stage, 0) + 1

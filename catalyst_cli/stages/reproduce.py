@@ -83,7 +83,8 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
     the report to ``<root>/report/<experiment>-<robot>-<table key>/`` and ``report/latest``."""
     target = Job("table", report_overrides(overrides))
     start = time.perf_counter()
-    [outcome] = run_many([target], str(store.root), reporter, force=force, force_upstream=force)
+    [outcome] = run_many([target], str(store.root), reporter, force=force, force_upstream=force,
+                         label="reproduce")
     reporter.close()
     report = publish_report(store, outcome, target)
     print(f"report {report}")
