@@ -15,6 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from reliability_tools import LINE, TINY, copy_store, env_for, error_lines
@@ -82,7 +83,7 @@ def test_the_installed_package_reproduces_the_tiny_run(installed, tiny_reference
     line = _last(proc)
     reference = LINE.match(tiny_reference.info["stdout"].strip().splitlines()[-1])
     assert (line["stage"], line["key"]) == ("table", reference["key"])
-    assert (root / "report" / "REPORT.md").is_file()
+    assert (root / "report" / "latest" / "REPORT.md").is_file()
     assert list((tmp_path / "empty").iterdir()) == []  # nothing lands in the working directory
 
 
@@ -102,7 +103,11 @@ def test_new_robot_then_reproduce_it_and_find_it_by_config_dir(installed, tiny_r
     table = Path(line["path"])
     ref_table = Path(LINE.match(tiny_reference.info["stdout"].strip().splitlines()[-1])["path"])
     for name in ("table1.csv", "table2.csv"):
-        assert (table / name).read_text() == (ref_table / name).read_text(), name
+        # the same numbers; the paper's columns appear only for the paper's arm, not for mybot
+        ours, ref = pd.read_csv(table / name), pd.read_csv(ref_table / name)
+        ref = ref.drop(columns=[c for c in ref.columns if c.startswith("paper_")])
+        assert not any(c.startswith("paper_") for c in ours.columns), name
+        pd.testing.assert_frame_equal(ours, ref, check_exact=True, obj=name)
     # from elsewhere, the same robot through --config-dir (before or after the command)
     for args in (["--config-dir", str(home / "conf"), "reproduce", TINY, "robot=mybot"],
                  ["reproduce", TINY, "robot=mybot", f"--config-dir={home / 'conf'}"]):

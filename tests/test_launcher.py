@@ -164,8 +164,8 @@ def test_dask_reproduction_is_byte_identical_to_local_and_a_rerun_is_all_cache_h
     assert line[:2] == ref_line[:2]  # "table <key>"
     assert artifact_dirs(root) == artifact_dirs(tiny_reference.root)  # key for key
     for name in ("table1.csv", "table2.csv", "per_joint.csv"):
-        assert (root / "report" / name).read_bytes() == (
-            tiny_reference.root / "report" / name).read_bytes(), name
+        assert (root / "report" / "latest" / name).read_bytes() == (
+            tiny_reference.root / "report" / "latest" / name).read_bytes(), name
     again = run_cli(["reproduce", TINY, "launcher=dask", "n_jobs=2"], root, timeout=300)
     assert again.returncode == 0, again.stderr
     assert again.stdout.strip().splitlines()[-1].split()[:3] == [*line[:2], "cached"]
