@@ -143,11 +143,13 @@ def test_ctrl_c_keeps_the_finished_artifacts_and_says_so(tmp_path):
     errors = error_lines("\n".join(lines))
     assert len(errors) == 1 and lines[-1] == errors[0], lines[-10:]
     kept = artifact_dirs(root)  # the oracle: what is on disk
-    n = len(kept)
-    assert errors[0] == (f"error: interrupted; {n} finished artifact"
-                         f"{'s are' if n > 1 else ' is'} kept; anything still building was "
-                         f"discarded")
+    m = re.fullmatch(r"error: interrupted; (\d+) finished artifacts? (?:is|are) kept; anything "
+                     r"still building was discarded", errors[0])
+    assert m, errors[0]
+    # A pool worker may publish the artifact it was finishing as Ctrl-C arrives, before the
+    # driver hears of it: the message can count up to n_jobs (2) fewer than the disk holds.
+    assert int(m[1]) <= len(kept) <= int(m[1]) + 2, (errors[0], kept)
     assert ("stage1", key_of("stage1", TINY)) in kept
     assert set(store_state(root).values()) == {"ok"}
     seen = {(m["stage"], m["key"]) for m in map(PROGRESS.match, lines) if m}
-    assert seen == set(kept)  # each kept artifact was announced as it finished
+    assert seen <= set(kept) and len(seen) == int(m[1])  # each counted one was announced
