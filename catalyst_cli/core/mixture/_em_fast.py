@@ -16,6 +16,9 @@ across iterations:
   where each component covers a stretch of the path) is summed over its other rows only, which
   leaves the sum unchanged.
 
+The k-means start, the EM loop and the choice among starts (`fit_restarts`, `run_em`) are
+shared with `_em_onepass`, which brings its own step.
+
 The arithmetic differs from scikit-learn's only in the order of summation, so the iterates agree
 to rounding. Row blocks have fixed boundaries and their partial sums are added in a fixed order,
 so the result does not depend on the number of worker threads (BLAS runs single-threaded inside
@@ -224,13 +227,6 @@ def kmeans_labels(X: np.ndarray, n_components: int,
     return KMeans(n_clusters=n_components, n_init=1, random_state=random_state).fit(X).labels_
 
 
-def kmeans_resp(ws: _Workspace, random_state: np.random.RandomState) -> None:
-    """scikit-learn's ``init_params="kmeans"``: one-hot responsibilities from a KMeans run."""
-    labels = kmeans_labels(ws.X, ws.C, random_state)
-    ws.resp.fill(0.0)
-    ws.resp[labels, np.arange(ws.n)] = 1.0
-
-
 @dataclass
 class RunResult:
     state: EMState
@@ -239,19 +235,57 @@ class RunResult:
     converged: bool
 
 
-def run_em(ws: _Workspace, state: EMState, *, reg_covar: float, max_iter: int, tol: float,
-           init: int = 0, callback: Callback | None = None) -> RunResult:
+# step(state) -> (mean log-likelihood under `state`, the parameters after one E and M step)
+Step = Callable[[EMState], tuple[float, EMState]]
+
+
+def run_em(state: EMState, step: Step, *, max_iter: int, tol: float, init: int = 0,
+           callback: Callback | None = None) -> RunResult:
     """scikit-learn's EM loop for one start (``BaseMixture.fit_predict``, inner loop)."""
     lower_bound = -np.inf
     for n_iter in range(1, max_iter + 1):
         prev = lower_bound
-        lower_bound = e_step(ws, state)
-        state = m_step(ws, reg_covar)
+        lower_bound, state = step(state)
         if callback is not None:
             callback(init, n_iter, lower_bound, state)
         if abs(lower_bound - prev) < tol:
             return RunResult(state, lower_bound, n_iter, True)
     return RunResult(state, lower_bound, max_iter, False)
+
+
+def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.ndarray], EMState],
+                 step: Step, *, max_iter: int, tol: float, n_init: int,
+                 random_state: int | None, means_init: np.ndarray | None,
+                 callback: Callback | None = None) -> RunResult:
+    """scikit-learn's choice among ``n_init`` starts, for either engine's step.
+
+    Every start draws its k-means labels from one ``RandomState(random_state)``, as scikit-learn
+    does, and ``initial_state(labels)`` turns them into parameters (the M step on one-hot
+    responsibilities); ``means_init`` replaces only the means. The start with the highest final
+    lower bound wins. With max_iter == 0 the last start's initial parameters are returned with
+    lower bound -inf, as scikit-learn does.
+    """
+    from sklearn.utils import check_random_state
+    from threadpoolctl import threadpool_limits
+
+    rs = check_random_state(random_state)
+    best: RunResult | None = None
+    for init in range(n_init):
+        labels = kmeans_labels(X, n_components, rs)  # with the caller's thread settings
+        # BLAS runs single-threaded in the EM steps: the row-block workers are the
+        # parallelism, and they also share out the element-wise work.
+        with threadpool_limits(limits=1, user_api="blas"):
+            state = initial_state(labels)
+            if means_init is not None:
+                state = EMState(state.weights, np.array(means_init, dtype=float),
+                                state.covariances, state.prec_chol)
+            if max_iter == 0:
+                best = RunResult(state, -np.inf, 0, False)
+                continue
+            res = run_em(state, step, max_iter=max_iter, tol=tol, init=init, callback=callback)
+        if best is None or res.lower_bound > best.lower_bound or best.lower_bound == -np.inf:
+            best = res
+    return best
 
 
 def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, tol: float,
@@ -260,36 +294,24 @@ def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, to
         block: int | None = None) -> RunResult:
     """scikit-learn's ``GaussianMixture(covariance_type="full").fit`` (no warm start).
 
-    X : (n, d) float64, C-contiguous, already checked. Every start draws its k-means from one
-    ``RandomState(random_state)``, as scikit-learn does; ``means_init`` replaces only the means
-    (weights and covariances still come from k-means); the start with the highest final lower
-    bound wins. With max_iter == 0 the last start's initial parameters are returned with lower
-    bound -inf, as scikit-learn does. ``n_workers`` threads share the row blocks (of ``block``
-    rows; None picks a size that fits the cache); the result does not depend on ``n_workers``.
+    X : (n, d) float64, C-contiguous, already checked. Starts and their choice as in
+    `fit_restarts`. ``n_workers`` threads share the row blocks (of ``block`` rows; None picks a
+    size that fits the cache); the result does not depend on ``n_workers``.
     """
-    from sklearn.utils import check_random_state
-    from threadpoolctl import threadpool_limits
-
-    rs = check_random_state(random_state)
     ws = _Workspace(X, n_components, n_workers, block)
+
+    def initial_state(labels):
+        ws.resp.fill(0.0)
+        ws.resp[labels, np.arange(ws.n)] = 1.0
+        return m_step(ws, reg_covar, normalise_weights=False)
+
+    def step(state):
+        lower_bound = e_step(ws, state)
+        return lower_bound, m_step(ws, reg_covar)
+
     try:
-        best: RunResult | None = None
-        for init in range(n_init):
-            kmeans_resp(ws, rs)  # with the caller's thread settings, as scikit-learn runs it
-            # BLAS runs single-threaded in the EM steps: the row-block workers are the
-            # parallelism, and they also share out the element-wise work.
-            with threadpool_limits(limits=1, user_api="blas"):
-                state = m_step(ws, reg_covar, normalise_weights=False)
-                if means_init is not None:
-                    state = EMState(state.weights, np.array(means_init, dtype=float),
-                                    state.covariances, state.prec_chol)
-                if max_iter == 0:
-                    best = RunResult(state, -np.inf, 0, False)
-                    continue
-                res = run_em(ws, state, reg_covar=reg_covar, max_iter=max_iter, tol=tol,
-                             init=init, callback=callback)
-            if best is None or res.lower_bound > best.lower_bound or best.lower_bound == -np.inf:
-                best = res
-        return best
+        return fit_restarts(X, n_components, initial_state, step, max_iter=max_iter, tol=tol,
+                            n_init=n_init, random_state=random_state, means_init=means_init,
+                            callback=callback)
     finally:
         ws.close()

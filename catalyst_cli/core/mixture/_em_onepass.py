@@ -30,7 +30,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from catalyst_cli.core.mixture._em_fast import (_EPS10, _LANES, Callback, EMState, RunResult,
-                                                kmeans_labels, precision_cholesky)
+                                                fit_restarts, precision_cholesky)
 
 _BLOCK_ROWS = 2048  # features of a block (m x rows float64, 1.5 MB at d = 12) stay in L2
 _LOG_2PI = math.log(2.0 * math.pi)
@@ -176,39 +176,11 @@ def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, to
 
     Arguments and result as `_em_fast.fit`; ``block`` is the rows per fused block.
     """
-    from sklearn.utils import check_random_state
-    from threadpoolctl import threadpool_limits
-
-    rs = check_random_state(random_state)
     mo = _Moments(X, n_components, n_workers, block)
     try:
-        best: RunResult | None = None
-        for init in range(n_init):
-            labels = kmeans_labels(X, n_components, rs)  # with the caller's thread settings
-            with threadpool_limits(limits=1, user_api="blas"):
-                state = _initial_state(mo, labels, reg_covar)
-                if means_init is not None:
-                    state = EMState(state.weights, np.array(means_init, dtype=float),
-                                    state.covariances, state.prec_chol)
-                if max_iter == 0:
-                    best = RunResult(state, -np.inf, 0, False)
-                    continue
-                res = _run(mo, state, reg_covar, max_iter, tol, init, callback)
-            if best is None or res.lower_bound > best.lower_bound or best.lower_bound == -np.inf:
-                best = res
-        return best
+        return fit_restarts(X, n_components, lambda labels: _initial_state(mo, labels, reg_covar),
+                            lambda state: iteration(mo, state, reg_covar), max_iter=max_iter,
+                            tol=tol, n_init=n_init, random_state=random_state,
+                            means_init=means_init, callback=callback)
     finally:
         mo.close()
-
-
-def _run(mo, state, reg_covar, max_iter, tol, init, callback) -> RunResult:
-    """scikit-learn's EM loop for one start, as `_em_fast.run_em`."""
-    lower_bound = -np.inf
-    for n_iter in range(1, max_iter + 1):
-        prev = lower_bound
-        lower_bound, state = iteration(mo, state, reg_covar)
-        if callback is not None:
-            callback(init, n_iter, lower_bound, state)
-        if abs(lower_bound - prev) < tol:
-            return RunResult(state, lower_bound, n_iter, True)
-    return RunResult(state, lower_bound, max_iter, False)
