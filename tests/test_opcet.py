@@ -12,9 +12,9 @@ from catalyst_cli.config.opcet_settings import OpcetSettings
 from catalyst_cli.core.excitation.optimise import JointLimits, optimize_opcet
 from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
 from catalyst_cli.core.trajectories import time_grid
-from catalyst_cli.core.excitation.losses import (TargetMixture, decorrelation_loss, gmm_losses,
-                                            isotropy_loss, opcet_objective, range_loss,
-                                            volume_loss)
+from catalyst_cli.core.excitation.losses import (LossWeights, TargetMixture, decorrelation_loss,
+                                                 gmm_losses, isotropy_loss, opcet_objective,
+                                                 range_loss, volume_loss)
 from catalyst_cli.core.excitation._problem import FullGrid, GroupProblem
 from catalyst_cli.core.excitation._starts import tour_order
 from catalyst_cli.core.excitation.targets import (align_rmse, density_alignment, ill_centered_setup,
@@ -302,6 +302,12 @@ def test_infeasible_and_bad_inputs():
         _tiny(w_s=-1.0)
     with pytest.raises(BadInput, match="lacks"):
         OpcetSettings.from_mapping({"w_s": 0.2})
+    # the weights carry their own checks (one copy: OpcetParams builds them)
+    good = dict(lambda_mu=1.0, lambda_l2=1.0, lambda_nll=1.0, lambda_iso=1.0, lambda_decol=1.0,
+                w_r=1.0, w_s=0.2, eps=1e-6, eps_iso=1e-6)
+    for key, bad in (("lambda_nll", -1.0), ("w_r", np.inf), ("eps_iso", 0.0)):
+        with pytest.raises(ValueError, match=f"^{key} must"):
+            LossWeights(**{**good, key: bad})
 
 
 def test_align_rmse_recovers_a_known_mixture():

@@ -1,4 +1,4 @@
-"""Limits of the OPCET (Algorithm 2): argument checks and the up-front reachability test."""
+"""Limits of the OPCET (Algorithm 2): the up-front test that the rate limits can reach the targets."""
 
 from __future__ import annotations
 

@@ -112,12 +112,7 @@ class OpcetParams:
         self._require(self.guard >= 0, "guard", "must not be negative")
         self._require(0 <= self.limit_margin < 0.5, "limit_margin", "must lie in [0, 0.5)")
         self._require(0 <= self.min_reach_fraction <= 1, "min_reach_fraction", "must lie in [0, 1]")
-        for key in ("lambda_mu", "lambda_l2", "lambda_nll", "lambda_iso", "lambda_decol", "w_r",
-                    "w_s"):
-            val = getattr(self, key)
-            self._require(np.isfinite(val) and val >= 0, key, "must be finite and non-negative")
-        for key in ("eps", "eps_iso"):
-            self._require(getattr(self, key) > 0, key, "must be positive")
+        _ = self.weights  # LossWeights checks the Eq. 8 weights
         object.__setattr__(self, "harmonics", list(self.harmonics or []))
         object.__setattr__(self, "harmonics_extra", list(self.harmonics_extra or []))
         _ = self.harmonic_k  # validates the frequency settings

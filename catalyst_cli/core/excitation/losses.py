@@ -183,6 +183,17 @@ class LossWeights:
     eps: float        # varepsilon of Eqs. 9 and 12
     eps_iso: float    # epsilon of Eq. 13
 
+    def __post_init__(self):
+        for key in ("lambda_mu", "lambda_l2", "lambda_nll", "lambda_iso", "lambda_decol", "w_r",
+                    "w_s"):
+            val = getattr(self, key)
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{key} must be finite and non-negative, got {val!r}")
+        for key in ("eps", "eps_iso"):
+            val = getattr(self, key)
+            if not val > 0:
+                raise ValueError(f"{key} must be positive, got {val!r}")
+
     @property
     def uses_targets(self) -> bool:
         return self.lambda_mu != 0 or self.lambda_l2 != 0 or self.lambda_nll != 0
