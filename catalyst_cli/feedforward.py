@@ -26,13 +26,26 @@ class Feedforward:
 
     Parameters
     ----------
-    model : a fitted PPLM over [q, q̇, q̈] -> τ (n_inputs = 3·dof, n_outputs = dof).
-    robot_model : sim.RobotModel, the robot's CAD (URDF) model.
-    robot : str, the robot's name (conf/robot/<robot>.yaml).
-    source : str, how messages name the model (e.g. its file).
+    model : PPLM
+        Fitted over [q, q̇, q̈] -> τ (n_inputs = 3·dof, n_outputs = dof).
+    robot_model : sim.RobotModel
+        The robot's CAD (URDF) model.
+    robot : str
+        The robot's name (conf/robot/<robot>.yaml).
+    source : str
+        How messages name the model (e.g. its file).
 
-    Raises BadInput when the model's dimensions or its metadata (robot, joint_names, units)
-    do not match the robot.
+    Raises
+    ------
+    BadInput
+        When the model's dimensions or its metadata (robot, joint_names, units) do not match
+        the robot.
+
+    Warns
+    -----
+    UserWarning
+        When the model carries no robot metadata (an older file): only its dimensions are
+        checked.
     """
 
     def __init__(self, model, robot_model, robot: str, source: str = "the model"):
@@ -59,7 +72,26 @@ class Feedforward:
 
     @classmethod
     def load(cls, model_path, robot: str | None = None) -> "Feedforward":
-        """From a train `model.npz` and a robot name (default: the robot the file names)."""
+        """The feedforward of a train `model.npz`.
+
+        Parameters
+        ----------
+        model_path : str or path-like
+        robot : str or None
+            The robot's name; default: the robot the file names.
+
+        Returns
+        -------
+        feedforward : Feedforward
+
+        Raises
+        ------
+        BadInput
+            If the file names no robot and none is given, the robot's URDF and config disagree
+            in joint count, or the model does not match the robot.
+        ValueError
+            If the file is not a valid model (`PPLM.load`).
+        """
         from catalyst_cli.config import compose, resolve_path
         from catalyst_cli.core.mixture.gmr import PPLM
         from catalyst_cli.sim import RobotModel
@@ -76,11 +108,39 @@ class Feedforward:
         return cls(model, robot_model, name, source=f"model file {model_path}")
 
     def __call__(self, q, qd, qdd) -> np.ndarray:
-        """The feedforward torque: q, q̇, q̈ of shape (dof,) -> (dof,), or (n, dof) -> (n, dof)."""
+        """The feedforward torque PPLM + Ĉq̇ + ĝ.
+
+        Parameters
+        ----------
+        q, qd, qdd : arrays, shape (dof,) or (n, dof)
+
+        Returns
+        -------
+        tau_ff : array, shape (dof,) or (n, dof)
+
+        Raises
+        ------
+        ValueError
+            On wrong shapes or non-finite values.
+        """
         return self.pplm(q, qd, qdd) + self.bias(q, qd)
 
     def pplm(self, q, qd, qdd) -> np.ndarray:
-        """The PPLM's Eq. 6 torque alone (what `PPLM.predict` returns), same shapes as a call."""
+        """The PPLM's Eq. 6 torque alone (what `PPLM.predict` returns).
+
+        Parameters
+        ----------
+        q, qd, qdd : arrays, shape (dof,) or (n, dof)
+
+        Returns
+        -------
+        tau : array, shape (dof,) or (n, dof)
+
+        Raises
+        ------
+        ValueError
+            On wrong shapes or non-finite values.
+        """
         q, qd, qdd = (np.asarray(a, dtype=np.float64) for a in (q, qd, qdd))
         if q.ndim == 2:
             return self.model.predict(np.hstack([q, qd, qdd]))
@@ -92,7 +152,21 @@ class Feedforward:
         return self.model.predict_one(x)  # checks finiteness
 
     def bias(self, q, qd) -> np.ndarray:
-        """The CAD terms Ĉ(q, q̇)q̇ + ĝ(q): (dof,) -> (dof,), or (n, dof) -> (n, dof)."""
+        """The CAD terms Ĉ(q, q̇)q̇ + ĝ(q).
+
+        Parameters
+        ----------
+        q, qd : arrays, shape (dof,) or (n, dof)
+
+        Returns
+        -------
+        bias : array, shape (dof,) or (n, dof)
+
+        Raises
+        ------
+        ValueError
+            On wrong shapes or non-finite values (one state).
+        """
         q, qd = np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)
         if q.ndim == 2:
             return self.robot_model.bias(q, qd)

@@ -13,11 +13,33 @@ from catalyst_cli.sim.regressor import InertialRegressor
 
 
 class ParametricModel(_Parametric):
-    """The LS-parametric model bound to its robot (see core.identification.ParametricModel)."""
+    """The LS-parametric model bound to its robot; build it with `load`.
+
+    Parameters
+    ----------
+    arrays, regressor, bias
+        As core.identification.ParametricModel; `load` takes the regressor and the CAD bias
+        terms from the URDF the file names.
+    """
 
     @classmethod
     def load(cls, path) -> ParametricModel:
-        """Read a model.npz written by ``train.model=ls``."""
+        """Read a model.npz written by ``train.model=ls``.
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        model : ParametricModel
+            With the robot's regressor and CAD bias terms from the URDF the file names.
+
+        Raises
+        ------
+        BadInput
+            If the file is not an LS-parametric model (no robot_urdf).
+        """
         arrays = cls.read_arrays(path)
         if "robot_urdf" not in arrays:
             raise BadInput(f"{os.fspath(path)}: not an LS-parametric model (no robot_urdf)")

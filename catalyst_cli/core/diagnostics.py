@@ -37,11 +37,29 @@ class SupportReference:
         self.tree, self.scale, self.threshold, self.own = tree, scale, threshold, own
 
     def distance(self, X: np.ndarray) -> np.ndarray:
-        """Distance of each row of X (n, d) to its nearest training state, in scaled units."""
+        """Distance of each state to its nearest training state, in scaled units.
+
+        Parameters
+        ----------
+        X : array, shape (n, d)
+
+        Returns
+        -------
+        distance : array, shape (n,)
+        """
         return self.tree.query(np.asarray(X, dtype=float) / self.scale, k=1)[0]
 
     def ratio(self, X: np.ndarray) -> np.ndarray:
-        """Standardised distance: `distance` / `threshold` (> 1: out of support)."""
+        """Standardised distance: `distance` / `threshold` (> 1: out of support).
+
+        Parameters
+        ----------
+        X : array, shape (n, d)
+
+        Returns
+        -------
+        ratio : array, shape (n,)
+        """
         return self.distance(X) / self.threshold
 
 
@@ -60,6 +78,12 @@ def support_reference(train: np.ndarray, scale, *, n_blocks: int = 10, stride: i
     Returns
     -------
     SupportReference
+
+    Raises
+    ------
+    ValueError
+        If train and scale disagree, a scale is not positive, or n_blocks, stride or quantile is
+        out of range.
     """
     train = np.asarray(train, dtype=float)
     scale = np.asarray(scale, dtype=float)
@@ -86,7 +110,26 @@ def support_reference(train: np.ndarray, scale, *, n_blocks: int = 10, stride: i
 
 
 def support_ratio(train: np.ndarray, test: np.ndarray, scale, **kwargs) -> np.ndarray:
-    """Standardised nearest-neighbour distance of each test state (see `support_reference`)."""
+    """Standardised nearest-neighbour distance of each test state.
+
+    Parameters
+    ----------
+    train : array, shape (n, d)
+    test : array, shape (n_test, d)
+    scale : array, shape (d,)
+    **kwargs
+        n_blocks, stride, quantile of `support_reference`.
+
+    Returns
+    -------
+    ratio : array, shape (n_test,)
+        > 1: out of the training set's support.
+
+    Raises
+    ------
+    ValueError
+        As `support_reference`.
+    """
     return support_reference(train, scale, **kwargs).ratio(test)
 
 
@@ -94,7 +137,17 @@ def slow_fraction(qd: np.ndarray, qdd: np.ndarray, qd_below: float = 0.3,
                   qdd_below: float = 2.0) -> np.ndarray:
     """Per joint, the fraction of states with |qd| < qd_below and |qdd| < qdd_below.
 
-    qd, qdd : (n, dof). Returns (dof,). The slow, low-acceleration region issue 17 measures.
+    The slow, low-acceleration region issue 17 measures.
+
+    Parameters
+    ----------
+    qd, qdd : arrays, shape (n, dof)
+    qd_below, qdd_below : float
+        Thresholds in rad/s and rad/s^2.
+
+    Returns
+    -------
+    fraction : array, shape (dof,)
     """
     slow = (np.abs(np.asarray(qd)) < qd_below) & (np.abs(np.asarray(qdd)) < qdd_below)
     return slow.mean(axis=0)

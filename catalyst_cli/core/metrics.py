@@ -58,11 +58,27 @@ def _pair(a, b, names: tuple[str, str]) -> tuple[np.ndarray, np.ndarray]:
 def nrmse(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
     """Eq. 15 per column: sqrt(mean((y - y_hat)^2)) / (max y - min y).
 
-    y : (n_samples,) or (n_samples, dof), the true series (the measured torque for torque error,
-        the reference angle for tracking error); y_hat : same shape, the estimate.
     The range comes from y alone, so a model's error is scaled by the same figure whatever it
-    predicts. A column whose y is constant has no range; its nRMSE is NaN rather than a
-    division by zero or an arbitrary fallback. Returns (dof,).
+    predicts.
+
+    Parameters
+    ----------
+    y : array, shape (n_samples,) or (n_samples, dof)
+        The true series (the measured torque for torque error, the reference angle for tracking
+        error).
+    y_hat : array, same shape
+        The estimate.
+
+    Returns
+    -------
+    nrmse : array, shape (dof,)
+        NaN for a column whose y is constant (it has no range), rather than a division by zero
+        or an arbitrary fallback.
+
+    Raises
+    ------
+    ValueError
+        If the shapes differ or an array is empty or more than 2-D.
     """
     y, y_hat = _pair(y, y_hat, ("y", "y_hat"))
     rmse = np.sqrt(np.mean((y - y_hat) ** 2, axis=0))
@@ -76,9 +92,22 @@ def nrmse(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
 def c_fb(tau_fb: np.ndarray, tau_ff: np.ndarray) -> tuple[float, np.ndarray]:
     """Eq. 16: 100 * sum ||tau_FB||^2 / (sum ||tau_FB||^2 + sum ||tau_FF||^2), in percent.
 
-    tau_fb, tau_ff : (n_samples, dof) feedback and feedforward torques.
-    Returns (all joints: the 2-norm over joints as in Eq. 16, per joint: shape (dof,)).
-    Both torques zero leaves the share undefined: NaN.
+    Parameters
+    ----------
+    tau_fb, tau_ff : arrays, shape (n_samples, dof)
+        Feedback and feedforward torques.
+
+    Returns
+    -------
+    all_joints : float
+        With the 2-norm over joints, as in Eq. 16.
+    per_joint : array, shape (dof,)
+        Both torques zero leaves the share undefined: NaN.
+
+    Raises
+    ------
+    ValueError
+        If the shapes differ or an array is empty or more than 2-D.
     """
     tau_fb, tau_ff = _pair(tau_fb, tau_ff, ("tau_fb", "tau_ff"))
     fb, ff = np.sum(tau_fb**2, axis=0), np.sum(tau_ff**2, axis=0)
@@ -103,10 +132,34 @@ def reference_metrics(
 ) -> list[dict]:
     """Metric rows of one reference run: joint 0 (all joints) then joints 1..dof.
 
-    Arrays are (n_samples, dof): q_ref the reference angle, q the measured angle, tau the
-    measured (compensated) torque, tau_pred the model's prediction, tau_ff and tau_fb the
-    feedforward and feedback torques. torque_nrmse = nrmse(tau, tau_pred), tracking_nrmse =
-    nrmse(q_ref, q), c_fb_pct = Eq. 16.
+    torque_nrmse = nrmse(tau, tau_pred), tracking_nrmse = nrmse(q_ref, q), c_fb_pct = Eq. 16.
+    Joint 0's nRMSEs are the mean over the joints whose nRMSE is finite.
+
+    Parameters
+    ----------
+    reference : str
+        The reference's name, copied into every row.
+    q_ref, q : arrays, shape (n_samples, dof)
+        Reference and measured angle.
+    tau, tau_pred : arrays, shape (n_samples, dof)
+        Measured (compensated) torque and the model's prediction.
+    tau_ff, tau_fb : arrays, shape (n_samples, dof)
+        Feedforward and feedback torques.
+
+    Returns
+    -------
+    rows : list of dict
+        Keys reference, joint, torque_nrmse, tracking_nrmse, c_fb_pct.
+
+    Raises
+    ------
+    ValueError
+        If the arrays disagree in shape or joint count.
+
+    Warns
+    -----
+    DroppedJointWarning
+        When joint 0's mean leaves out NaN joints.
     """
     torque = nrmse(tau, tau_pred)
     tracking = nrmse(q_ref, q)
@@ -131,9 +184,21 @@ def reference_metrics(
 def metrics_rows(series: Mapping[str, Mapping[str, np.ndarray]]) -> list[dict]:
     """Rows of metrics.parquet for every reference, in the mapping's order.
 
-    series : {reference name: {"q_ref", "q", "tau", "tau_pred", "tau_ff", "tau_fb"}}, each array
-        (n_samples, dof). Returns dicts with keys reference, joint, torque_nrmse,
-        tracking_nrmse, c_fb_pct.
+    Parameters
+    ----------
+    series : mapping
+        {reference name: {"q_ref", "q", "tau", "tau_pred", "tau_ff", "tau_fb"}}, each array
+        (n_samples, dof).
+
+    Returns
+    -------
+    rows : list of dict
+        Keys reference, joint, torque_nrmse, tracking_nrmse, c_fb_pct (`reference_metrics`).
+
+    Raises
+    ------
+    ValueError
+        If a reference lacks an array, or as `reference_metrics`.
     """
     rows: list[dict] = []
     for name, arrays in series.items():
@@ -147,8 +212,16 @@ def metrics_rows(series: Mapping[str, Mapping[str, np.ndarray]]) -> list[dict]:
 def average_over_references(rows: Sequence[Mapping]) -> list[dict]:
     """Per joint, the mean of each metric over the references (a case's line in Tables I-II).
 
-    rows : metric rows as metrics_rows returns them. Returns one dict per joint (sorted) with
-    joint, n_references and the mean of each metric (NaN entries skipped).
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Metric rows as `metrics_rows` returns them.
+
+    Returns
+    -------
+    averages : list of dict
+        One per joint (sorted): joint, n_references and the mean of each metric (NaN entries
+        skipped).
     """
     by_joint: dict[int, list[Mapping]] = {}
     for r in rows:

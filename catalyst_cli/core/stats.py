@@ -52,6 +52,11 @@ def t_interval(values: Sequence[float], level: float = 0.95) -> tuple[float, flo
     -------
     (mean, low, high). With one difference there is no spread to estimate: the interval is
     (nan, nan). A NaN difference (a failed run) makes every value NaN.
+
+    Raises
+    ------
+    ValueError
+        If values is empty or not 1-D, or level is outside (0, 1).
     """
     d = _finite_1d(values, "values")
     if not 0 < level < 1:
@@ -78,7 +83,16 @@ def bootstrap_paired(differences: np.ndarray, rng: np.random.Generator, *, n_boo
 
     Each replicate draws n_seeds seeds with replacement, then, within each drawn seed,
     n_references references with replacement (a two-stage cluster bootstrap), and takes the mean.
-    Returns (low, high); (nan, nan) with one seed or a NaN difference.
+
+    Returns
+    -------
+    (low, high); (nan, nan) with one seed or a NaN difference.
+
+    Raises
+    ------
+    ValueError
+        If differences is not a non-empty 2-D array, rng is not a Generator, n_boot < 1, or
+        level is outside (0, 1).
     """
     d = np.asarray(differences, dtype=float)
     if d.ndim != 2 or d.size == 0:
@@ -99,8 +113,21 @@ def bootstrap_paired(differences: np.ndarray, rng: np.random.Generator, *, n_boo
 
 
 def verdict(low: float, high: float, baseline: str = "CATALYST") -> str:
-    """"<baseline> lower" when the interval of (baseline - dataset) lies below 0, "<baseline>
-    higher" above 0, else "not separated at 95%" (also for a NaN interval)."""
+    """The verdict on an interval of (baseline - dataset).
+
+    Parameters
+    ----------
+    low, high : float
+        The interval.
+    baseline : str
+        The name the verdict starts with.
+
+    Returns
+    -------
+    verdict : str
+        "<baseline> lower" when the interval lies below 0, "<baseline> higher" above 0, else
+        "not separated at 95%" (also for a NaN interval).
+    """
     if np.isfinite(high) and high < 0:
         return f"{baseline} lower"
     if np.isfinite(low) and low > 0:
@@ -115,7 +142,21 @@ def variance_components(values: np.ndarray) -> dict[str, float]:
     moments) estimates: ``within`` = the mean within-seed sample variance (between EM fits),
     ``between`` = max(0, var(seed means) - within / n_fits) (between seeds, beyond what the fit
     noise explains). With one fit per seed ``within`` is NaN and ``between`` the variance of the
-    seed values (it then also holds the fit noise). Variances in squared units of ``values``.
+    seed values (it then also holds the fit noise).
+
+    Parameters
+    ----------
+    values : array, shape (n_seeds, n_fits)
+
+    Returns
+    -------
+    components : dict
+        between_seeds, within_seed (variances in squared units of ``values``), n_seeds, n_fits.
+
+    Raises
+    ------
+    ValueError
+        If values is not a non-empty 2-D array.
     """
     v = np.asarray(values, dtype=float)
     if v.ndim != 2 or v.shape[0] < 1 or v.shape[1] < 1:

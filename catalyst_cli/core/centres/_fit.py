@@ -32,10 +32,23 @@ RIDGE = 1e-12
 class Stage1Fit:
     """The Stage 1 result for one C, in physical units.
 
-    weights (C,), means (C, d), covariances (C, d, d): a joint GMM over [q, vec_u M], d = n_q + m.
-    e_em: Eq. 7 for the EM mixture alone; e: Eq. 7 after the minimisation (both in M's units
-    squared, summed over samples and kept entries). rmse = sqrt(e / (N m)). fit_s, cpu_s: wall and
-    CPU seconds of the fit; n_iter: minimiser iterations; em_n_iter: EM iterations (best init).
+    Attributes
+    ----------
+    C, n_q : int
+        Components, and configuration coordinates among the d = n_q + m columns.
+    weights, means, covariances : arrays, shapes (C,), (C, d), (C, d, d)
+        A joint GMM over [q, vec_u M].
+    e_em, e : float
+        Eq. 7 for the EM mixture alone and after the minimisation (M's units squared, summed
+        over samples and kept entries).
+    rmse : float
+        sqrt(e / (N m)).
+    loglik_joint, loglik_regression, n_params, aic_joint, aic_regression
+        The two likelihoods of the AIC (`CRITERIA`), the parameter count and both AICs.
+    fit_s, cpu_s : float
+        Wall and CPU seconds of the fit.
+    n_iter, em_n_iter : int
+        Minimiser iterations; EM iterations of the best start.
     """
 
     C: int
@@ -62,7 +75,17 @@ class Stage1Fit:
 
 
 def n_params(C: int, d: int) -> int:
-    """Free parameters of a C-component full-covariance GMM in d dimensions."""
+    """Free parameters of a C-component full-covariance GMM in d dimensions.
+
+    Parameters
+    ----------
+    C, d : int
+
+    Returns
+    -------
+    k : int
+        (C - 1) weights + C d means + C d (d + 1) / 2 covariance entries.
+    """
     # Departure: AIC counts every block of Sigma_k, Sigma^yy included, although Eq. 7 never fits
     # it (it is rebuilt from the residuals); the count of the joint GMM the paper names.
     return (C - 1) + C * d + C * d * (d + 1) // 2
@@ -123,12 +146,40 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
             bound_means: bool = True, method: str = "lm") -> Stage1Fit:
     """Fit psi for one C (Algorithm 1, steps 1-2) and compute AIC(C).
 
-    q : (N, n_q) configurations; Y : (N, m) non-constant entries of vec_u M^CAD(q).
-    seed : int or numpy SeedSequence (EM initialisation). reg_covar: EM diagonal loading and the
-    floor on the residual covariances, both in standardised units. l_tol: stop when the relative
-    improvement of e falls below l_tol; max_iter caps the iterations. method: "lm" or "lbfgs"
-    (see `_minimise`). bound_means keeps mu_k^q inside the box spanned by q. em_max_iter
-    and em_engine go to `fit_gaussian_mixture` (both engines give the same iterates).
+    Parameters
+    ----------
+    q : array, shape (N, n_q)
+        Configurations.
+    Y : array, shape (N, m)
+        Non-constant entries of vec_u M^CAD(q).
+    C : int
+        Components, fewer than N.
+    seed : int or numpy SeedSequence
+        EM initialisation.
+    n_init : int
+        EM starts.
+    l_tol : float
+        Stop when the relative improvement of e falls below it.
+    max_iter : int
+        Cap on the minimiser's iterations (0: the EM mixture alone).
+    reg_covar : float
+        EM diagonal loading and the floor on the residual covariances, in standardised units.
+    em_max_iter, em_engine
+        Passed to `fit_gaussian_mixture` (every engine gives the same iterates).
+    bound_means : bool
+        Keep mu_k^q inside the box spanned by q.
+    method : {"lm", "lbfgs"}
+        The minimiser (see `_minimise`).
+
+    Returns
+    -------
+    fit : Stage1Fit
+
+    Raises
+    ------
+    ValueError
+        On mismatched or non-finite q and Y, a constant column, C >= N, a setting out of
+        range, or an unknown method.
     """
     t0, c0 = time.perf_counter(), time.process_time()
     q, Y, C = _check(q, Y, C, n_init, l_tol, max_iter, reg_covar)

@@ -40,9 +40,26 @@ CRITERIA = ("joint", "regression")
 def sample_configurations(q_min, q_max, n: int, seed, method: str = "sobol") -> np.ndarray:
     """Configurations spread over the RoM box (Algorithm 1, precompute step 1).
 
-    q_min, q_max : (dq,) bounds. seed : int or numpy Generator. method : "sobol" (scrambled
-    Sobol') or "lhs" (Latin hypercube). Returns q, shape (n, dq).
     Sobol' is balanced only for n a power of two; other n take the first n points of the sequence.
+
+    Parameters
+    ----------
+    q_min, q_max : array, shape (dq,)
+        The box, q_min < q_max.
+    n : int
+        Number of configurations.
+    seed : int or numpy Generator
+    method : {"sobol", "lhs"}
+        Scrambled Sobol' or Latin hypercube.
+
+    Returns
+    -------
+    q : array, shape (n, dq)
+
+    Raises
+    ------
+    ValueError
+        On bounds of unequal shape or not increasing, n < 1, or an unknown method.
     """
     q_min = np.atleast_1d(np.asarray(q_min, dtype=float))
     q_max = np.atleast_1d(np.asarray(q_max, dtype=float))
@@ -71,9 +88,24 @@ def sample_configurations(q_min, q_max, n: int, seed, method: str = "sobol") -> 
 def upper_triangle(M, joints: Sequence[int] | None = None):
     """vec_u M: the entries i <= j of each inertia matrix (Sec. III-1).
 
-    M : (n, dof, dof). joints : 1-based joint numbers labelling M's rows (default 1..dof).
-    Returns Y (n, dof(dof+1)/2) in row-major order and names ["M11", "M12", ...]; with a joint
-    number above 9 the names take an underscore ("M1_10") so that they stay unambiguous.
+    Parameters
+    ----------
+    M : array, shape (n, dof, dof)
+    joints : sequence of int, optional
+        1-based joint numbers labelling M's rows (default 1..dof).
+
+    Returns
+    -------
+    Y : array, shape (n, dof(dof+1)/2)
+        Row-major upper triangle.
+    names : list of str
+        ["M11", "M12", ...]; with a joint number above 9 they take an underscore ("M1_10") so
+        that they stay unambiguous.
+
+    Raises
+    ------
+    ValueError
+        If M is not a stack of square matrices or joints does not name its rows.
     """
     M = np.asarray(M, dtype=float)
     if M.ndim != 3 or M.shape[1] != M.shape[2]:
@@ -94,7 +126,25 @@ def drop_constant_entries(Y, names: Sequence[str], rtol: float = 1e-9, atol: flo
     An entry is constant when its range max - min <= atol + rtol * max|Y| (the scale of the whole
     matrix, so that an entry that is zero up to round-off counts as constant). Such an entry would
     give every component a singular covariance, so it is never fitted.
-    Y : (n, m). Returns (kept_idx int array, dropped_names list).
+
+    Parameters
+    ----------
+    Y : array, shape (n, m)
+    names : sequence of str, length m
+    rtol, atol : float
+        Non-negative tolerances of the test above.
+
+    Returns
+    -------
+    kept : int array
+        Indices of the varying entries.
+    dropped : list of str
+        Names of the constant ones.
+
+    Raises
+    ------
+    ValueError
+        If Y does not match names, or a tolerance is negative.
     """
     Y = np.asarray(Y, dtype=float)
     if Y.ndim != 2 or Y.shape[1] != len(names):
@@ -116,9 +166,29 @@ def sweep(q, Y, c_min: int, c_max: int, *, seed: int, n_jobs: int = 1,
           **fit_kwargs) -> list[Stage1Fit]:
     """Algorithm 1's loop: `fit_one` for every C in [c_min, c_max], in parallel.
 
-    q : (N, n_q); Y : (N, m). Each C gets its own child of SeedSequence(seed), so results do not
-    depend on n_jobs. fit_kwargs go to `fit_one` (n_init, l_tol, max_iter, reg_covar, ...).
-    Returns the fits ordered by C.
+    Each C gets its own child of SeedSequence(seed), so results do not depend on n_jobs.
+
+    Parameters
+    ----------
+    q : array, shape (N, n_q)
+    Y : array, shape (N, m)
+    c_min, c_max : int
+        The range of C, 1 <= c_min <= c_max.
+    seed : int
+    n_jobs : int
+        joblib workers (non-zero; -1: all CPUs).
+    **fit_kwargs
+        Passed to `fit_one` (n_init, l_tol, max_iter, reg_covar, ...).
+
+    Returns
+    -------
+    fits : list of Stage1Fit
+        Ordered by C.
+
+    Raises
+    ------
+    ValueError
+        On a bad C range or n_jobs, or whatever `fit_one` refuses.
     """
     for name, val in (("c_min", c_min), ("c_max", c_max)):
         if not isinstance(val, (int, np.integer)) or isinstance(val, bool) or val < 1:
@@ -142,9 +212,25 @@ def select_c_star(results: Sequence[Stage1Fit], criterion: str = "regression",
                   pinned: int | None = None):
     """C* = argmin AIC(C) over the sweep (ties to the smaller C), or the pinned C.
 
-    Returns (c_star, on_boundary): on_boundary is True when the minimum sits at the smallest or
-    largest C swept (the true minimum may lie outside the range; a single C is never bracketed).
-    A pinned C must be among the results and is returned with on_boundary False.
+    Parameters
+    ----------
+    results : sequence of Stage1Fit
+    criterion : {"joint", "regression"}
+        Which AIC (`CRITERIA`).
+    pinned : int or None
+        A C to return instead; it must be among the results.
+
+    Returns
+    -------
+    c_star : int
+    on_boundary : bool
+        True when the minimum sits at the smallest or largest C swept (the true minimum may lie
+        outside the range; a single C is never bracketed); False for a pinned C.
+
+    Raises
+    ------
+    ValueError
+        On an unknown criterion, no results, or a pinned C not among them.
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion ({criterion!r}) must be one of {CRITERIA}")

@@ -43,14 +43,25 @@ class HarmonicBasis:
 
     Parameters
     ----------
-    t_fin : horizon T_fin in s.
-    harmonics : (n_s,) harmonic indices k_j (w_j = 2 pi k_j / t_fin).
+    t_fin : float
+        Horizon T_fin in s.
+    harmonics : array, shape (n_s,)
+        Harmonic indices k_j (w_j = 2 pi k_j / t_fin).
 
     Attributes
     ----------
-    omegas : (n_s,) design frequencies in rad/s.
-    T : (2 n_s + 1, n_z) map from null-space coordinates z_i to phi_i.
-    n_z : number of free coordinates per joint.
+    omegas : array, shape (n_s,)
+        Design frequencies in rad/s.
+    T : array, shape (2 n_s + 1, n_z)
+        Map from null-space coordinates z_i to phi_i.
+    n_z : int
+        Free coordinates per joint.
+
+    Raises
+    ------
+    ValueError
+        If t_fin is not positive, or the harmonics leave no freedom once q, qd, qdd vanish at
+        both ends.
     """
 
     def __init__(self, t_fin: float, harmonics: np.ndarray):
@@ -76,20 +87,61 @@ class HarmonicBasis:
         self.n_z = N.shape[1]
 
     def design(self, t: np.ndarray, order: int) -> np.ndarray:
-        """(n, n_z) rows mapping z_i to the order-th derivative of q_i at times t."""
+        """Rows mapping z_i to the order-th derivative of q_i at times t.
+
+        Parameters
+        ----------
+        t : array, shape (n,)
+        order : {0, 1, 2}
+
+        Returns
+        -------
+        D : array, shape (n, n_z)
+        """
         return design_matrix(t, self.omegas, order) @ self.T
 
     def phi(self, Z: np.ndarray) -> np.ndarray:
-        """Parameters phi, shape (dof, 2 n_s + 1), from null-space coordinates Z, shape (dof, n_z)."""
+        """Multi-sine parameters from null-space coordinates.
+
+        Parameters
+        ----------
+        Z : array, shape (dof, n_z)
+
+        Returns
+        -------
+        phi : array, shape (dof, 2 n_s + 1)
+            Rows [a_i, b_i, q0_i].
+        """
         return Z @ self.T.T
 
     def project(self, phi: np.ndarray) -> np.ndarray:
-        """Null-space coordinates Z (dof, n_z) of the phi (dof, 2 n_s + 1) nearest in scaled norm."""
+        """Null-space coordinates of the phi nearest in the column-scaled norm.
+
+        Parameters
+        ----------
+        phi : array, shape (dof, 2 n_s + 1)
+
+        Returns
+        -------
+        Z : array, shape (dof, n_z)
+        """
         N = self.T / self.col_scale[:, None]
         return (phi / self.col_scale) @ N
 
     def evaluate(self, phi: np.ndarray, t: np.ndarray, chunk: int = 50_000):
-        """q, qd, qdd at times t, each (n, dof), from phi (dof, 2 n_s + 1); chunked to bound memory."""
+        """q, qd, qdd at times t; chunked to bound memory.
+
+        Parameters
+        ----------
+        phi : array, shape (dof, 2 n_s + 1)
+        t : array, shape (n,)
+        chunk : int
+            Samples per chunk.
+
+        Returns
+        -------
+        q, qd, qdd : arrays, shape (n, dof) each
+        """
         phi = np.atleast_2d(phi)
         n = len(t)
         out = [np.empty((n, phi.shape[0])) for _ in range(3)]

@@ -41,10 +41,30 @@ def _lp_reach(basis: HarmonicBasis, qd_max, qdd_max) -> np.ndarray:
 
 
 def check_reach(basis, lim: JointLimits, target, settings) -> np.ndarray:
-    """ValueError when the rate limits cannot carry a joint to its targets or min_reach of its range.
+    """Check that the rate limits can carry every joint to its targets and min_reach of its range.
 
     The cheap feasible bump settles most cases; only when it falls short does an LP over the whole
-    harmonic set decide. Returns the reach per joint (rad) that was established.
+    harmonic set decide.
+
+    Parameters
+    ----------
+    basis : HarmonicBasis
+    lim : JointLimits
+    target : TargetMixture or None
+        Its means (C, d) on its dep_joints must be reachable.
+    settings : OpcetParams
+        Reads min_reach_fraction.
+
+    Returns
+    -------
+    reach : array, shape (dof,)
+        The reach per joint (rad) that was established.
+
+    Raises
+    ------
+    ValueError
+        Naming the first joint the limits cannot carry far enough ("infeasible trajectory
+        limits").
     """
     need_hi = settings.min_reach_fraction * lim.q_max
     need_lo = settings.min_reach_fraction * -lim.q_min

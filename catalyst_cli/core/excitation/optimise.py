@@ -44,15 +44,33 @@ __all__ = ["JointLimits", "OpcetParams", "OpcetResult", "optimize_opcet"]
 class OpcetResult:
     """The optimised trajectory on the full output grid and how it was obtained.
 
-    t (N,); q, qd, qdd (N, dof); phi (dof, 2 n_s + 1) rows [a_i, b_i, q0_i]; omegas (n_s,) rad/s.
-    losses: final value of each term on the full grid (l_mu, l_l2, l_nll are nan without targets);
-    start_losses: the same at the start that won, before optimisation.
-    margins: smallest distance to each limit over the output, in units of the limit (qd, qdd: 1 -
-    max|qd_i|/qd_max_i; q: the distance to the nearer bound over the half-range) and the end-
-    condition residual ``end`` (max |q|, |qd|, |qdd| at t = 0 and T_fin).
-    wall_s / cpu_s: elapsed and process CPU time; n_iter: SLSQP iterations over all starts and
-    rounds; n_constraints: constraint rows of the winning starts; repair_scale: the factor the
-    final check scaled phi by (1.0: none needed).
+    Attributes
+    ----------
+    t : array, shape (N,)
+    q, qd, qdd : arrays, shape (N, dof)
+    phi : array, shape (dof, 2 n_s + 1)
+        Rows [a_i, b_i, q0_i].
+    omegas : array, shape (n_s,)
+        rad/s.
+    losses, start_losses : dict
+        Each term of Eq. 8 on the full grid, at the end and at the start that won (l_mu, l_l2,
+        l_nll are nan without targets).
+    margins : dict
+        Smallest distance to each limit over the output, in units of the limit (qd, qdd: 1 -
+        max|qd_i|/qd_max_i; q: the distance to the nearer bound over the half-range), per joint
+        too, and the end-condition residual ``end`` (max |q|, |qd|, |qdd| at t = 0 and T_fin).
+    n_iter, n_starts : int
+        SLSQP iterations over all starts and rounds; starts run.
+    wall_s, cpu_s : float
+        Elapsed and process CPU time.
+    repair_scale : float
+        The factor the final check scaled phi by (1.0: none needed).
+    start_objectives : list of float
+        Final objective of every start.
+    n_constraints, exchange_rounds : int
+        Constraint rows of the winning starts; the most exchange rounds a winner needed.
+    reach : array, shape (dof,)
+        What `check_reach` established (rad).
     """
 
     t: np.ndarray
@@ -109,11 +127,29 @@ def _solve_start(problem: GroupProblem, Z0: np.ndarray):
 def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> OpcetResult:
     """Optimise one OPCET (Algorithm 2) and return it on the full output grid.
 
-    settings : OpcetParams (the trajectory config group; its schema subclasses this).
-    limits : (q_min, q_max, qd_max, qdd_max), each (dof,).
-    targets : (weights (C,), means (C, d), covariances (C, d, d), dep_joints (d,) 0-based) or None.
-        From Stage 1 this is the q-marginal of psi_opt. Needed whenever a lambda of l_m is non-zero.
-    seed : int or numpy Generator; the starts draw from SeedSequence children of it.
+    Parameters
+    ----------
+    settings : OpcetParams
+        The trajectory config group (its schema subclasses this).
+    limits : JointLimits or (q_min, q_max, qd_max, qdd_max)
+        Each (dof,); see `as_limits`.
+    targets : (weights (C,), means (C, d), covariances (C, d, d), dep_joints (d,)) or None
+        dep_joints 0-based. From Stage 1 this is the q-marginal of psi_opt. Needed whenever a
+        lambda of l_m is non-zero.
+    seed : int or numpy Generator
+        The starts draw from SeedSequence children of it.
+
+    Returns
+    -------
+    result : OpcetResult
+
+    Raises
+    ------
+    TypeError
+        If settings is not an OpcetParams.
+    ValueError
+        On bad limits, l_m weighted without targets, dependent joints out of range or repeated,
+        a target mean outside the joint range, or limits that cannot reach the targets.
     """
     t0, c0 = time.perf_counter(), time.process_time()
     if not isinstance(settings, OpcetParams):

@@ -21,8 +21,10 @@ class ParametricModel:
     arrays : dict
         beta, independent, dependent, K, rank_tol (the base map), theta_cad, rel_std, condition,
         viscous, coulomb, armature (NaN where folded into a base parameter), names, robot_xml.
-    regressor : callable (q, qd, qdd) -> (n, dof, p) inertial regressor of the robot.
-    bias : callable (q, qd) -> (n, dof), the CAD model's Ĉq̇ + ĝ.
+    regressor : callable
+        (q, qd, qdd) -> (n, dof, p), the robot's inertial regressor.
+    bias : callable
+        (q, qd) -> (n, dof), the CAD model's Ĉq̇ + ĝ.
     """
 
     def __init__(self, arrays: dict, regressor: Callable, bias: Callable):
@@ -34,11 +36,35 @@ class ParametricModel:
         self.n_inputs = 3 * int(np.asarray(arrays["viscous"]).size)
 
     def regressor_matrix(self, q, qd, qdd) -> np.ndarray:
-        """The full regressor [Y_inertial | joint columns] at n states: (n, dof, p + 3 dof)."""
+        """The full regressor [Y_inertial | joint columns] at n states.
+
+        Parameters
+        ----------
+        q, qd, qdd : arrays, shape (n, dof)
+
+        Returns
+        -------
+        W : array, shape (n, dof, p + 3 dof)
+        """
         return np.concatenate([self.regressor(q, qd, qdd), joint_columns(qd, qdd)], axis=2)
 
     def predict(self, X) -> np.ndarray:
-        """Compensated torque at X = [q, q̇, q̈] of shape (n, 3 dof) -> (n, dof)."""
+        """Compensated torque (Eq. 6) at the given states.
+
+        Parameters
+        ----------
+        X : array, shape (n, 3 dof)
+            [q, q̇, q̈].
+
+        Returns
+        -------
+        tau : array, shape (n, dof)
+
+        Raises
+        ------
+        ValueError
+            If X has the wrong shape.
+        """
         X = np.asarray(X, dtype=float)
         if X.ndim != 2 or X.shape[1] != self.n_inputs:
             raise ValueError(f"X must have shape (n, {self.n_inputs}); got {X.shape}")
@@ -47,10 +73,29 @@ class ParametricModel:
         return W @ self.beta_ - self.bias(q, qd)
 
     def save(self, path) -> None:
-        """Write model.npz: every array above, the names and the robot's MJCF."""
+        """Write model.npz: every array above, the names and the robot's MJCF.
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        None
+        """
         np.savez(os.fspath(path), **{k: np.asarray(v) for k, v in self.arrays.items()})
 
     @staticmethod
     def read_arrays(path) -> dict:
+        """The arrays of a model.npz.
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        arrays : dict of str to array
+        """
         with np.load(os.fspath(path), allow_pickle=False) as f:
             return {k: f[k] for k in f.files}

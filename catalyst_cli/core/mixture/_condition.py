@@ -29,6 +29,11 @@ def conditional_mean(weights, means, covariances, x, n_inputs: int) -> np.ndarra
     -------
     y_hat : array, shape (n, D - n_inputs)
         ``sum_k h_k(x) (A_k x + B_k)`` with the gates h_k of Eq. 3 in log space.
+
+    Raises
+    ------
+    ValueError
+        If the arrays do not describe one mixture, or n_inputs or x's width is wrong.
     """
     weights = np.asarray(weights, dtype=float)
     means = np.asarray(means, dtype=float)

@@ -16,9 +16,20 @@ LOG_2PI = np.log(2.0 * np.pi)
 def precision_cholesky(covariances: np.ndarray) -> np.ndarray:
     """Cholesky factors of the precisions.
 
-    covariances : array, shape (C, d, d), symmetric positive definite.
-    Returns prec_chol, shape (C, d, d), with ``inv(Sigma_k) = prec_chol[k] @ prec_chol[k].T``.
-    Raises ValueError naming the first component that is not positive definite.
+    Parameters
+    ----------
+    covariances : array, shape (C, d, d)
+        Symmetric positive definite.
+
+    Returns
+    -------
+    prec_chol : array, shape (C, d, d)
+        ``inv(Sigma_k) = prec_chol[k] @ prec_chol[k].T``.
+
+    Raises
+    ------
+    ValueError
+        Naming the first component that is not positive definite.
     """
     covariances = np.asarray(covariances, dtype=float)
     out = np.empty_like(covariances)
@@ -38,7 +49,16 @@ def precision_cholesky(covariances: np.ndarray) -> np.ndarray:
 def log_gaussian(X: np.ndarray, means: np.ndarray, prec_chol: np.ndarray) -> np.ndarray:
     """log N(x_i | mu_k, Sigma_k) for every sample and component.
 
-    X : (n, d); means : (C, d); prec_chol : (C, d, d). Returns (n, C).
+    Parameters
+    ----------
+    X : array, shape (n, d)
+    means : array, shape (C, d)
+    prec_chol : array, shape (C, d, d)
+        As `precision_cholesky` returns.
+
+    Returns
+    -------
+    log_density : array, shape (n, C)
     """
     X = np.asarray(X, dtype=float)
     n, d = X.shape
@@ -55,7 +75,18 @@ def log_gaussian(X: np.ndarray, means: np.ndarray, prec_chol: np.ndarray) -> np.
 def log_gates(X: np.ndarray, weights: np.ndarray, means: np.ndarray, prec_chol: np.ndarray):
     """Log gating weights log h_k(x) (paper Eq. 3) and the mixture log-density, via log-sum-exp.
 
-    Returns (log_h, log_p): log_h (n, C), rows summing to one in probability; log_p (n,).
+    Parameters
+    ----------
+    X : array, shape (n, d)
+    weights : array, shape (C,)
+    means : array, shape (C, d)
+    prec_chol : array, shape (C, d, d)
+
+    Returns
+    -------
+    log_h : array, shape (n, C)
+        Rows sum to one in probability.
+    log_p : array, shape (n,)
     """
     log_joint = log_gaussian(X, means, prec_chol) + np.log(weights)[None, :]
     log_p = logsumexp(log_joint, axis=1)

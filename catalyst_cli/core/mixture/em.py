@@ -21,7 +21,18 @@ _OWN_ENGINES = {"fast": "_em_fast", "onepass": "_em_onepass"}
 
 @dataclass(frozen=True)
 class MixtureFit:
-    """A fitted mixture. Shapes: weights (C,), means (C, d), covariances (C, d, d)."""
+    """A fitted mixture.
+
+    Attributes
+    ----------
+    weights : array, shape (C,)
+    means : array, shape (C, d)
+    covariances : array, shape (C, d, d)
+    lower_bound : float
+        Mean log-likelihood per sample of the best start, as scikit-learn reports it.
+    n_iter : int
+    converged : bool
+    """
 
     weights: np.ndarray
     means: np.ndarray
@@ -43,17 +54,44 @@ def fit_gaussian_mixture(
     means_init: np.ndarray | None = None,
     engine: str = "sklearn",
 ) -> MixtureFit:
-    """Fit a full-covariance GMM to Z, shape (n_samples, d), by EM (k-means initialisation).
+    """Fit a full-covariance GMM by EM from a k-means start (paper Eq. 1).
 
-    Both engines give scikit-learn's ``GaussianMixture(covariance_type="full")`` result for the
-    same arguments: ``lower_bound`` is the mean log-likelihood before the last M step of the best
-    of ``n_init`` starts, ``n_iter`` its iteration count, ``converged`` whether the change of the
-    lower bound fell below ``tol`` within ``max_iter`` (scikit-learn also warns when it did not;
-    our engines only report it). means_init : (n_components, d) or None, scikit-learn's
-    semantics (only the initial means are replaced; weights and covariances still come from
-    k-means). Z is taken as float64 by every engine. ``engine="fast"`` and ``"onepass"`` use as
-    many threads as the BLAS thread limit in force allows (threadpoolctl), and emit no
-    ConvergenceWarning.
+    Every engine gives scikit-learn's ``GaussianMixture(covariance_type="full")`` result for the
+    same arguments. ``engine="fast"`` and ``"onepass"`` use as many threads as the BLAS thread
+    limit in force allows (threadpoolctl), and emit no ConvergenceWarning (scikit-learn does
+    when a fit did not converge; ours only report it).
+
+    Parameters
+    ----------
+    Z : array, shape (n_samples, d)
+        Taken as float64 by every engine.
+    n_components : int
+    reg_covar : float
+        Added to every covariance's diagonal.
+    max_iter : int
+    tol : float
+        Convergence: the change of the lower bound falls below it.
+    n_init : int
+        k-means starts; the one with the best final lower bound wins.
+    random_state : int, numpy Generator or None
+        Seeds the k-means starts (a Generator gives one integer seed).
+    means_init : array, shape (n_components, d), or None
+        scikit-learn's semantics: only the initial means are replaced; weights and covariances
+        still come from k-means.
+    engine : {"sklearn", "fast", "onepass"}
+
+    Returns
+    -------
+    fit : MixtureFit
+        ``lower_bound`` is the mean log-likelihood before the last M step of the winning start,
+        ``n_iter`` its iteration count, ``converged`` whether it met ``tol`` within ``max_iter``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown engine, a Z that is not 2-D, finite and at least max(2, n_components)
+        rows long, a negative reg_covar, max_iter or tol, n_init < 1, or a means_init of the
+        wrong shape.
     """
     if engine not in ENGINES:
         raise ValueError(f"unknown EM engine {engine!r}; expected one of {ENGINES}")

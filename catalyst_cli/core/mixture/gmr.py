@@ -61,9 +61,9 @@ class PPLM(RegressorMixin, BaseEstimator):
     eig_floor : float in [0, 0.5), floor on the eigenvalues of each component's input-block
         correlation matrix (0 disables); see `floored_components_`.
 
-    Attributes (physical units, over [x, y])
+    Attributes
     ----------
-    weights_ (C,), means_ (C, D), covariances_ (C, D, D); n_inputs_ = dx, n_outputs_ = dy;
+    In physical units, over [x, y]: weights_ (C,), means_ (C, D), covariances_ (C, D, D); n_inputs_ = dx, n_outputs_ = dy;
     A_ (C, dy, dx), B_ (C, dy): the local linear models of Eq. 4; loglik_: mean log-likelihood
     per training sample of the fitted mixture (physical units); n_iter_, converged_: of the EM
     run that won; floored_components_: components whose input block was floored.
@@ -98,7 +98,28 @@ class PPLM(RegressorMixin, BaseEstimator):
 
     # ----------------------------------------------------------------- fit
     def fit(self, X, y):
-        """EM on Z = [X, y] (Eq. 1). X (n, dx), y (n, dy) or (n,). Returns self."""
+        """Fit the joint mixture by EM on Z = [X, y] (Eq. 1).
+
+        Parameters
+        ----------
+        X : array, shape (n_samples, dx)
+            Inputs (for the PPLM: q, qd, qdd).
+        y : array, shape (n_samples, dy) or (n_samples,)
+            Outputs (the Eq. 6 torque).
+
+        Returns
+        -------
+        self : PPLM
+            Fitted; see the class's attributes.
+
+        Raises
+        ------
+        ValueError
+            On a parameter out of range, non-finite values (naming the column), inconsistent
+            lengths, or fewer samples than max(2, n_components).
+        TypeError
+            If ``standardize`` is not a bool.
+        """
         self._check_params()
         # Validated separately so that non-finite values in y also get the message naming the
         # column (check_finite) instead of scikit-learn's generic one.
@@ -188,10 +209,28 @@ class PPLM(RegressorMixin, BaseEstimator):
     def predict(self, X, return_cov=False, return_std=False):
         """Conditional mean E[y | x] (Eqs. 2-4), and with return_cov its covariance.
 
-        X : array, shape (n, dx). Returns y_hat (n, dy) ((n,) if fitted on a 1-D y); with
-        return_cov also cov (n, dy, dy) = sum_k h_k (S_k^{y|x} + (y~_k - y_hat)(y~_k - y_hat)^T)
-        (law of total covariance; S_k^{y|x} = S_k^yy - A_k S_k^xy); with return_std (and not
-        return_cov) the predictive standard deviation (n, dy) instead, see `predict_std`.
+        Parameters
+        ----------
+        X : array, shape (n, dx)
+        return_cov : bool
+            Also return cov (n, dy, dy) = sum_k h_k (S_k^{y|x} + (y~_k - y_hat)(y~_k - y_hat)^T)
+            (law of total covariance; S_k^{y|x} = S_k^yy - A_k S_k^xy).
+        return_std : bool
+            Also return the predictive standard deviation (n, dy), see `predict_std`.
+
+        Returns
+        -------
+        y_hat : array, shape (n, dy), or (n,) if fitted on a 1-D y
+        cov or std : array
+            Only with return_cov or return_std.
+
+        Raises
+        ------
+        NotFittedError
+            Before `fit`, `load` or `from_arrays`.
+        ValueError
+            If both return_cov and return_std are asked, or X has the wrong width or non-finite
+            values.
         """
         if return_std:  # as scikit-learn's GaussianProcessRegressor: one of the two at most
             if return_cov:
@@ -205,11 +244,24 @@ class PPLM(RegressorMixin, BaseEstimator):
         return mean[:, 0] if self.__dict__.get("_y_1d") else mean
 
     def predict_std(self, X):
-        """Conditional mean and predictive standard deviation of each output: (y_hat, std).
+        """Conditional mean and predictive standard deviation of each output.
 
         std_j(x) = sqrt(sum_k h_k(x) (S_k^{y|x}_jj + (y~_kj(x) - y_hat_j(x))^2)), the law of total
         variance over the components: within-component variance plus the spread of the local
-        models' predictions between components. Shapes as `predict` ((n, dy), or (n,) each).
+        models' predictions between components.
+
+        Parameters
+        ----------
+        X : array, shape (n, dx)
+
+        Returns
+        -------
+        y_hat, std : arrays, shape (n, dy) each, or (n,) if fitted on a 1-D y
+
+        Raises
+        ------
+        NotFittedError, ValueError
+            As `predict`.
         """
         # The paper gives no formula for GMR's predictive uncertainty; this is the conditional
         # mixture's exact variance (the diagonal of the return_cov covariance).
@@ -218,9 +270,24 @@ class PPLM(RegressorMixin, BaseEstimator):
         return mean, (std[:, 0] if self.__dict__.get("_y_1d") else std)
 
     def predict_one(self, x):
-        """Conditional mean for one input, x shape (dx,) -> (dy,): the control-loop path.
+        """Conditional mean for one input: the control-loop path.
 
         Skips scikit-learn's input validation; checks only shape and finiteness.
+
+        Parameters
+        ----------
+        x : array, shape (dx,)
+
+        Returns
+        -------
+        y_hat : array, shape (dy,)
+
+        Raises
+        ------
+        NotFittedError
+            Before `fit`, `load` or `from_arrays`.
+        ValueError
+            If x has the wrong shape or non-finite values.
         """
         kernel = self.__dict__.get("_kernel")
         if kernel is None:
@@ -233,25 +300,74 @@ class PPLM(RegressorMixin, BaseEstimator):
         return kernel.predict_one(x)
 
     def gates(self, X):
-        """Gating weights h_k(x) of Eq. 3: X (n, dx) -> h (n, C), rows summing to 1."""
+        """Gating weights h_k(x) of Eq. 3.
+
+        Parameters
+        ----------
+        X : array, shape (n, dx)
+
+        Returns
+        -------
+        h : array, shape (n, C)
+            Rows sum to 1.
+        """
         kernel, X = self._checked(X)
         return kernel.predict(X, return_gates=True)[1]
 
     # ------------------------------------------------------------------ io
     def to_arrays(self, metadata=None) -> dict:
-        """The arrays of model.npz: weights, means, covariances, n_inputs (physical units) and
-        the metadata given (robot, joint_names, units, output; see `_gmr_io`)."""
+        """The arrays of model.npz.
+
+        Parameters
+        ----------
+        metadata : mapping or None
+            robot, joint_names, units, output (see `_gmr_io`), stored beside the arrays.
+
+        Returns
+        -------
+        arrays : dict
+            weights (C,), means (C, D), covariances (C, D, D), n_inputs (physical units) and the
+            metadata given.
+        """
         check_is_fitted(self)
         return model_arrays(self.weights_, self.means_, self.covariances_, self.n_inputs_,
                             metadata)
 
     def save(self, path, metadata=None):
-        """Write model.npz at `path` (a plain write; the artifact store writes `to_arrays`)."""
+        """Write model.npz at `path` (a plain write; the artifact store writes `to_arrays`).
+
+        Parameters
+        ----------
+        path : str or path-like
+        metadata : mapping or None
+            As `to_arrays`.
+
+        Returns
+        -------
+        None
+        """
         write_model(path, self.to_arrays(metadata))
 
     @classmethod
     def load(cls, path, **params):
-        """A fitted PPLM from a model.npz; ValueError naming the file if invalid."""
+        """A fitted PPLM from a model.npz.
+
+        Parameters
+        ----------
+        path : str or path-like
+        **params
+            Constructor parameters other than n_components (e.g. eig_floor).
+
+        Returns
+        -------
+        model : PPLM
+            With ``metadata_`` from the file.
+
+        Raises
+        ------
+        ValueError
+            Naming the file, if it is unreadable or its arrays are invalid.
+        """
         arrays, metadata, source = read_model(path)
         model = cls._from_checked(arrays, source, params)
         model.metadata_ = metadata
@@ -259,7 +375,27 @@ class PPLM(RegressorMixin, BaseEstimator):
 
     @classmethod
     def from_arrays(cls, weights, means, covariances, n_inputs, **params):
-        """A fitted PPLM from mixture arrays over [x, y] (physical units), validated as `load`."""
+        """A fitted PPLM from mixture arrays over [x, y] (physical units).
+
+        Parameters
+        ----------
+        weights : array, shape (C,)
+        means : array, shape (C, D)
+        covariances : array, shape (C, D, D)
+        n_inputs : int
+            dx; the outputs are the other D - dx columns.
+        **params
+            Constructor parameters other than n_components.
+
+        Returns
+        -------
+        model : PPLM
+
+        Raises
+        ------
+        ValueError
+            If the arrays are invalid (as `load`).
+        """
         arrays = {"weights": weights, "means": means, "covariances": covariances,
                   "n_inputs": n_inputs}
         return cls._from_checked(arrays, "PPLM.from_arrays", params)

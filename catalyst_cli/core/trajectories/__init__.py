@@ -70,9 +70,23 @@ def _need(cfg: Mapping, key: str):
 def training_trajectory(cfg: Mapping, limits, seed: int) -> Trajectory:
     """The baseline training trajectory that a ``conf/trajectory`` group entry describes.
 
-    cfg : mapping with family ("chirp" | "cubic"), t_fin, dt, optional tag (default
-        FAMILY_TAGS[family]) and the family's keyword parameters; unknown keys raise ValueError.
-    The generator is family_rng(seed, tag).
+    Parameters
+    ----------
+    cfg : mapping
+        family ("chirp" | "cubic"), t_fin, dt, optional tag (default FAMILY_TAGS[family]) and
+        the family's keyword parameters.
+    limits : JointLimits or anything `as_limits` takes
+    seed : int
+        The generator is family_rng(seed, tag).
+
+    Returns
+    -------
+    trajectory : Trajectory
+
+    Raises
+    ------
+    ValueError
+        On an unknown family or parameter, a missing key, or whatever the family refuses.
     """
     family = _need(cfg, "family")
     if family not in _TRAINING:
@@ -99,7 +113,24 @@ def references(
         [, coefficient_decay].
     Reference r (1-based) draws from family_rng(seed, reference_tag(case_cfg), r) and is named
     "<name>_ref<r>" ("<name>_val<r>" for the validation split).
-    t : (N,); q, qd, qdd : (N, dof).
+
+    Parameters
+    ----------
+    case_cfg : mapping
+        As above.
+    limits : JointLimits or anything `as_limits` takes
+    seed : int
+
+    Returns
+    -------
+    references : list of (name, t, q, qd, qdd)
+        t (N,); q, qd, qdd (N, dof).
+
+    Raises
+    ------
+    ValueError
+        On an unknown family or parameter, a missing key, n_references not a positive integer,
+        orders or base_frequencies of the wrong length or repeated frequencies, or a bad tag.
     """
     name = str(_need(case_cfg, "name"))
     family = _need(case_cfg, "family")
@@ -150,8 +181,25 @@ def references(
 
 
 def reference_tag(case_cfg: Mapping) -> int:
-    """The seed-space tag of a case's references: ``tag`` for the test split, ``validation_tag``
-    for the validation split (required then, and distinct from ``tag`` and the training tags)."""
+    """The seed-space tag of a case's references.
+
+    Parameters
+    ----------
+    case_cfg : mapping
+        name, tag (default FAMILY_TAGS[name]), split ("test" | "validation", default "test") and,
+        for the validation split, validation_tag.
+
+    Returns
+    -------
+    tag : int
+        ``tag`` for the test split, ``validation_tag`` for the validation split.
+
+    Raises
+    ------
+    ValueError
+        If no tag is known, the split is unknown, the validation split lacks a validation_tag or
+        it equals the test tag, or the tag is a training family's.
+    """
     name = str(case_cfg.get("name", "?"))
     if "tag" in case_cfg:
         tag = int(case_cfg["tag"])

@@ -23,7 +23,15 @@ _SCALE_MARGIN = 1.0 - 1e-9
 
 
 class Trajectory(NamedTuple):
-    """t : (N,); q, qd, qdd : (N, dof). Unpacks as ``t, q, qd, qdd = traj``."""
+    """A sampled trajectory; unpacks as ``t, q, qd, qdd = traj``.
+
+    Attributes
+    ----------
+    t : array, shape (N,)
+        s.
+    q, qd, qdd : arrays, shape (N, dof)
+        rad, rad/s, rad/s^2.
+    """
 
     t: np.ndarray
     q: np.ndarray
@@ -32,9 +40,17 @@ class Trajectory(NamedTuple):
 
 
 class JointLimits(NamedTuple):
-    """Per-joint limits, each shape (dof,): q_min < 0 < q_max, |qd| <= qd_max, |qdd| <= qdd_max.
+    """Per-joint limits: q_min < 0 < q_max, |qd| <= qd_max, |qdd| <= qdd_max. The one limits
+    type of core/; build it with `as_limits`, which checks it.
 
-    Range in rad, velocity in rad/s, acceleration in rad/s^2. The one limits type of core/.
+    Attributes
+    ----------
+    q_min, q_max : arrays, shape (dof,)
+        Range in rad.
+    qd_max : array, shape (dof,)
+        Velocity in rad/s.
+    qdd_max : array, shape (dof,)
+        Acceleration in rad/s^2.
     """
 
     q_min: np.ndarray
@@ -48,8 +64,25 @@ class JointLimits(NamedTuple):
 
 
 def as_limits(limits) -> JointLimits:
-    """Coerce a JointLimits, a (q_min, q_max, qd_max, qdd_max) sequence, a mapping or any object
-    with the four attributes; validate it (ValueError naming the first bad value)."""
+    """Coerce and validate joint limits.
+
+    Parameters
+    ----------
+    limits : JointLimits, sequence, mapping or object
+        A (q_min, q_max, qd_max, qdd_max) sequence, a mapping with those keys, or any object
+        with those four attributes; each entry of shape (dof,) (a scalar for one joint).
+
+    Returns
+    -------
+    lim : JointLimits
+        float arrays of shape (dof,).
+
+    Raises
+    ------
+    ValueError
+        Naming the first bad value: a missing entry, a shape unlike q_min's, a non-finite value,
+        zero joints, q = 0 outside (q_min, q_max), or a rate limit that is not positive.
+    """
     names = JointLimits._fields
     if isinstance(limits, JointLimits) or (isinstance(limits, Sequence) and len(limits) == 4):
         values = list(limits)
@@ -87,10 +120,25 @@ def as_limits(limits) -> JointLimits:
 
 
 def time_grid(t_fin: float, dt: float) -> np.ndarray:
-    """The sample times 0, dt, ..., t_fin, shape (N,), N = round(t_fin / dt) + 1.
+    """The sample times 0, dt, ..., t_fin: the grid of every trajectory family, the OPCET and
+    the test references.
 
-    t_fin must be a whole number (>= 2) of steps dt. The grid of every trajectory family, the
-    OPCET and the test references.
+    Parameters
+    ----------
+    t_fin : float
+        Horizon (s), a whole number (>= 2) of steps dt.
+    dt : float
+        Step (s).
+
+    Returns
+    -------
+    t : array, shape (N,)
+        N = round(t_fin / dt) + 1.
+
+    Raises
+    ------
+    ValueError
+        If dt or t_fin is not positive and finite, or t_fin is not a whole number (>= 2) of dt.
     """
     if not (np.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt ({dt}) must be positive")
@@ -124,7 +172,26 @@ def design_matrix(t: np.ndarray, omegas: np.ndarray, order: int) -> np.ndarray:
 
 
 def family_rng(seed: int, tag: int, *index: int) -> np.random.Generator:
-    """Generator on SeedSequence([seed, tag, *index]); indices must be >= 1 (see FAMILY_TAGS)."""
+    """The generator of one seed space (see FAMILY_TAGS).
+
+    Parameters
+    ----------
+    seed : int >= 0
+    tag : int >= 0
+        The family's or case's seed space.
+    *index : int >= 1
+        E.g. the reference number.
+
+    Returns
+    -------
+    rng : numpy Generator
+        PCG64 on SeedSequence([seed, tag, *index]).
+
+    Raises
+    ------
+    ValueError
+        On a negative part or an index below 1.
+    """
     parts = [int(seed), int(tag), *(int(i) for i in index)]
     if any(p < 0 for p in parts):
         raise ValueError(f"seed, tag and indices must be non-negative; got {parts}")
@@ -170,11 +237,20 @@ def limit_factors(q, qd, qdd, q_lo, q_hi, qd_max, qdd_max) -> np.ndarray:
 
 
 def describe(traj: Trajectory, limits) -> dict:
-    """Headline figures of a trajectory against its limits (lists are per joint, 0-based).
+    """Headline figures of a trajectory against its limits.
 
-    coverage: (max q - min q) / (q_max - q_min); qd_ratio, qdd_ratio: peak |qd| / qd_max and
-    peak |qdd| / qdd_max; q_within: all samples inside [q_min, q_max]; end_residual: the largest
-    |q|, |qd|, |qdd| over the first and last sample.
+    Parameters
+    ----------
+    traj : Trajectory
+    limits : JointLimits or anything `as_limits` takes
+
+    Returns
+    -------
+    figures : dict
+        n_samples; coverage: (max q - min q) / (q_max - q_min); qd_ratio, qdd_ratio: peak
+        |qd| / qd_max and peak |qdd| / qdd_max; q_within: all samples inside [q_min, q_max];
+        end_residual: the largest |q|, |qd|, |qdd| over the first and last sample. Lists are
+        per joint, 0-based.
     """
     lim = as_limits(limits)
     q, qd, qdd = traj.q, traj.qd, traj.qdd

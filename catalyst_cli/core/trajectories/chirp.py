@@ -113,16 +113,38 @@ def chirp(
 ) -> Trajectory:
     """Tukey-windowed chirp, one per joint, at rest at both ends (paper Sec. IV-A.3).
 
-    f0, f1 : start and end frequency (Hz) of the sweep over the whole horizon.
-    method : scipy.signal.chirp method ("linear", "quadratic", "logarithmic", "hyperbolic").
-    tukey_alpha : fraction of the horizon spent in the two cosine tapers, in (0, 1].
-    amplitude_fraction : target peak |q_j| as a fraction of min(-q_min_j, q_max_j), in (0, 1].
-    band_jitter : each joint's f0 and f1 are multiplied by factors in
-        [1 - band_jitter, 1 + band_jitter], stratified across joints (see below), and its sign is
-        drawn at random, so that the joints drift out of phase and are not identical.
     A_j is the largest amplitude that keeps |q_j| <= the target and the velocity and acceleration
     limits at every sample; if a rate limit binds, the joint covers less than the target range.
-    Returns Trajectory with t (N,), q, qd, qdd (N, dof).
+
+    Parameters
+    ----------
+    t_fin, dt : float
+        Horizon and sampling (s); see `time_grid`.
+    limits : JointLimits or anything `as_limits` takes
+    rng : numpy Generator
+        Band jitter and signs.
+    f0, f1 : float
+        Start and end frequency (Hz) of the sweep over the whole horizon.
+    method : {"linear", "quadratic", "logarithmic", "hyperbolic"}
+        scipy.signal.chirp's method.
+    tukey_alpha : float in (0, 1]
+        Fraction of the horizon spent in the two cosine tapers.
+    amplitude_fraction : float in (0, 1]
+        Target peak |q_j| as a fraction of min(-q_min_j, q_max_j).
+    band_jitter : float in [0, 1)
+        Each joint's f0 and f1 are multiplied by factors in [1 - band_jitter, 1 + band_jitter],
+        stratified across joints (see below), and its sign is drawn at random, so that the
+        joints drift out of phase and are not identical.
+
+    Returns
+    -------
+    trajectory : Trajectory
+        t (N,), q, qd, qdd (N, dof).
+
+    Raises
+    ------
+    ValueError
+        On bad limits or time grid, an unknown method, or a setting out of its range.
     """
     lim = as_limits(limits)
     t = time_grid(t_fin, dt)

@@ -130,17 +130,39 @@ def cubic(
 ) -> Trajectory:
     """Rest-to-rest cubic spline through seeded waypoints covering the range of motion.
 
-    n_waypoints : waypoints including the two rest points q = 0 at t = 0 and t = t_fin.
-    amplitude_fraction : the waypoints are drawn in amplitude_fraction * [q_min, q_max] ...
-    amplitude : ... intersected with [-amplitude, amplitude] when given (Case 1: 0.5 rad).
-    spacing_power : see knot_times.
-    min_scale : overshoots past the bounds are first removed locally (pull_in_overshoots). The
-        horizon is fixed, so if a rate limit is broken (or an overshoot is left), each joint's
-        waypoints are then shrunk toward 0 by one factor (exact: the spline is linear in its
-        values); a factor below min_scale raises ValueError instead, since the trajectory would no
-        longer cover its range (use fewer waypoints or a longer horizon).
-    Returns Trajectory with t (N,), q, qd, qdd (N, dof); all samples lie within the drawing
-    bounds and the rate limits.
+    Parameters
+    ----------
+    t_fin, dt : float
+        Horizon and sampling (s); see `time_grid`.
+    limits : JointLimits or anything `as_limits` takes
+    rng : numpy Generator
+        The waypoints.
+    n_waypoints : int >= 3
+        Waypoints including the two rest points q = 0 at t = 0 and t = t_fin.
+    amplitude_fraction : float in (0, 1]
+        The waypoints are drawn in amplitude_fraction * [q_min, q_max] ...
+    amplitude : float or None
+        ... intersected with [-amplitude, amplitude] when given (Case 1: 0.5 rad).
+    spacing_power : float >= 0
+        See knot_times.
+    min_scale : float in (0, 1]
+        Overshoots past the bounds are first removed locally (pull_in_overshoots). The horizon
+        is fixed, so if a rate limit is broken (or an overshoot is left), each joint's waypoints
+        are then shrunk toward 0 by one factor (exact: the spline is linear in its values); a
+        factor below min_scale raises ValueError instead, since the trajectory would no longer
+        cover its range (use fewer waypoints or a longer horizon).
+
+    Returns
+    -------
+    trajectory : Trajectory
+        t (N,), q, qd, qdd (N, dof); all samples lie within the drawing bounds and the rate
+        limits.
+
+    Raises
+    ------
+    ValueError
+        On bad limits or time grid, a setting out of its range, fewer than 4 samples per
+        waypoint, or a joint that would shrink below min_scale.
     """
     lim = as_limits(limits)
     t = time_grid(t_fin, dt)

@@ -42,13 +42,34 @@ def fourier_reference(
 ) -> Trajectory:
     """A rest-to-rest Fourier series of the given order, peak |q_j| = amplitude (Case 2).
 
-    order : number of harmonics K (the paper uses 4 or 5).
-    base_frequency : f_base in Hz; harmonics at k * f_base for k = 1..K.
-    amplitude : bound on |q_j| (rad), intersected with the joint range; a joint is scaled to
-        touch it unless a velocity or acceleration limit binds first.
-    coefficient_decay : a_jk, b_jk are drawn from N(0, k^(-2 * coefficient_decay)) before the
-        projection, so higher harmonics are weaker (1.0: amplitude ~ 1/k).
-    Returns Trajectory with t (N,), q, qd, qdd (N, dof).
+    Parameters
+    ----------
+    t_fin, dt : float
+        Horizon and sampling (s); see `time_grid`.
+    limits : JointLimits or anything `as_limits` takes
+    rng : numpy Generator
+        The coefficients.
+    order : int
+        Number of harmonics K (the paper uses 4 or 5).
+    base_frequency : float
+        f_base in Hz; harmonics at k * f_base for k = 1..K.
+    amplitude : float
+        Bound on |q_j| (rad), intersected with the joint range; a joint is scaled to touch it
+        unless a velocity or acceleration limit binds first.
+    coefficient_decay : float >= 0
+        a_jk, b_jk are drawn from N(0, k^(-2 * coefficient_decay)) before the projection, so
+        higher harmonics are weaker (1.0: amplitude ~ 1/k).
+
+    Returns
+    -------
+    trajectory : Trajectory
+        t (N,), q, qd, qdd (N, dof).
+
+    Raises
+    ------
+    ValueError
+        On bad limits or time grid, a setting out of its range, or an order that leaves no free
+        coefficient once both ends are at rest.
     """
     lim = as_limits(limits)
     t = time_grid(t_fin, dt)
