@@ -69,6 +69,8 @@ class TrainConfig:
     model: str  # pplm (the paper's) | ls (parametric least squares, issue 19)
     rank_tol: float  # ls: relative pivot / singular-value tolerance of the base set
     n_base_states: int  # ls: random states whose regressor defines the base set
+    init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition, issue 20)
+    init_min_count: int  # init=stage1: the fewest training states a start component gets
 
     def __post_init__(self):
         require(self.model in ("pplm", "ls"), "train.model", self.model,
@@ -89,6 +91,17 @@ class TrainConfig:
         require(self.select in ("loglik", "validation"), "train.select", self.select,
                 "must be 'loglik' or 'validation'")
         require(self.holdout_s > 0, "train.holdout_s", self.holdout_s, "must be > 0")
+        require(self.init in ("kmeans", "stage1"), "train.init", self.init,
+                "must be 'kmeans' or 'stage1'")
+        require(self.init_min_count >= 1, "train.init_min_count", self.init_min_count,
+                "must be >= 1")
+        if self.init == "stage1":  # one deterministic start: restarts and fits would repeat it
+            require(self.n_init == 1, "train.n_init", self.n_init,
+                    "must be 1 with train.init=stage1 (its start is deterministic)")
+            require(self.n_fits == 1, "train.n_fits", self.n_fits,
+                    "must be 1 with train.init=stage1 (every fit would be the same)")
+            require(self.select == "loglik", "train.select", self.select,
+                    "must be loglik with train.init=stage1 (there are no restarts to choose from)")
 
 
 @dataclass

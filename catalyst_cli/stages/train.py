@@ -35,6 +35,9 @@ class Train(Stage):
         train.pop("n_fits", None)  # how many fits the table asks for; fit i is the same artifact
         if train.get("select") != "validation":
             train.pop("holdout_s", None)  # unused by likelihood selection
+        if train.get("init") == "kmeans":  # the paper's start: keys as before the option existed
+            train.pop("init", None)
+            train.pop("init_min_count", None)
         return train_config({**out, "train": train}, cfg)
 
     def check(self, cfg):
@@ -49,7 +52,9 @@ class Train(Stage):
 
     def inputs(self, job: Job) -> dict[str, Job]:
         deps = {"collect": job.upstream("collect")}
-        if job.cfg.train.model == "pplm" and job.cfg.train.n_components is None:  # C* comes from Stage 1
+        p = job.cfg.train
+        # C* comes from Stage 1, and so does the start of init=stage1
+        if p.model == "pplm" and (p.n_components is None or p.init == "stage1"):
             deps["stage1"] = job.upstream("stage1")
         return deps
 
@@ -76,7 +81,10 @@ class Train(Stage):
                 n_block = holdout_rows(p.holdout_s, float(t[1] - t[0]), len(X))
                 model, chosen = select_on_holdout(p, C, state, X, s["tau"], n_block)
             else:
-                model, chosen = pplm_from_config(p, C, random_state=state).fit(X, s["tau"]), {}
+                em_start = stage1_start_of(p, ctx.inputs, X, s["tau"], C) \
+                    if p.init == "stage1" else {}
+                model = pplm_from_config(p, C, random_state=state).fit(X, s["tau"], **em_start)
+                chosen = {}
         fit_s = time.perf_counter() - start
         fit_cpu_s = time.process_time() - cpu
         catalog.save(ctx.out, "train.model", model.to_arrays(model_metadata(ctx.cfg)))
@@ -176,6 +184,24 @@ def select_on_holdout(p, n_components: int, state: int, X: np.ndarray, tau: np.n
         errors.append(err)
     return best, {"holdout_rows": int(n_block), "holdout_nrmse": errors,
                   "chosen_restart": int(np.argmin(errors))}
+
+
+def stage1_start_of(p, inputs, X: np.ndarray, tau: np.ndarray, C: int) -> dict:
+    """``labels_init`` and ``means_init`` of train.init=stage1 from the Stage 1 artifact."""
+    from catalyst_cli.core.mixture import stage1_start
+
+    stage1 = inputs["stage1"]
+    psi = catalog.load(stage1.path, "stage1.psi")
+    dep = psi["q_joints"].astype(int) - 1
+    d = dep.size
+    if psi["weights"].size != C:
+        raise BadInput(f"train.init=stage1 starts one component per Stage 1 centre "
+                       f"({psi['weights'].size}), but train.n_components={C}")
+    with core_errors("train", CorruptArtifact):
+        labels, means = stage1_start(np.hstack([X, tau]), dep, psi["weights"],
+                                     psi["means"][:, :d], psi["covariances"][:, :d, :d],
+                                     min_count=p.init_min_count)
+    return {"labels_init": labels, "means_init": means}
 
 
 def stage1_c_star(stage1) -> int:

@@ -16,3 +16,9 @@ model: pplm          # pplm (the paper's PPLM) | ls (least squares on base inert
                      # per-joint armature, viscous and Coulomb friction; docs/identification.md)
 rank_tol: 1.0e-08    # ls: |R_ii| / |R_00| below this in the pivoted QR is a dependent column
 n_base_states: 1000  # ls: random states (within the robot limits) whose regressor gives the base set
+init: kmeans         # kmeans (the paper's, via fitgmdist's default) | stage1: every training state
+                     # starts in the Stage 1 component whose gate is largest at its q, with the
+                     # q-block of the initial means at the Stage 1 centres (beyond the paper,
+                     # issue 20; needs n_init 1 and n_fits 1: the start is deterministic)
+init_min_count: 120  # init=stage1: a component its gate gives fewer states takes this many nearest
+                     # its centre (10 per dimension of [q, qd, qdd, tau] on the 3-DoF arm)

@@ -256,14 +256,16 @@ def run_em(state: EMState, step: Step, *, max_iter: int, tol: float, init: int =
 def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.ndarray], EMState],
                  step: Step, *, max_iter: int, tol: float, n_init: int,
                  random_state: int | None, means_init: np.ndarray | None,
-                 callback: Callback | None = None) -> RunResult:
+                 callback: Callback | None = None,
+                 labels_init: np.ndarray | None = None) -> RunResult:
     """scikit-learn's choice among ``n_init`` starts, for either engine's step.
 
     Every start draws its k-means labels from one ``RandomState(random_state)``, as scikit-learn
     does, and ``initial_state(labels)`` turns them into parameters (the M step on one-hot
     responsibilities); ``means_init`` replaces only the means. The start with the highest final
     lower bound wins. With max_iter == 0 the last start's initial parameters are returned with
-    lower bound -inf, as scikit-learn does.
+    lower bound -inf, as scikit-learn does. ``labels_init`` (n,) in 0..C-1, when given, stands in
+    for the k-means labels (one start; the caller makes sure n_init is 1).
     """
     from sklearn.utils import check_random_state
     from threadpoolctl import threadpool_limits
@@ -271,7 +273,8 @@ def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.n
     rs = check_random_state(random_state)
     best: RunResult | None = None
     for init in range(n_init):
-        labels = kmeans_labels(X, n_components, rs)  # with the caller's thread settings
+        labels = (kmeans_labels(X, n_components, rs)  # with the caller's thread settings
+                  if labels_init is None else labels_init)
         # BLAS runs single-threaded in the EM steps: the row-block workers are the
         # parallelism, and they also share out the element-wise work.
         with threadpool_limits(limits=1, user_api="blas"):
@@ -291,7 +294,7 @@ def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.n
 def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, tol: float,
         n_init: int, random_state: int | None, means_init: np.ndarray | None,
         n_workers: int = 1, callback: Callback | None = None,
-        block: int | None = None) -> RunResult:
+        block: int | None = None, labels_init: np.ndarray | None = None) -> RunResult:
     """scikit-learn's ``GaussianMixture(covariance_type="full").fit`` (no warm start).
 
     X : (n, d) float64, C-contiguous, already checked. Starts and their choice as in
@@ -312,6 +315,6 @@ def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, to
     try:
         return fit_restarts(X, n_components, initial_state, step, max_iter=max_iter, tol=tol,
                             n_init=n_init, random_state=random_state, means_init=means_init,
-                            callback=callback)
+                            callback=callback, labels_init=labels_init)
     finally:
         ws.close()

@@ -41,6 +41,7 @@ def fit_gaussian_mixture(
     n_init: int = 1,
     random_state: int | np.random.Generator | None = None,
     means_init: np.ndarray | None = None,
+    labels_init: np.ndarray | None = None,
     engine: str = "sklearn",
 ) -> MixtureFit:
     """Fit a full-covariance GMM to Z, shape (n_samples, d), by EM (k-means initialisation).
@@ -51,7 +52,11 @@ def fit_gaussian_mixture(
     lower bound fell below ``tol`` within ``max_iter`` (scikit-learn also warns when it did not;
     our engines only report it). means_init : (n_components, d) or None, scikit-learn's
     semantics (only the initial means are replaced; weights and covariances still come from
-    k-means). Z is taken as float64 by every engine. ``engine="fast"`` and ``"onepass"`` use as
+    k-means). labels_init : (n_samples,) ints in 0..n_components-1 or None; when given, it stands
+    in for the k-means labels: the start is the M step on these one-hot responsibilities (then
+    ``means_init``, if given, replaces its means), so there is one start and n_init must be 1.
+    scikit-learn has no such argument; its engine gets the same start as weights_init,
+    means_init and precisions_init. Z is taken as float64 by every engine. ``engine="fast"`` and ``"onepass"`` use as
     many threads as the BLAS thread limit in force allows (threadpoolctl), and emit no
     ConvergenceWarning.
     """
@@ -80,6 +85,8 @@ def fit_gaussian_mixture(
         if means_init.shape != (n_components, Z.shape[1]):
             raise ValueError(f"means_init has shape {means_init.shape}, expected "
                              f"{(n_components, Z.shape[1])}")
+    if labels_init is not None:
+        labels_init = _check_labels(labels_init, Z.shape[0], n_components, n_init)
     seed = _int_seed(random_state)
     if engine in _OWN_ENGINES:
         import importlib
@@ -87,13 +94,22 @@ def fit_gaussian_mixture(
         module = importlib.import_module(f"catalyst_cli.core.mixture.{_OWN_ENGINES[engine]}")
         res = module.fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
                           max_iter=max_iter, tol=tol, n_init=n_init, random_state=seed,
-                          means_init=means_init, n_workers=blas_thread_limit())
+                          means_init=means_init, n_workers=blas_thread_limit(),
+                          labels_init=labels_init)
         s = res.state
         return MixtureFit(s.weights, s.means, s.covariances, float(res.lower_bound),
                           int(res.n_iter), bool(res.converged))
 
     from sklearn.mixture import GaussianMixture
 
+    start = {}
+    if labels_init is not None:
+        weights, means, covariances = _labels_start(Z, labels_init, n_components, reg_covar)
+        precisions = np.linalg.inv(covariances)
+        start = {"weights_init": weights, "precisions_init": 0.5 * (
+            precisions + precisions.transpose(0, 2, 1)),
+            "init_params": "random_from_data"}  # its draw is then discarded
+        means_init = means if means_init is None else means_init
     gm = GaussianMixture(
         n_components=n_components,
         covariance_type="full",
@@ -103,9 +119,41 @@ def fit_gaussian_mixture(
         n_init=n_init,
         random_state=seed,
         means_init=means_init,
+        **start,
     ).fit(Z)
     return MixtureFit(gm.weights_, gm.means_, gm.covariances_, float(gm.lower_bound_),
                       int(gm.n_iter_), bool(gm.converged_))
+
+
+def _check_labels(labels, n: int, n_components: int, n_init: int) -> np.ndarray:
+    labels = np.asarray(labels)
+    if labels.shape != (n,) or not np.issubdtype(labels.dtype, np.integer):
+        raise ValueError(f"labels_init must be {n} integer labels, got {labels.dtype} of shape "
+                         f"{labels.shape}")
+    counts = np.bincount(labels, minlength=n_components) if labels.min() >= 0 else None
+    if counts is None or labels.max() >= n_components:
+        raise ValueError(f"labels_init must lie in 0..{n_components - 1}")
+    if np.any(counts == 0):
+        raise ValueError(f"labels_init leaves component(s) {np.flatnonzero(counts == 0).tolist()} "
+                         "without a sample")
+    if n_init != 1:
+        raise ValueError(f"labels_init fixes the start, so n_init must be 1 (got {n_init})")
+    return labels.astype(np.intp)
+
+
+def _labels_start(Z, labels, n_components, reg_covar):
+    """The M step on one-hot responsibilities, as scikit-learn's ``_initialize`` takes it
+    (counts plus 10 eps; weights normalised by n)."""
+    resp = np.zeros((Z.shape[0], n_components))
+    resp[np.arange(Z.shape[0]), labels] = 1.0
+    nk = resp.sum(axis=0) + 10 * np.finfo(resp.dtype).eps
+    means = resp.T @ Z / nk[:, None]
+    cov = np.empty((n_components, Z.shape[1], Z.shape[1]))
+    for k in range(n_components):
+        diff = Z - means[k]
+        cov[k] = (resp[:, k] * diff.T) @ diff / nk[k]
+        cov[k].flat[:: Z.shape[1] + 1] += reg_covar
+    return nk / Z.shape[0], means, cov
 
 
 def blas_thread_limit() -> int:

@@ -97,8 +97,13 @@ class PPLM(RegressorMixin, BaseEstimator):
         return "_kernel" in self.__dict__
 
     # ----------------------------------------------------------------- fit
-    def fit(self, X, y):
-        """EM on Z = [X, y] (Eq. 1). X (n, dx), y (n, dy) or (n,). Returns self."""
+    def fit(self, X, y, *, labels_init=None, means_init=None):
+        """EM on Z = [X, y] (Eq. 1). X (n, dx), y (n, dy) or (n,). Returns self.
+
+        ``labels_init`` (n,) and ``means_init`` (C, dx + dy, physical units) replace the k-means
+        start (`fit_gaussian_mixture`; `stage1_start` makes them from Stage 1); with labels_init
+        there is one start, so n_init must be 1.
+        """
         self._check_params()
         # Validated separately so that non-finite values in y also get the message naming the
         # column (check_finite) instead of scikit-learn's generic one.
@@ -128,7 +133,9 @@ class PPLM(RegressorMixin, BaseEstimator):
         mix = fit_gaussian_mixture(
             (Z - shift) / scale, self.n_components, reg_covar=self.reg_covar,
             max_iter=self.max_iter, tol=self.tol, n_init=self.n_init,
-            random_state=self.random_state, engine=self.em)
+            random_state=self.random_state, engine=self.em, labels_init=labels_init,
+            means_init=None if means_init is None else (np.asarray(means_init, dtype=float)
+                                                        - shift) / scale)
         means = mix.means * scale + shift
         cov = mix.covariances * scale[None, :, None] * scale[None, None, :]
         cov = 0.5 * (cov + cov.transpose(0, 2, 1))
