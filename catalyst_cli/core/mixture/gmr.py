@@ -97,7 +97,7 @@ class PPLM(RegressorMixin, BaseEstimator):
         return "_kernel" in self.__dict__
 
     # ----------------------------------------------------------------- fit
-    def fit(self, X, y):
+    def fit(self, X, y, *, labels_init=None, means_init=None):
         """Fit the joint mixture by EM on Z = [X, y] (Eq. 1).
 
         Parameters
@@ -106,6 +106,11 @@ class PPLM(RegressorMixin, BaseEstimator):
             Inputs (for the PPLM: q, qd, qdd).
         y : array, shape (n_samples, dy) or (n_samples,)
             Outputs (the Eq. 6 torque).
+        labels_init : array of int, shape (n_samples,), or None
+            Replaces the k-means labels of the start (`fit_gaussian_mixture`; `stage1_start`
+            makes them from Stage 1); there is then one start, so n_init must be 1.
+        means_init : array, shape (n_components, dx + dy), or None
+            The start's means, in physical units.
 
         Returns
         -------
@@ -149,7 +154,9 @@ class PPLM(RegressorMixin, BaseEstimator):
         mix = fit_gaussian_mixture(
             (Z - shift) / scale, self.n_components, reg_covar=self.reg_covar,
             max_iter=self.max_iter, tol=self.tol, n_init=self.n_init,
-            random_state=self.random_state, engine=self.em)
+            random_state=self.random_state, engine=self.em, labels_init=labels_init,
+            means_init=None if means_init is None else (np.asarray(means_init, dtype=float)
+                                                        - shift) / scale)
         means = mix.means * scale + shift
         cov = mix.covariances * scale[None, :, None] * scale[None, None, :]
         cov = 0.5 * (cov + cov.transpose(0, 2, 1))
