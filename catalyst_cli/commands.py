@@ -7,30 +7,46 @@ from pathlib import Path
 
 from catalyst_cli.config import expand_sweep
 from catalyst_cli.errors import BadInput
-from catalyst_cli.progress import Reporter
+from catalyst_cli.launch.plancache import conf_snapshot
+from catalyst_cli.progress import SILENT, Reporter
 from catalyst_cli.stages import STAGES
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.runner import Runner, stage_code
 from catalyst_cli.store import Store, artifact_key
 from catalyst_cli.store.code import library_versions
-from catalyst_cli.sweep import Outcome, run_many, run_one
+from catalyst_cli.sweep import Outcome, planning_runner, run_many
 
 
-def _job(stage: str, overrides: tuple[str, ...]) -> Job:
+def _job(stage: str, overrides: tuple[str, ...], runner: Runner | None = None) -> Job:
     if stage not in STAGES:
         raise BadInput(f"unknown stage {stage!r}; expected one of {', '.join(STAGES)}")
     job = Job(stage, overrides)
-    # Validate the whole graph now, before anything is built or written.
-    seen, todo = set(), [job]
-    while todo:
-        j = todo.pop()
-        if j in seen:
-            continue
-        seen.add(j)
-        spec = STAGES[j.stage]
-        spec.check(j.cfg)
-        todo.extend(spec.inputs(j).values())
+    runner = runner if runner is not None else Runner(Store())
+    if runner.cache is not None and runner.cache.checked(job):
+        return job  # this job and everything upstream passed these checks before
+    # Validate the whole graph now, before anything is built or written: each artifact once
+    # (a check reads only what its stage's key covers, so equal keys pass or fail alike).
+    seen, checked, todo = set(), set(), [job]
+    with conf_snapshot():
+        while todo:
+            j = todo.pop()
+            if j in seen:
+                continue
+            seen.add(j)
+            name = (j.stage, runner.key(j))
+            if name in checked:
+                continue
+            checked.add(name)
+            STAGES[j.stage].check(j.cfg)
+            todo.extend(runner.inputs(j).values())
+    if runner.cache is not None:
+        runner.cache.mark_checked(job)
     return job
+
+
+def _save(runner: Runner) -> None:
+    if runner.cache is not None:
+        runner.cache.save()
 
 
 validated_job = _job  # the public name, for the export command (cli.py)
@@ -40,10 +56,12 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
               reporter: Reporter) -> list[Outcome]:
     store = Store()
     if not multirun:
-        job = _job(stage, overrides)
+        runner = planning_runner(store, reporter)
+        job = _job(stage, overrides, runner)
         if job.cfg.launcher.name == "local":  # in this process, with progress bars
-            reporter.plan(_to_build(Runner(store), [job], force, upstream=True), stage)
-            outcome = run_one(job, str(store.root), reporter.quiet, force, reporter=reporter)
+            reporter.plan(_to_build(runner, [job], force, upstream=True), stage)
+            _save(runner)
+            outcome = Outcome.of(job, runner.ensure(job, force=force))
         else:
             [outcome] = run_many([job], str(store.root), reporter, force)
         reporter.close()
@@ -94,11 +112,11 @@ def _fmt(value) -> str:
 
 
 def stage_config(stage: str, overrides: tuple[str, ...]):
-    job = _job(stage, overrides)
-    runner = Runner(Store())
-    spec = STAGES[stage]
-    inputs = {name: runner.key(j) for name, j in spec.inputs(job).items()}
-    return spec.config(job.cfg), inputs, runner.key(job)
+    runner = planning_runner(Store(), SILENT)
+    job = _job(stage, overrides, runner)
+    inputs = {name: runner.key(j) for name, j in runner.inputs(job).items()}
+    _save(runner)
+    return STAGES[stage].config(job.cfg), inputs, runner.key(job)
 
 
 def reproduce(overrides: tuple[str, ...], *, force: bool, reporter: Reporter) -> None:
@@ -131,13 +149,13 @@ def show_meta(key: str) -> dict:
     return store.verify(folder.parent.name, key)
 
 
-def _target(stage: str | None, overrides: tuple[str, ...]) -> Job:
+def _target(stage: str | None, overrides: tuple[str, ...], runner: Runner) -> Job:
     """The job of ``catalyst STAGE OVERRIDES``; without a stage, the table reproduce builds."""
     if stage is None:
         from catalyst_cli.stages.reproduce import report_overrides
 
-        return _job("table", report_overrides(overrides))
-    return _job(stage, overrides)
+        return _job("table", report_overrides(overrides), runner)
+    return _job(stage, overrides, runner)
 
 
 def artifact_status(stage: str | None, overrides: tuple[str, ...]) -> list[dict]:
@@ -149,10 +167,12 @@ def artifact_status(stage: str | None, overrides: tuple[str, ...]) -> list[dict]
     from catalyst_cli.stages.reproduce import ORDER, plan
 
     store = Store()
-    target = _target(stage, overrides)
-    runner = Runner(store)
+    runner = planning_runner(store, SILENT)
+    target = _target(stage, overrides, runner)
     base = set(target.overrides)
-    waves = plan(runner, target)
+    with conf_snapshot():
+        waves = plan(runner, target)
+    _save(runner)
     recorded: dict[str, list[dict]] = {}
     rows = []
     for st in ORDER:

@@ -31,5 +31,12 @@ def run_many(jobs: list[Job], root: str, reporter: Reporter, force: bool = False
     ``force_upstream`` every artifact they need as well)."""
     if not jobs:
         return []
-    return execute(Runner(Store(root), reporter), jobs, force=force, reporter=reporter,
+    return execute(planning_runner(Store(root), reporter), jobs, force=force, reporter=reporter,
                    force_upstream=force_upstream, label=label)
+
+
+def planning_runner(store: Store, reporter: Reporter) -> Runner:
+    """A runner whose keys, input jobs and target configs go through the store's plan cache."""
+    from catalyst_cli.launch.plancache import PlanCache
+
+    return Runner(store, reporter, cache=PlanCache.open(store.root))

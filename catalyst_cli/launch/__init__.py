@@ -13,6 +13,7 @@ import time
 from catalyst_cli.errors import RuntimeFailure
 from catalyst_cli.launch.environment import fingerprint
 from catalyst_cli.launch.graph import Graph, Node, plan
+from catalyst_cli.launch.plancache import conf_snapshot
 from catalyst_cli.launch.task import Outcome, Result
 from catalyst_cli.progress import Reporter, describe
 from catalyst_cli.stages.base import Job
@@ -28,12 +29,15 @@ def execute(runner: Runner, targets: list[Job], *, force: bool, reporter: Report
     Raises RuntimeFailure (exit 1) naming what failed and what was skipped.
     """
     start = time.perf_counter()
-    graph = plan(runner, targets, force, force_upstream)
+    with conf_snapshot():
+        graph = plan(runner, targets, force, force_upstream)
+        cfg = runner.cfg(targets[0])
+    if runner.cache is not None:
+        runner.cache.save()
     reporter.plan(len(graph.nodes), label or targets[0].stage)
     stages = {}
     for node in graph.nodes.values():
         stages[node.stage] = stages.get(node.stage, 0) + 1
-    cfg = targets[0].cfg
     reporter.info(f"plan: {len(graph.nodes) + len(graph.present)} artifacts, "
                   f"{len(graph.present)} cached, building {len(graph.nodes)} "
                   f"({', '.join(f'{s} {n}' for s, n in stages.items()) or 'nothing'}) on "

@@ -63,7 +63,7 @@ def plan(runner: Runner, targets: list[Job], force: bool = False,
         if not rebuild and runner.store.status(job.stage, key) == "ok":
             graph.present.add(name)
             return None
-        upstream = runner.stage(job.stage).inputs(job)
+        upstream = runner.inputs(job)
         needs = [visit(j, False) for j in upstream.values()]
         graph.nodes[name] = Node(job, key, job.cfg,
                                  {n: (j.stage, runner.key(j)) for n, j in upstream.items()},

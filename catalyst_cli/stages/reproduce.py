@@ -20,7 +20,8 @@ from catalyst_cli.progress import Reporter
 from catalyst_cli.stages.base import Job, experiment_name
 from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
-from catalyst_cli.sweep import run_many
+from catalyst_cli.launch import execute
+from catalyst_cli.sweep import planning_runner
 
 ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
 # Groups reproduce sets itself for every artifact; choosing one would be ignored, so it is refused.
@@ -73,7 +74,7 @@ def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
         if key in waves[job.stage]:
             continue
         waves[job.stage][key] = job
-        todo.extend(runner.stage(job.stage).inputs(job).values())
+        todo.extend(runner.inputs(job).values())
     return waves
 
 
@@ -83,18 +84,21 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
     the report to ``<root>/report/<experiment>-<robot>-<table key>/`` and ``report/latest``."""
     target = Job("table", report_overrides(overrides))
     start = time.perf_counter()
-    [outcome] = run_many([target], str(store.root), reporter, force=force, force_upstream=force,
-                         label="reproduce")
+    runner = planning_runner(store, reporter)
+    [outcome] = execute(runner, [target], force=force, force_upstream=force, reporter=reporter,
+                        label="reproduce")
     reporter.close()
-    report = publish_report(store, outcome, target)
+    report = publish_report(store, outcome, target, runner.cfg(target))
     print(f"report {report}")
     state = "cached" if outcome.cached else "built"
     print(f"table {outcome.key} {state} {time.perf_counter() - start:.2f}s {outcome.path}")
     return outcome
 
 
-def publish_report(store: Store, built, target: Job):
+def publish_report(store: Store, built, target: Job, cfg=None):
     """Publish the table artifact as ``report/<experiment>-<robot>-<table key>/`` (the store
-    copies it and repoints ``report/latest``), so a tiny run never replaces the paper's report."""
-    name = f"{experiment_name(target.overrides)}-{target.cfg.robot.name}-{built.key}"
+    copies it and repoints ``report/latest``), so a tiny run never replaces the paper's report.
+    ``cfg``: the target's config when the caller has it (default ``target.cfg``)."""
+    cfg = target.cfg if cfg is None else cfg
+    name = f"{experiment_name(target.overrides)}-{cfg.robot.name}-{built.key}"
     return store.publish_report(Path(built.path), name)

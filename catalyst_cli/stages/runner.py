@@ -30,9 +30,10 @@ class Keys:
 
 
 class Runner:
-    def __init__(self, store: Store, reporter: Reporter = SILENT):
+    def __init__(self, store: Store, reporter: Reporter = SILENT, cache=None):
         self.store = store
         self.reporter = reporter
+        self.cache = cache  # a launch.plancache.PlanCache, or None: every key computed here
         self._keys: dict[Job, Keys] = {}
 
     def stage(self, name: str) -> Stage:
@@ -42,10 +43,14 @@ class Runner:
 
     def keys(self, job: Job) -> Keys:
         """Key, config key and code hash of ``job``; each job and module is hashed once."""
+        if job not in self._keys and self.cache is not None:
+            hit = self.cache.keys(job)
+            if hit is not None:
+                self._keys[job] = hit
         if job not in self._keys:
             stage = self.stage(job.stage)
             config = stage.config(job.cfg)
-            ups = {n: self.keys(j) for n, j in stage.inputs(job).items()}
+            ups = {n: self.keys(j) for n, j in self.inputs(job).items()}
             code = stage_code(stage)
             self._keys[job] = Keys(
                 key=artifact_key(stage.name, stage.version, config,
@@ -54,7 +59,28 @@ class Runner:
                 config_key=artifact_key(stage.name, stage.version, config,
                                         {n: k.config_key for n, k in ups.items()}),
                 code=code)
+            if self.cache is not None:
+                self.cache.put_keys(job, self._keys[job], job.cfg)
         return self._keys[job]
+
+    def cfg(self, job: Job):
+        """``job.cfg``, from the plan cache when it holds it (a warm rerun composes nothing)."""
+        if self.cache is None:
+            return job.cfg
+        cfg = self.cache.config(job)
+        if cfg is None:
+            cfg = job.cfg
+            self.cache.put_config(job, cfg)
+        return cfg
+
+    def inputs(self, job: Job) -> dict[str, Job]:
+        """The upstream jobs of ``job`` (``Stage.inputs``, or the plan cache's record of it)."""
+        found = self.cache.inputs(job) if self.cache is not None else None
+        if found is None:
+            found = self.stage(job.stage).inputs(job)
+            if self.cache is not None:
+                self.cache.put_inputs(job, found)
+        return found
 
     def key(self, job: Job) -> str:
         return self.keys(job).key
