@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: help install test test-full lint bench fit-stability reproduce-tables reproduce-tiny clean
+.PHONY: help install test test-full lint bench bench-all fit-stability reproduce-tables reproduce-tiny clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-18s %s\n", $$1, $$2}'
@@ -27,7 +27,10 @@ test-full: $(STAMP)  ## every test, including the slow soak tests
 lint: $(STAMP)  ## ruff
 	$(BIN)/ruff check catalyst_cli tests bench
 
-bench: $(STAMP)  ## benchmarks against references measured in the same run -> outputs/bench/bench.json
+bench: $(STAMP)  ## issue 18's goal table, each row beside its reference measured in the same run -> outputs/bench/bench.json
+	$(BIN)/python -m bench goals
+
+bench-all: $(STAMP)  ## every benchmark module (much longer) -> outputs/bench/bench.json
 	$(BIN)/python -m bench
 
 fit-stability: $(STAMP)  ## EM-initialisation spread of closed-loop results -> outputs/bench/fit_stability.json

@@ -1,7 +1,9 @@
-"""Run every bench/bench_*.py module's ``run()`` and write outputs/bench/bench.json.
+"""Run benchmark modules' ``run()`` and write outputs/bench/bench.json.
 
 Each row: name, value, unit, and where there is one, the reference measured in the same run and
-the ratio to it. ``python -m bench collect em`` runs only those modules.
+the ratio to it. ``python -m bench`` runs every bench/bench_*.py module; ``python -m bench
+collect em`` only those; ``python -m bench goals`` (``make bench``) issue 18's goal table
+(bench/goals.py).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ def main(selected: list[str]) -> int:
     names = sorted(m.name for m in pkgutil.iter_modules(bench.__path__)
                    if m.name.startswith("bench_"))
     if selected:
-        names = [n for n in names if n.removeprefix("bench_") in selected]
+        names = [n for n in ["goals", *names] if n.removeprefix("bench_") in selected]
     rows, failures = [], []
     for name in names:
         start = time.perf_counter()
@@ -32,8 +34,11 @@ def main(selected: list[str]) -> int:
         except Exception as exc:  # a broken benchmark is reported, the others still run
             failures.append(f"{name}: {type(exc).__name__}: {exc}")
             continue
+        values = {r["name"]: r["value"] for r in module_rows}
         for row in module_rows:
             row.setdefault("module", name)
+            if row.get("reference") in values:  # the reference row's value, beside the ratio
+                row.setdefault("reference_value", values[row["reference"]])
             rows.append(row)
             print(_format(row), flush=True)
         print(f"  ({time.perf_counter() - start:.1f} s)", flush=True)
@@ -52,9 +57,12 @@ def main(selected: list[str]) -> int:
 
 
 def _format(row: dict) -> str:
-    text = f"  {row['name']:<48} {row['value']:>12.4g} {row['unit']:<8}"
+    value = "-" if row["value"] is None else f"{row['value']:.4g}"
+    text = f"  {row['name']:<48} {value:>12} {row['unit']:<8}"
     if row.get("ratio") is not None:
-        text += f"  {row['ratio']:.2f}x vs {row.get('reference')}"
+        ref = row.get("reference_value")
+        text += f"  {row['ratio']:.2f}x vs {row.get('reference')}" + (
+            f" ({ref:.4g})" if isinstance(ref, (int, float)) else "")
     if row.get("note"):
         text += f"  ({row['note']})"
     return text

@@ -1,108 +1,94 @@
-"""Planning speed (issue 18's goals): planning the 10- and 20-seed reproductions, and a warm rerun.
+"""Planning speed (issue 18's goals): planning the 10-seed reproduction, and a warm rerun.
 
-Each planning figure is timed in a fresh process (cold caches, imports excluded): the graph
-planner (catalyst_cli/launch: compose once per distinct group choice, value overrides applied
-with Hydra's own function, sections validated once) against the old planner in the same run
-(every distinct override set its own Hydra composition and validation, and the waves planner
-that visits every artifact). The recorded figures before this change: planning 20 seeds 65 s,
-10 seeds about 30 s, a warm paper-size rerun 7.4 s.
+Every figure is one fresh ``catalyst`` process, timed from outside: wall time, and the CPU time
+(user + system) the process used, so interpreter start and imports are included. The reference
+of each is the same command with the plan cache off (``CATALYST_PLAN_CACHE=off``: every key
+computed from a fresh Hydra composition, as before the cache), in the same run.
 
-The warm rerun is ``catalyst reproduce experiment=tiny`` (one seed) over a store that holds
-every artifact (built once into outputs/bench/planning-store, then reused): wall time of the
-whole command, beside the old planner's work on the same store (plan every artifact, verify
-every artifact's checksums).
+- Planning: ``catalyst status experiment=paper 'seeds=[0..9]'`` over an empty store (planning
+  builds nothing, so the paper's sizes cost nothing): with the cache off, with an empty cache
+  (the first planning, which fills it) and with the filled cache.
+- Warm rerun: ``catalyst reproduce experiment=tiny 'seeds=[0,1]'`` over a store that holds every
+  artifact (built once into <outputs>/bench/planning-store, then reused). Tiny sizes give the
+  paper's graph shape; two seeds, not three, because tiny's seed 2 diverges in evaluation (the
+  CATALYST PPLM in Case 2), so its 3-seed table cannot be built.
+- The floor: ``import catalyst_cli.commands`` alone, which every command pays.
 """
 
 from __future__ import annotations
 
-import json
 import os
+import resource
+import shutil
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-STORE = Path(os.environ.get("CATALYST_OUTPUTS", ROOT / "outputs")).resolve() / "bench" / \
-    "planning-store"
-WARM = ("experiment=tiny",)
+OUTPUTS = Path(os.environ.get("CATALYST_OUTPUTS", ROOT / "outputs")).resolve()
+STORE = OUTPUTS / "bench" / "planning-store"
+EMPTY = OUTPUTS / "bench" / "planning-empty"
+WARM = ("experiment=tiny", "seeds=[0,1]")
+TEN = ("experiment=paper", f"seeds=[{','.join(map(str, range(10)))}]")
+GOAL_PLAN_S, GOAL_WARM_S = 5.0, 3.0
 
-_PLAN = """
-import importlib, json, sys, time
-from unittest import mock
-compose = importlib.import_module("catalyst_cli.config.compose")  # the package exports a
-schema = importlib.import_module("catalyst_cli.config.schema")    # function of that name
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
-from catalyst_cli.store import Store
-old = sys.argv[1] == "old"
-overrides, root = tuple(json.loads(sys.argv[2])), sys.argv[3]
-runner = Runner(Store(root))
-target = Job("table", overrides)
-if old:  # one Hydra composition and validation per distinct override set, as before
-    with mock.patch.object(compose, "_is_value_override", lambda o: False), \\
-            mock.patch.object(schema, "_check_plain", schema._check_plain.__wrapped__):
-        from catalyst_cli.stages.reproduce import plan
-        start = time.perf_counter()
-        waves = plan(runner, target)
-        bad = [k for s, jobs in waves.items() for k in jobs if runner.store.status(s, k) != "ok"]
-        n = sum(len(j) for j in waves.values())
-else:
-    from catalyst_cli.launch import plan
+
+def timed(args: list[str], store: Path, cache: bool = True) -> tuple[float, float]:
+    """(wall s, CPU s) of one fresh process ``python args`` with the store at ``store``."""
+    env = {**os.environ, "CATALYST_OUTPUTS": str(store)}
+    if not cache:
+        env["CATALYST_PLAN_CACHE"] = "off"
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    graph = plan(runner, [target])
-    n = len(graph.nodes) + len(graph.present)
-print(json.dumps({"seconds": time.perf_counter() - start, "artifacts": n}))
-"""
+    subprocess.run([sys.executable, *args], env=env, check=True, capture_output=True, cwd=ROOT)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def _plan(kind: str, overrides: tuple[str, ...], root: Path) -> dict:
-    res = subprocess.run([sys.executable, "-c", _PLAN, kind, json.dumps(list(overrides)),
-                          str(root)], capture_output=True, text=True, check=True, cwd=ROOT)
-    return json.loads(res.stdout.strip().splitlines()[-1])
+def _cli(*args: str) -> list[str]:
+    return ["-m", "catalyst_cli", *args]
 
 
-def _catalyst(*args: str) -> float:
-    env = {**os.environ, "CATALYST_OUTPUTS": str(STORE)}
-    start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "catalyst_cli", *args], env=env, check=True,
-                   capture_output=True, cwd=ROOT)
-    return time.perf_counter() - start
+def _row(name, wall, cpu, reference=None, ref_wall=None, note=""):
+    return {"name": name, "value": wall, "unit": "s", "reference": reference,
+            "ratio": None if ref_wall is None else wall / ref_wall,
+            "note": f"CPU {cpu:.2f} s; {note}" if note else f"CPU {cpu:.2f} s"}
 
 
 def run() -> list[dict]:
+    load = os.getloadavg()[0]
     rows = []
-    empty = STORE.parent / "planning-empty"
-    for n_seeds, old_figure in ((10, "about 30 s recorded"), (20, "65 s recorded")):
-        seeds = f"seeds=[{','.join(str(s) for s in range(n_seeds))}]"
-        new = _plan("new", (seeds,), empty)
-        if n_seeds == 10:  # the old planner once (20 seeds: against the recorded 65 s)
-            old = _plan("old", (seeds,), empty)
-            ref = f"plan_{n_seeds}_seeds_old_planner"
-            rows.append({"name": ref, "value": old["seconds"], "unit": "s", "reference": None,
-                         "ratio": None, "note": f"{old['artifacts']} artifacts; {old_figure}"})
-        else:
-            old, ref = {"seconds": 65.0}, "65 s recorded (old planner, 20 seeds)"
-        rows.append({"name": f"plan_{n_seeds}_seeds", "value": new["seconds"], "unit": "s",
-                     "reference": ref, "ratio": new["seconds"] / old["seconds"],
-                     "note": f"{new['artifacts']} artifacts; goal <= 5 s at 10 seeds"})
+    wall, cpu = timed(["-c", "import catalyst_cli.commands"], EMPTY)
+    rows.append(_row("import_floor", wall, cpu, note="`import catalyst_cli.commands` alone"))
+
+    shutil.rmtree(EMPTY, ignore_errors=True)
+    EMPTY.mkdir(parents=True)
+    status = _cli("status", *TEN)
+    off = timed(status, EMPTY, cache=False)
+    rows.append(_row("plan_10_seeds_cache_off", *off, note="catalyst status, experiment=paper, "
+                     "seeds 0-9, empty store, plan cache off"))
+    cold = timed(status, EMPTY)
+    rows.append(_row("plan_10_seeds_first", *cold, "plan_10_seeds_cache_off", off[0],
+                     "the first planning: empty plan cache, which it fills"))
+    warm = timed(status, EMPTY)
+    rows.append(_row("plan_10_seeds", *warm, "plan_10_seeds_cache_off", off[0],
+                     f"plan cache filled; goal <= {GOAL_PLAN_S:g} s"))
+
+    reproduce = _cli("reproduce", *WARM, "--quiet")
     if not (STORE / "table").is_dir():  # once: every artifact of the warm case
-        _catalyst("reproduce", *WARM, "--quiet")
-    warm = min(_catalyst("reproduce", *WARM, "--quiet") for _ in range(2))
-    old = _plan("old", WARM, STORE)
-    rows.append({"name": "warm_rerun_tiny_old_planning", "value": old["seconds"],
-                 "unit": "s", "reference": None, "ratio": None,
-                 "note": f"plan + verify {old['artifacts']} artifacts only (no process start)"})
-    new = _plan("new", WARM, STORE)
-    rows.append({"name": "warm_rerun_tiny_planning", "value": new["seconds"], "unit": "s",
-                 "reference": "warm_rerun_tiny_old_planning",
-                 "ratio": new["seconds"] / old["seconds"],
-                 "note": "the graph planner's part of the rerun, same measure as the reference"})
-    rows.append({"name": "warm_rerun_tiny", "value": warm, "unit": "s",
-                 "reference": "warm_rerun_tiny_old_planning",
-                 "ratio": warm / old["seconds"],
-                 "note": "whole `catalyst reproduce` process, all cache hits; paper-size 3 seeds was "
-                         "7.4 s recorded, goal <= 3 s"})
+        timed(reproduce, STORE, cache=False)
+    off = timed(reproduce, STORE, cache=False)
+    rows.append(_row("warm_rerun_cache_off", *off, note="catalyst reproduce experiment=tiny "
+                     "seeds=[0,1], every artifact cached, plan cache off"))
+    timed(reproduce, STORE)  # fills the plan cache if this store's is empty
+    warm = timed(reproduce, STORE)
+    rows.append(_row("warm_rerun", *warm, "warm_rerun_cache_off", off[0],
+                     f"the same with the plan cache filled; goal <= {GOAL_WARM_S:g} s (tiny: "
+                     f"the paper's graph shape at 2 seeds)"))
+    for row in rows:
+        row["note"] += f"; load average {load:.1f} at the start"
     return rows
 
 

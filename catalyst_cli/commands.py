@@ -44,9 +44,9 @@ def _job(stage: str, overrides: tuple[str, ...], runner: Runner | None = None) -
     return job
 
 
-def _save(runner: Runner) -> None:
+def _save(runner: Runner, create_store: bool = True) -> None:
     if runner.cache is not None:
-        runner.cache.save()
+        runner.cache.save(create_store)
 
 
 validated_job = _job  # the public name, for the export command (cli.py)
@@ -115,7 +115,7 @@ def stage_config(stage: str, overrides: tuple[str, ...]):
     runner = planning_runner(Store(), SILENT)
     job = _job(stage, overrides, runner)
     inputs = {name: runner.key(j) for name, j in runner.inputs(job).items()}
-    _save(runner)
+    _save(runner, create_store=False)
     return STAGES[stage].config(job.cfg), inputs, runner.key(job)
 
 
@@ -172,7 +172,7 @@ def artifact_status(stage: str | None, overrides: tuple[str, ...]) -> list[dict]
     base = set(target.overrides)
     with conf_snapshot():
         waves = plan(runner, target)
-    _save(runner)
+    _save(runner, create_store=False)
     recorded: dict[str, list[dict]] = {}
     rows = []
     for st in ORDER:

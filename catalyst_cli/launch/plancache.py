@@ -101,7 +101,8 @@ class PlanCache:
     def __init__(self, root: Path):
         self.dirs = config_dirs()
         self.fingerprint = state_fingerprint(self.dirs)
-        self.path = Path(root) / ".cache" / "plan" / f"{self.fingerprint}.json"
+        self.root = Path(root)
+        self.path = self.root / ".cache" / "plan" / f"{self.fingerprint}.json"
         self.jobs: dict[str, dict] = {}
         self.configs: dict[str, dict] = {}
         self.files: dict[str, list] = {}  # given path -> [resolved path, sha256]
@@ -173,9 +174,12 @@ class PlanCache:
             entry["checked"] = True
             self._dirty = True
 
-    def save(self) -> None:
-        """Merge this process's entries into the file on disk (one atomic rename)."""
-        if not self._dirty:
+    def save(self, create_store: bool = True) -> None:
+        """Merge this process's entries into the file on disk (one atomic rename).
+
+        ``create_store=False`` (the read-only commands, status and config) writes only into a
+        store that exists already: they never create one."""
+        if not self._dirty or (not create_store and not self.root.is_dir()):
             return
         if state_fingerprint(self.dirs) != self.fingerprint:  # edited since: entries may mix
             return

@@ -1,0 +1,94 @@
+"""Issue 18's goal table, each row beside its reference measured in the same run (`make bench`).
+
+Rows, and the size each is measured at:
+
+- cold reproduction: measured by a timed ``catalyst reproduce`` outside the bench (tens of
+  minutes); read from <outputs>/bench/cold_reproduction.json when it is there (``{"rows":
+  [{"name", "value", "unit", "reference", "ratio", "note"}]}``), else one row saying it was not
+  measured in this run;
+- warm rerun and planning 10 seeds (bench_planning: the plan cache against the same command with
+  it off; planning at the paper's sizes, which cost nothing to plan; the warm rerun at tiny sizes,
+  the paper's graph shape);
+- one EM iteration, the default engine (``onepass``) against scikit-learn's E + M step, at the
+  paper's size (180,001 x 12 rows, C = 39, one BLAS thread, CPU time, median of 3 iterations
+  from the same k-means start): the ratio depends on the size, so the size is the paper's;
+- one CATALYST OPCET with the real Stage 1 targets (paper size, seed 0, one thread, CPU time),
+  against the same OPCET with bench_stage2's 27 compact synthetic targets (the earlier
+  benchmark's problem), and against the goal of 20 CPU-s. The paper-size Stage 1 is built into
+  the store first (about a minute on 2 cores), or read when cached.
+
+It takes about 6-10 minutes on a loaded 2-core machine (the OPCET and the planning rows are most
+of it; the first run also builds the tiny 2-seed store).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from threadpoolctl import threadpool_limits
+
+from bench import bench_planning
+
+COLD = bench_planning.OUTPUTS / "bench" / "cold_reproduction.json"
+
+
+def _row(name, value, unit, reference=None, ratio=None, note=""):
+    return {"name": name, "value": None if value is None else float(value), "unit": unit,
+            "reference": reference, "ratio": None if ratio is None else float(ratio),
+            "note": note}
+
+
+def cold_rows() -> list[dict]:
+    try:
+        rows = json.loads(Path(COLD).read_text())["rows"]
+        return [{**r, "note": f"{r.get('note', '')}; read from {COLD.name}".lstrip("; ")}
+                for r in rows]
+    except (OSError, ValueError, KeyError, TypeError):
+        return [_row("cold_reproduction", None, "s",
+                     note=f"not measured in this run (a timed `catalyst reproduce` writes "
+                          f"{COLD.name})")]
+
+
+def em_rows() -> list[dict]:
+    from bench import bench_em
+
+    Z = bench_em.stand_in_data()
+    per = bench_em._iteration_times(Z, threads=1, r_sk=3, r_own=3)  # (wall, CPU) medians
+    sk = per["sklearn"][1]
+    return [_row("em_iteration_sklearn", sk, "CPU s",
+                 note=f"{Z.shape[0]}x{Z.shape[1]} stand-in, C={bench_em.C}, 1 BLAS thread"),
+            _row("em_iteration_onepass", per["onepass"][1], "CPU s", "em_iteration_sklearn",
+                 per["onepass"][1] / sk, "train.em=onepass (the default); goal >= 10x faster"),
+            _row("em_iteration_fast", per["fast"][1], "CPU s", "em_iteration_sklearn",
+                 per["fast"][1] / sk, "train.em=fast (scikit-learn's iterates)")]
+
+
+def opcet_rows() -> list[dict]:
+    from bench import bench_stage2
+    from catalyst_cli.core.excitation.optimise import optimize_opcet
+
+    lim, cat = bench_stage2._limits(), bench_stage2._settings("catalyst")
+    real, t_stage1 = bench_stage2.stage1_targets()
+    with threadpool_limits(1):
+        synth = optimize_opcet(cat, lim, bench_stage2.synthetic_targets(), seed=0)
+        r = optimize_opcet(cat, lim, real, seed=0)
+    goal = bench_stage2.GOAL_REAL_CPU_S
+    return [_row("opcet_synthetic_targets_cpu", synth.cpu_s, "CPU s",
+                 note=f"trajectory=catalyst, seed 0, 27 synthetic targets, 1 thread; wall "
+                      f"{synth.wall_s:.1f} s, {synth.n_iter} SLSQP iterations"),
+            _row("opcet_real_targets_cpu", r.cpu_s, "CPU s", "opcet_synthetic_targets_cpu",
+                 r.cpu_s / synth.cpu_s,
+                 f"the same with Stage 1's {len(real[0])} targets; {r.cpu_s / goal:.2f}x the "
+                 f"goal of {goal:g} CPU s; wall {r.wall_s:.1f} s, {r.n_iter} SLSQP iterations; "
+                 "Stage 1 " + (f"built in {t_stage1:.0f} s" if t_stage1 else "cached"))]
+
+
+def run() -> list[dict]:
+    load = os.getloadavg()[0]
+    rows = cold_rows() + bench_planning.run() + em_rows() + opcet_rows()
+    for row in rows:
+        if "load average" not in row["note"]:
+            row["note"] += f"; load average {load:.1f} at the start of the bench"
+    return rows
