@@ -13,7 +13,7 @@ import shutil
 
 import pytest
 from omegaconf import OmegaConf
-from reliability_tools import TINY
+from reliability_tools import TINY, in_process
 
 from catalyst_cli.config.compose import CONF_DIR, CONFIG_DIR_ENV
 from catalyst_cli.launch.plancache import ENV, PlanCache
@@ -148,3 +148,17 @@ def test_two_processes_writing_at_once_leave_a_whole_file(tmp_path):
     for name, entry in cache.jobs.items():  # every surviving entry is right
         stage, *overrides = json.loads(name)
         assert entry["key"] == fresh.key(Job(stage, tuple(overrides)))
+
+
+def test_status_fills_an_existing_stores_cache_and_prints_the_same_lines_from_it(
+        tmp_path, monkeypatch):
+    args = ["status", TINY, "seeds=[0,1]"]
+    code, first, err = in_process(args, tmp_path / "none")
+    assert code == 0, err
+    assert not (tmp_path / "none").exists()  # a read-only command creates no store
+    store = tmp_path / "store"
+    store.mkdir()
+    assert in_process(args, store)[:2] == (0, first)
+    assert list((store / ".cache" / "plan").glob("*.json"))
+    _no_compose(monkeypatch)
+    assert in_process(args, store)[:2] == (0, first)  # the same lines, from the cache alone
