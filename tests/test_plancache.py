@@ -7,8 +7,10 @@ when a config file, a robot file or the cache file itself changes, and survive t
 
 from __future__ import annotations
 
+import importlib
 import json
 import multiprocessing
+import os
 import shutil
 
 import pytest
@@ -16,7 +18,7 @@ from omegaconf import OmegaConf
 from reliability_tools import TINY, in_process
 
 from catalyst_cli.config.compose import CONF_DIR, CONFIG_DIR_ENV
-from catalyst_cli.launch.plancache import ENV, PlanCache
+from catalyst_cli.launch.plancache import ENV, PlanCache, conf_snapshot
 from catalyst_cli.stages.base import Job
 from catalyst_cli.stages.reproduce import plan
 from catalyst_cli.stages.runner import Runner
@@ -162,3 +164,26 @@ def test_status_fills_an_existing_stores_cache_and_prints_the_same_lines_from_it
     assert list((store / ".cache" / "plan").glob("*.json"))
     _no_compose(monkeypatch)
     assert in_process(args, store)[:2] == (0, first)  # the same lines, from the cache alone
+
+
+def test_conf_snapshot_reads_the_config_folders_once_and_sees_edits_after_it(tmp_path,
+                                                                             monkeypatch):
+    module = importlib.import_module("catalyst_cli.config.compose")  # not the function
+    conf = _user_conf(tmp_path, monkeypatch)
+    original, real_walk, walks = module.conf_state, os.walk, []
+
+    def counting_walk(*args, **kwargs):
+        walks.append(args[0])
+        return real_walk(*args, **kwargs)
+
+    monkeypatch.setattr(os, "walk", counting_walk)
+    with conf_snapshot():
+        first = module.compose((TINY, "seed=11"))
+        for s in range(5):
+            module.compose((TINY, f"seed={s}"))
+        n = len(walks)
+        path = conf / "stage1" / "default.yaml"  # an edit inside the block is not seen in it
+        path.write_text(path.read_text().replace("constant_rtol: 1.0e-09", "constant_rtol: 3e-09"))
+        assert module.compose((TINY, "seed=11")) is first
+    assert n == 2 and module.conf_state is original  # one walk per config folder, then restored
+    assert module.compose((TINY, "seed=11")).stage1.constant_rtol == 3e-9

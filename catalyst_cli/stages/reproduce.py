@@ -16,11 +16,11 @@ from pathlib import Path
 
 from catalyst_cli.config import parse
 from catalyst_cli.errors import BadInput
+from catalyst_cli.launch import execute
 from catalyst_cli.progress import Reporter
 from catalyst_cli.stages.base import Job, experiment_name
 from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
-from catalyst_cli.launch import execute
 from catalyst_cli.sweep import planning_runner
 
 ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
