@@ -15,7 +15,6 @@ from typing import Any, Optional
 from omegaconf import DictConfig
 
 from catalyst_cli.config.checks import per_joint, require
-from catalyst_cli.config.opcet_settings import OpcetSettings
 
 
 
@@ -137,8 +136,13 @@ class FourierOptimalConfig(_Baseline):
                 "must be >= 1")
 
 
-TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig,
-                       "fourier_optimal": FourierOptimalConfig}
+def trajectory_families() -> dict:
+    """Each trajectory family's schema. OpcetSettings is imported here, not at the top, so that
+    composing (and a warm rerun) does not import SciPy and scikit-learn through core."""
+    from catalyst_cli.config.opcet_settings import OpcetSettings
+
+    return {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig,
+            "fourier_optimal": FourierOptimalConfig}
 
 
 @dataclass
@@ -248,10 +252,11 @@ def sections(cfg: DictConfig) -> dict[str, type]:
     out = {"stage1": Stage1Config, "plant": PlantConfig, "collect": CollectConfig,
            "evaluate": EvaluateConfig, "diagnose": DiagnoseConfig}
     family = cfg.get("trajectory", {}).get("family")
-    if family not in TRAJECTORY_FAMILIES:
+    families = trajectory_families()
+    if family not in families:
         raise ValueError(f"trajectory.family={family!r}: must be one of "
-                         f"{', '.join(TRAJECTORY_FAMILIES)}")
-    out["trajectory"] = TRAJECTORY_FAMILIES[family]
+                         f"{', '.join(families)}")
+    out["trajectory"] = families[family]
     return out
 
 
