@@ -5,7 +5,8 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 PYTEST_ARGS ?=
 
-.PHONY: help install test test-full lint bench fit-stability reproduce-tables reproduce-tiny clean
+.PHONY: help install test test-full lint bench fit-stability reproduce-tables reproduce-extended \
+        reproduce-tiny clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-18s %s\n", $$1, $$2}'
@@ -35,6 +36,9 @@ fit-stability: $(STAMP)  ## EM-initialisation spread of closed-loop results -> o
 
 reproduce-tables: $(STAMP)  ## the paper's Tables I and II and Figs. 3, 5, 6 -> outputs/report/
 	$(BIN)/catalyst reproduce
+
+reproduce-extended: $(STAMP)  ## beyond the paper: the models table (PPLM, LS, CAD, oracle) on two plants
+	$(BIN)/catalyst reproduce experiment=extended
 
 reproduce-tiny: $(STAMP)  ## the whole pipeline at tiny sizes, about a minute: a first check -> outputs/report/
 	$(BIN)/catalyst reproduce experiment=tiny

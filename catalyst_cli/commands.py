@@ -134,9 +134,10 @@ def show_meta(key: str) -> dict:
 def _target(stage: str | None, overrides: tuple[str, ...]) -> Job:
     """The job of ``catalyst STAGE OVERRIDES``; without a stage, the table reproduce builds."""
     if stage is None:
-        from catalyst_cli.stages.reproduce import report_overrides
+        from catalyst_cli.stages.reproduce import target_job
 
-        return _job("table", report_overrides(overrides))
+        target = target_job(overrides)
+        return _job(target.stage, target.overrides)
     return _job(stage, overrides)
 
 

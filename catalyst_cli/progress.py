@@ -145,7 +145,7 @@ class Reporter:
 def describe(job) -> str:
     """What tells one artifact of a stage from another in a progress line: its trajectory, case
     and seed, where the stage has them (e.g. ``trajectory=chirp evaluate=case1 seed=0``)."""
-    if job.stage in ("stage1", "table"):
+    if job.stage in ("stage1", "table", "models"):
         return ""
     cfg = job.cfg
     parts = [f"trajectory={cfg.trajectory.name}"]
@@ -153,6 +153,8 @@ def describe(job) -> str:
         parts.append(f"w_s={cfg.trajectory.w_s:g}")
     if job.stage == "evaluate":
         parts.append(f"evaluate={cfg.evaluate.name}")
+    if job.stage in ("train", "evaluate") and cfg.train.model != "pplm":  # issue 19's models
+        parts.append(f"train.model={cfg.train.model}")
     parts.append(f"seed={cfg.seed}")
     return " ".join(parts)
 

@@ -9,6 +9,7 @@ defaults:
   - evaluate: case1
   - diagnose: default
   - table: default
+  - models: default   # the models table of experiment=extended (issue 19); no paper stage reads it
   - launcher: local  # where the graph runs; no stage reads it (docs/cluster.md)
   - _self_
   - experiment: paper
@@ -19,3 +20,4 @@ seed: 0            # one run: trajectory optimiser starts, baseline draws, plant
 seeds: [0, 1, 2]   # the reproduction (tables, `catalyst reproduce`) runs every seed
 n_jobs: 2          # joblib workers for sweeps, the Stage 1 sweep over C and the reproduction
 dataset: null      # an imported dataset's id (catalyst import-dataset): collect reads it, not the plant
+report: paper      # what `catalyst reproduce` builds: paper (Tables I, II) | extended (models table)

@@ -66,13 +66,13 @@ class TrainConfig:
     fit: int  # which of the n_fits this train artifact is (set by the table for each fit)
     select: str  # loglik | validation: how the best of the n_init restarts is chosen
     holdout_s: float  # select=validation: the held-out contiguous block of training data, s
-    model: str  # pplm (the paper's) | ls (parametric least squares, issue 19)
+    model: str  # pplm (the paper's) | ls (parametric least squares) | cad | oracle (issue 19)
     rank_tol: float  # ls: relative pivot / singular-value tolerance of the base set
     n_base_states: int  # ls: random states whose regressor defines the base set
 
     def __post_init__(self):
-        require(self.model in ("pplm", "ls"), "train.model", self.model,
-                "is not a known model (pplm | ls)")
+        require(self.model in ("pplm", "ls", "cad", "oracle"), "train.model", self.model,
+                "is not a known model (pplm | ls | cad | oracle)")
         require(0 < self.rank_tol < 1, "train.rank_tol", self.rank_tol, "must lie in (0, 1)")
         require(self.n_base_states >= 1, "train.n_base_states", self.n_base_states, "must be >= 1")
         if self.n_components is not None:
@@ -107,6 +107,36 @@ class TableConfig:
         require(0 <= self.decimals <= 12, "table.decimals", self.decimals, "must be in 0..12")
         require(self.n_boot >= 100, "table.n_boot", self.n_boot, "must be >= 100")
         require(self.boot_seed >= 0, "table.boot_seed", self.boot_seed, "must be >= 0")
+
+
+@dataclass
+class ModelsConfig:
+    """The models table of experiment=extended (issue 19; stages/models.py)."""
+
+    datasets: list[str]
+    beyond_paper: list[str]  # datasets marked "beyond the paper" in the table
+    models: list[str]  # learned models, each trained on every dataset
+    fixed: list[str]  # feedforwards that need no data (train.model=cad|oracle), once per plant
+    plants: list[str]
+    cases: list[str]
+    decimals: int
+    n_boot: int
+    boot_seed: int
+
+    def __post_init__(self):
+        for key in ("datasets", "models", "plants", "cases"):
+            value = getattr(self, key)
+            require(len(value) > 0, f"models.{key}", value, "must not be empty")
+            require(len(set(value)) == len(value), f"models.{key}", value, "has duplicates")
+        require(set(self.beyond_paper) <= set(self.datasets), "models.beyond_paper",
+                self.beyond_paper, "must be datasets of models.datasets")
+        require(set(self.models) <= {"pplm", "ls"}, "models.models", self.models,
+                "learned models are pplm | ls")
+        require(set(self.fixed) <= {"cad", "oracle"}, "models.fixed", self.fixed,
+                "fixed feedforwards are cad | oracle")
+        require(0 <= self.decimals <= 12, "models.decimals", self.decimals, "must be in 0..12")
+        require(self.n_boot >= 100, "models.n_boot", self.n_boot, "must be >= 100")
+        require(self.boot_seed >= 0, "models.boot_seed", self.boot_seed, "must be >= 0")
 
 
 @dataclass
@@ -149,8 +179,11 @@ class RootConfig:
     seeds: list[int]
     n_jobs: int
     dataset: Optional[str]  # an imported dataset's id (catalyst import-dataset)
+    report: str  # what reproduce builds: paper (Tables I/II) | extended (the models table)
 
     def __post_init__(self):
+        require(self.report in ("paper", "extended"), "report", self.report,
+                "must be paper or extended")
         require(self.seed >= 0, "seed", self.seed, "must be >= 0")
         require(len(self.seeds) > 0 and all(s >= 0 for s in self.seeds), "seeds", self.seeds,
                 "must be a non-empty list of seeds >= 0")
@@ -162,7 +195,7 @@ class RootConfig:
 
 
 SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table": TableConfig,
-                             "launcher": LauncherConfig}
+                             "models": ModelsConfig, "launcher": LauncherConfig}
 
 
 def validate(cfg: DictConfig | dict) -> DictConfig:

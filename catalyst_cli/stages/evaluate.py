@@ -40,8 +40,9 @@ class Evaluate(Stage):
         from catalyst_cli.stages.parametric import load_feedforward
 
         case = plain(ctx.cfg.evaluate)
-        with core_errors("train", CorruptArtifact):  # the PPLM or the LS model (issue 19)
-            model = load_feedforward(catalog.path(ctx.inputs["train"].path, "train.model"))
+        with core_errors("train", CorruptArtifact):  # PPLM, LS, CAD or oracle (issue 19)
+            model = load_feedforward(catalog.path(ctx.inputs["train"].path, "train.model"),
+                                     ctx.cfg)
         from catalyst_cli.sim import SimulationDiverged
 
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
@@ -50,7 +51,7 @@ class Evaluate(Stage):
             except SimulationDiverged as exc:  # name the model: a reproduction runs many
                 raise SimulationDiverged(
                     f"evaluate {case['name']}, trajectory={ctx.cfg.trajectory.name}, seed "
-                    f"{ctx.cfg.seed}: the PPLM of train/{ctx.inputs['train'].meta['key']} as "
+                    f"{ctx.cfg.seed}: the {ctx.cfg.train.model} model of train/{ctx.inputs['train'].meta['key']} as "
                     f"feedforward: {exc}") from exc
         frames = []
         for name, arrays in series.items():

@@ -182,13 +182,18 @@ def _base_name(names, i, bm) -> str:
         (f" +{len(folded) - 3} more" if len(folded) > 3 else "")
 
 
-def load_feedforward(path):
-    """The trained model in a train artifact: the LS-parametric model or the PPLM."""
+def load_feedforward(path, cfg):
+    """The model in a train artifact: the LS-parametric model, the PPLM, or a fixed model
+    (train.model=cad|oracle, bound to ``cfg``'s robot files)."""
     import zipfile
 
+    from catalyst_cli.stages.fixed_models import is_fixed, load_fixed
+
     with zipfile.ZipFile(path) as z:
-        parametric = "robot_urdf.npy" in z.namelist()
-    if parametric:
+        names = z.namelist()
+    if is_fixed(names):
+        return load_fixed(path, cfg)
+    if "robot_urdf.npy" in names:
         from catalyst_cli.parametric import ParametricModel
 
         return ParametricModel.load(path)

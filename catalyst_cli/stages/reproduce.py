@@ -22,7 +22,9 @@ from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.sweep import run_many
 
-ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
+ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table", "models")
+# The stage each `report` value makes reproduce build: the paper's tables or the models table.
+REPORT_STAGES = {"paper": "table", "extended": "models"}
 # Groups reproduce sets itself for every artifact; choosing one would be ignored, so it is refused.
 SET_BY_REPRODUCE = {
     "trajectory": "reproduce trains on every dataset of table.datasets; choose them with "
@@ -63,6 +65,13 @@ def report_overrides(overrides) -> tuple[str, ...]:
     return tuple(out)
 
 
+def target_job(overrides) -> Job:
+    """The report job ``catalyst reproduce OVERRIDES`` builds: ``report=paper`` (the default) the
+    paper's tables, ``report=extended`` (experiment=extended) the models table."""
+    ov = report_overrides(overrides)
+    return Job(REPORT_STAGES[Job("table", ov).cfg.report], ov)
+
+
 def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
     """Every job ``target`` needs, by stage, one per key."""
     waves: dict[str, dict[str, Job]] = {s: {} for s in ORDER}
@@ -81,7 +90,7 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
     """Build every artifact the report needs (all of them again with ``force``) on the
     configured launcher (one task per artifact, started when its inputs are built), then publish
     the report to ``<root>/report/<experiment>-<robot>-<table key>/`` and ``report/latest``."""
-    target = Job("table", report_overrides(overrides))
+    target = target_job(overrides)
     start = time.perf_counter()
     [outcome] = run_many([target], str(store.root), reporter, force=force, force_upstream=force,
                          label="reproduce")
@@ -89,12 +98,17 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
     report = publish_report(store, outcome, target)
     print(f"report {report}")
     state = "cached" if outcome.cached else "built"
-    print(f"table {outcome.key} {state} {time.perf_counter() - start:.2f}s {outcome.path}")
+    print(f"{target.stage} {outcome.key} {state} {time.perf_counter() - start:.2f}s {outcome.path}")
     return outcome
 
 
 def publish_report(store: Store, built, target: Job):
     """Publish the table artifact as ``report/<experiment>-<robot>-<table key>/`` (the store
-    copies it and repoints ``report/latest``), so a tiny run never replaces the paper's report."""
-    name = f"{experiment_name(target.overrides)}-{target.cfg.robot.name}-{built.key}"
+    copies it and repoints ``report/latest``), so a tiny run never replaces the paper's report.
+    The models table (report=extended) goes to ``report/extended-<robot>-<key>/`` under
+    experiment=extended, ``report/<experiment>-extended-<robot>-<key>/`` under another."""
+    cfg, experiment = target.cfg, experiment_name(target.overrides)
+    if cfg.report != "paper" and experiment != cfg.report:
+        experiment = f"{experiment}-{cfg.report}"
+    name = f"{experiment}-{cfg.robot.name}-{built.key}"
     return store.publish_report(Path(built.path), name)

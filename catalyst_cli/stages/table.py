@@ -229,8 +229,8 @@ def _provenance(ctx: BuildContext) -> list[str]:
 
 
 def _report(provenance: list[str], text: str, captions: list[tuple[str, str]],
-            artifacts: list[dict]) -> str:
-    lines = ["# CATALYST reproduction report", "", *provenance, "", text, ""]
+            artifacts: list[dict], title: str = "CATALYST reproduction report") -> str:
+    lines = [f"# {title}", "", *provenance, "", text, ""]
     if captions:
         lines += ["## Figures", ""]
         for name, caption in captions:

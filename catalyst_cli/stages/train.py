@@ -28,6 +28,8 @@ class Train(Stage):
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
 
     def config(self, cfg):
+        from catalyst_cli.stages.fixed_models import FIXED
+        from catalyst_cli.stages.fixed_models import train_config as fixed_config
         from catalyst_cli.stages.parametric import train_config
 
         out = super().config(cfg)
@@ -35,6 +37,8 @@ class Train(Stage):
         train.pop("n_fits", None)  # how many fits the table asks for; fit i is the same artifact
         if train.get("select") != "validation":
             train.pop("holdout_s", None)  # unused by likelihood selection
+        if cfg.train.model in FIXED:
+            return fixed_config(out, cfg)
         return train_config({**out, "train": train}, cfg)
 
     def check(self, cfg):
@@ -48,6 +52,8 @@ class Train(Stage):
             holdout_rows(p.holdout_s, traj.dt, int(round(traj.t_fin / traj.dt)) + 1)
 
     def inputs(self, job: Job) -> dict[str, Job]:
+        if job.cfg.train.model in ("cad", "oracle"):  # no training data (stages/fixed_models)
+            return {}
         deps = {"collect": job.upstream("collect")}
         if job.cfg.train.model == "pplm" and job.cfg.train.n_components is None:  # C* comes from Stage 1
             deps["stage1"] = job.upstream("stage1")
@@ -61,6 +67,10 @@ class Train(Stage):
             from catalyst_cli.stages.parametric import build_ls
 
             return build_ls(ctx)
+        if p.model in ("cad", "oracle"):
+            from catalyst_cli.stages.fixed_models import build_fixed
+
+            return build_fixed(ctx)
         dof = len(ctx.cfg.robot.q_min)
         dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
         t, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))

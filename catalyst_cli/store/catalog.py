@@ -105,6 +105,25 @@ CATALOG: dict[str, Dataset] = {
                               ("case", "dataset")),
     "table.report": Dataset("table", "REPORT.md", "text",
                             "provenance, tables, figures, artifacts with build times"),
+    "models.metrics_all": Dataset("models", "metrics_all.parquet", "parquet",
+                                  ", ".join(METRIC_COLUMNS) + ", dataset, case, seed, fit, model, "
+                                  "plant", METRIC_COLUMNS + ("dataset", "case", "seed", "fit",
+                                                             "model", "plant")),
+    "models.table": Dataset("models", "models.csv", "csv",
+                            "plant, case, model, dataset (- for cad/oracle), n_seeds, "
+                            "torque_error, torque_rmse_nm, fb_torque_pct, tracking_error, each "
+                            "with _std", ("plant", "case", "model", "dataset", "torque_error")),
+    "models.pairs": Dataset("models", "pairs.csv", "csv",
+                            "table.pairs' columns; model pplm | ls, or pplm-ls for PPLM minus LS "
+                            "on one dataset", ("case", "baseline", "dataset", "model", "plant",
+                                               "metric", "mean_diff", "ci_low", "ci_high")),
+    "models.identification": Dataset("models", "identification.csv", "csv",
+                                     "plant, dataset, seed, parameter, rel_std_pct, condition, "
+                                     "n_base (the LS model's quality)",
+                                     ("plant", "dataset", "parameter", "rel_std_pct")),
+    "models.tables": Dataset("models", "models.md", "text", "what `catalyst models` prints"),
+    "models.report": Dataset("models", "REPORT.md", "text",
+                             "provenance, the models tables, pairs, identification, artifacts"),
 }
 
 
