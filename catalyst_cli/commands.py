@@ -103,7 +103,10 @@ def stage_config(stage: str, overrides: tuple[str, ...]):
 
 def reproduce(overrides: tuple[str, ...], *, force: bool, reporter: Reporter) -> None:
     from catalyst_cli.stages.reproduce import reproduce as run
+    from catalyst_cli.stages.reproduce import target_job
 
+    target = target_job(overrides)
+    _job(target.stage, target.overrides)  # bad input anywhere in the graph: exit 2, nothing built
     run(Store(), overrides, force=force, reporter=reporter)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import cad_model, core_errors, read_states
+from catalyst_cli.stages.common import cad_model, check_plant, core_errors, read_states
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -43,6 +43,8 @@ class Train(Stage):
 
     def check(self, cfg):
         p = cfg.train
+        if p.model == "oracle":  # the oracle model is the plant's
+            check_plant(cfg)
         if p.model == "ls":
             from catalyst_cli.stages.parametric import check_ls
 

@@ -1,0 +1,138 @@
+"""The models table (issue 19): the CAD-only and oracle feedforwards, and the extended report of
+`catalyst reproduce report=extended` at tiny sizes (experiment=extended at the paper's)."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pandas as pd
+import pytest
+
+from reliability_tools import TINY, artifact_dirs, error_lines, in_process
+
+from catalyst_cli.config import compose, resolve_path
+from catalyst_cli.sim import Plant, PlantSpec, RobotModel
+from catalyst_cli.sim.oracle import plant_inverse_dynamics
+from catalyst_cli.stages.common import plain
+
+# Two cheap datasets and one seed keep the tiny extended reproduction well under a minute.
+EXTENDED = (TINY, "report=extended", "models.datasets=[cubic,chirp]", "models.beyond_paper=[]")
+
+
+def _plant(*overrides) -> Plant:
+    cfg = compose(overrides)
+    return Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
+
+
+def _states(n, seed=1):
+    rng = np.random.default_rng(seed)
+    # |q̇| >= 0.5 rad/s: MuJoCo's soft Coulomb constraint is saturated there (f_c sign q̇)
+    qd = rng.uniform(0.5, 2.0, (n, 3)) * rng.choice([-1, 1], (n, 3))
+    return rng.uniform(-1, 1, (n, 3)), qd, rng.uniform(-5, 5, (n, 3))
+
+
+@pytest.mark.parametrize("plant", ["default", "realistic"])
+def test_oracle_torque_drives_mujoco_forward_dynamics_to_the_asked_acceleration(plant):
+    # The oracle's torque, applied to the plant as the simulation applies it (ctrl, and the
+    # realistic effects through qfrc_applied at that ctrl), gives back q̈ in MuJoCo's own forward
+    # dynamics (its damping, armature and frictionloss constraint).
+    p = _plant(f"plant={plant}")
+    q, qd, qdd = _states(40)
+    tau = plant_inverse_dynamics(p, q, qd, qdd)
+    m, d = p.model, p.data
+    for i in range(len(q)):
+        d.qpos[:], d.qvel[:], d.ctrl[:] = q[i], qd[i], tau[i]
+        d.qfrc_applied[:] = -p.spec.effect_torque(q[i], qd[i], tau[i])
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(d.qacc, qdd[i], atol=1e-8)
+
+
+def test_oracle_on_the_exact_plant_is_the_cad_model():
+    # plant=exact is the CAD model (no mismatch, no friction): the MJCF's inverse dynamics must
+    # equal the URDF's, an independent file of the same arm.
+    cfg = compose(("plant=exact",))
+    q, qd, qdd = _states(30)
+    cad = RobotModel.from_file(resolve_path(cfg.robot.urdf))
+    np.testing.assert_allclose(plant_inverse_dynamics(_plant("plant=exact"), q, qd, qdd),
+                               cad.inverse_dynamics(q, qd, qdd), atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def extended(tmp_path_factory):
+    root = tmp_path_factory.mktemp("extended")
+    code, out, err = in_process(["reproduce", *EXTENDED, "--quiet"], root)
+    assert code == 0, err
+    report = (root / "report" / "latest").resolve()
+    return root, report, out
+
+
+def test_extended_report_has_every_model_once_per_plant(extended):
+    root, report, out = extended
+    assert report.name.startswith("tiny-extended-yaw_pitch_pitch-")
+    assert out.strip().splitlines()[-1].startswith("models ")
+    table = pd.read_csv(report / "models.csv", keep_default_na=False)
+    assert set(table["plant"]) == {"default", "realistic"}
+    assert set(table["case"]) == {"case1", "case2"}
+    rows = set(zip(table["model"], table["dataset"]))
+    assert rows == {("pplm", "cubic"), ("ls", "cubic"), ("pplm", "chirp"), ("ls", "chirp"),
+                    ("cad", "-"), ("oracle", "-")}
+    assert len(table) == 2 * 2 * len(rows)  # each row once per plant and case
+    # The oracle is the plant's own inverse dynamics, the CAD-only row lacks the plant's heavier
+    # links, payload, armature and friction: on plant=default its torque error must be lower.
+    d = table[(table["plant"] == "default") & (table["dataset"] == "-")].set_index(["case", "model"])
+    for case in ("case1", "case2"):
+        assert d.at[(case, "oracle"), "torque_error"] < d.at[(case, "cad"), "torque_error"]
+        assert d.at[(case, "oracle"), "torque_rmse_nm"] < d.at[(case, "cad"), "torque_rmse_nm"]
+    text = (report / "REPORT.md").read_text()
+    assert "CAD only (floor)" in text and "Oracle" in text and "condition number" in text
+
+
+def test_extended_pairs_fill_model_and_plant(extended):
+    _, report, _ = extended
+    pairs = pd.read_csv(report / "pairs.csv")
+    assert not pairs[["model", "plant"]].isna().any().any()
+    assert set(pairs["model"]) == {"pplm", "ls", "pplm-ls"}
+    assert set(pairs["plant"]) == {"default", "realistic"}
+    within = pairs[pairs["model"] != "pplm-ls"]
+    assert set(zip(within["baseline"], within["dataset"])) == {("cubic", "chirp")}
+    across = pairs[pairs["model"] == "pplm-ls"]
+    assert (across["baseline"] == across["dataset"]).all()
+    assert set(across["dataset"]) == {"cubic", "chirp"}
+
+
+def test_extended_reports_identification_quality(extended):
+    root, report, _ = extended
+    ident = pd.read_csv(report / "identification.csv")
+    assert set(ident["plant"]) == {"default", "realistic"}
+    assert set(ident.groupby(["plant", "dataset"])["parameter"].nunique()) == {22}
+    assert (ident["condition"] >= 1).all() and (ident["rel_std_pct"] >= 0).all()
+
+
+def test_fixed_models_need_no_training_data(extended):
+    root, _, _ = extended
+    metas = [json.loads((root / "train" / key / "meta.json").read_text())
+             for stage, key in artifact_dirs(root) if stage == "train"]
+    fixed = [m for m in metas if m["config"]["train"].get("model") in ("cad", "oracle")]
+    # One artifact per plant for the oracle, one in all for CAD: no inputs, no seed in the key.
+    assert sorted(m["config"]["train"]["model"] for m in fixed) == ["cad", "oracle", "oracle"]
+    assert all(m["inputs"] == {} for m in fixed)
+
+
+@pytest.mark.parametrize("override,fragment", [
+    ("train.model=foo", "train.model"),
+    ("+plant.backlash=0.1", "plant.backlash"),
+    ("plant.frictionloss=-0.05", "plant.frictionloss"),
+    ("plant.sigmoid_phi2=-8", "sigmoid_phi"),
+    ("models.models=[pplm,foo]", "models.models"),
+    ("models.fixed=[cad,foo]", "models.fixed"),
+    ("models.plants=[default,nope]", "plant=nope"),
+    ("report=foo", "report"),
+], ids=["unknown-model", "unknown-plant-effect", "negative-friction", "negative-sigmoid",
+        "unknown-learned-model", "unknown-fixed-model", "unknown-plant", "unknown-report"])
+def test_extended_bad_input_is_one_error_line_and_writes_nothing(override, fragment, tmp_path):
+    code, out, err = in_process(["reproduce", *EXTENDED, override], tmp_path / "out")
+    assert code == 2, err
+    assert len(error_lines(err)) == 1 and fragment in err and "Traceback" not in err, err
+    assert not [p for p in (tmp_path / "out").glob("*/*") if p.is_dir()]  # any stage's folder
