@@ -15,8 +15,6 @@ from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.table import BOOT_TAG, METRIC_COLUMNS, _artifacts, _provenance, _report
 from catalyst_cli.store import catalog
 
-NO_DATASET = "-"  # the dataset part of a fixed model's input name: it needs no training data
-
 
 class Models(Stage):
     name = "models"
@@ -29,6 +27,8 @@ class Models(Stage):
         return {**super().config(cfg), "robot": cfg.robot.name}
 
     def inputs(self, job: Job) -> dict[str, Job]:
+        from catalyst_cli.report.models import NO_DATASET
+
         cfg = job.cfg
         m = cfg.models
         deps = {"stage1": job.upstream("stage1")}  # the targeted joints of the torque metric

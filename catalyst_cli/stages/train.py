@@ -9,6 +9,7 @@ import numpy as np
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import cad_model, check_plant, core_errors, read_states
+from catalyst_cli.stages.fixed_models import FIXED
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -28,7 +29,6 @@ class Train(Stage):
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
 
     def config(self, cfg):
-        from catalyst_cli.stages.fixed_models import FIXED
         from catalyst_cli.stages.fixed_models import train_config as fixed_config
         from catalyst_cli.stages.parametric import train_config
 
@@ -54,7 +54,7 @@ class Train(Stage):
             holdout_rows(p.holdout_s, traj.dt, int(round(traj.t_fin / traj.dt)) + 1)
 
     def inputs(self, job: Job) -> dict[str, Job]:
-        if job.cfg.train.model in ("cad", "oracle"):  # no training data (stages/fixed_models)
+        if job.cfg.train.model in FIXED:  # no training data (stages/fixed_models)
             return {}
         deps = {"collect": job.upstream("collect")}
         if job.cfg.train.model == "pplm" and job.cfg.train.n_components is None:  # C* comes from Stage 1
@@ -69,7 +69,7 @@ class Train(Stage):
             from catalyst_cli.stages.parametric import build_ls
 
             return build_ls(ctx)
-        if p.model in ("cad", "oracle"):
+        if p.model in FIXED:
             from catalyst_cli.stages.fixed_models import build_fixed
 
             return build_fixed(ctx)
