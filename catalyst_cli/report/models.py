@@ -17,6 +17,8 @@ MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "cad": "CAD only (floor)"
                 "oracle": "Oracle (the plant's inverse dynamics)"}
 FIXED = ("cad", "oracle")
 NO_DATASET = "-"  # the dataset column of a fixed model: it needs no training data
+# Datasets beyond the paper's five (report.LABELS names those).
+DATASET_LABELS = {**LABELS, "fourier_optimal": "Fourier, log det optimal"}
 COLUMNS = ("torque_error", "torque_rmse_nm", "fb_torque_pct", "tracking_error")
 _HEAD = {"torque_error": "torque nRMSE", "torque_rmse_nm": "torque RMSE [N·m]",
          "fb_torque_pct": "C_FB [%]", "tracking_error": "tracking nRMSE"}
@@ -98,7 +100,7 @@ def _case(case: str) -> str:
 
 
 def _label(dataset: str, beyond: set) -> str:
-    name = LABELS.get(dataset, dataset)
+    name = DATASET_LABELS.get(dataset, dataset)
     return f"{name} (beyond the paper)" if dataset in beyond else name
 
 
@@ -116,7 +118,8 @@ def models_markdown(summary: pd.DataFrame, plant: str, cases, beyond_paper, deci
     beyond = set(beyond_paper)
     cols = ("torque_error", "torque_rmse_nm", "fb_torque_pct")
     head = ["Training data", "Model"] + [f"{_case(c)} {_HEAD[k]}" for c in cases for k in cols]
-    lines = [f"Models table, plant={plant} (mean ± std over {int(s['n_seeds'].max())} seeds):",
+    n = int(s["n_seeds"].max())
+    lines = [f"Models table, plant={plant} (mean ± std over {n} seed{'s' if n > 1 else ''}):",
              "", "| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
     for model, dataset in s.drop_duplicates(["model", "dataset"])[["model", "dataset"]].to_numpy():
         cells = []
@@ -140,8 +143,9 @@ def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
              "| Plant | Model | Case | Comparison | Mean difference | 95 % t CI | Verdict |",
              "|---|---|---|---|---:|---:|---|"]
     for r in rows.itertuples():
-        what = (f"PPLM − LS on {LABELS.get(r.dataset, r.dataset)}" if r.model == "pplm-ls" else
-                f"{LABELS.get(r.baseline, r.baseline)} − {LABELS.get(r.dataset, r.dataset)}")
+        name = DATASET_LABELS.get
+        what = (f"PPLM − LS on {name(r.dataset, r.dataset)}" if r.model == "pplm-ls" else
+                f"{name(r.baseline, r.baseline)} − {name(r.dataset, r.dataset)}")
         model = "both" if r.model == "pplm-ls" else MODEL_LABELS.get(r.model, r.model)
         lines.append(f"| {r.plant} | {model} | {_case(r.case)} | {what} | {r.mean_diff:+.{decimals}f} | "
                      f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}] | {r.verdict} |")
@@ -162,7 +166,7 @@ def identification_markdown(ident: pd.DataFrame, decimals: int = 1) -> str:
         lines += [f"LS identification quality, plant={plant}: condition number of the base "
                   "regressor with unit-norm columns, then 100 σ(β_i)/|β_i| per base parameter "
                   "(mean over seeds):", "",
-                  "| | " + " | ".join(LABELS.get(d, d) for d in datasets) + " |",
+                  "| | " + " | ".join(DATASET_LABELS.get(d, d) for d in datasets) + " |",
                   "|---|" + "---:|" * len(datasets),
                   "| condition number | " + " | ".join(f"{cond[d]:.2f}" for d in datasets) + " |"]
         for name in dict.fromkeys(g["parameter"]):
