@@ -135,7 +135,7 @@ def show_meta(key: str) -> dict:
 
 
 def _target(stage: str | None, overrides: tuple[str, ...]) -> Job:
-    """The job of ``catalyst STAGE OVERRIDES``; without a stage, the table reproduce builds."""
+    """The job of ``catalyst STAGE OVERRIDES``; without a stage, the report reproduce builds."""
     if stage is None:
         from catalyst_cli.stages.reproduce import target_job
 

@@ -129,8 +129,11 @@ def test_fixed_models_need_no_training_data(extended):
     ("models.fixed=[cad,foo]", "models.fixed"),
     ("models.plants=[default,nope]", "plant=nope"),
     ("report=foo", "report"),
+    ("plant=realistic", "models.plants"),
+    ("train.model=ls", "models.models"),
 ], ids=["unknown-model", "unknown-plant-effect", "negative-friction", "negative-sigmoid",
-        "unknown-learned-model", "unknown-fixed-model", "unknown-plant", "unknown-report"])
+        "unknown-learned-model", "unknown-fixed-model", "unknown-plant", "unknown-report",
+        "plant-set-per-artifact", "model-set-per-artifact"])
 def test_extended_bad_input_is_one_error_line_and_writes_nothing(override, fragment, tmp_path):
     code, out, err = in_process(["reproduce", *EXTENDED, override], tmp_path / "out")
     assert code == 2, err

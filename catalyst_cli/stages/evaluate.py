@@ -51,8 +51,8 @@ class Evaluate(Stage):
             except SimulationDiverged as exc:  # name the model: a reproduction runs many
                 raise SimulationDiverged(
                     f"evaluate {case['name']}, trajectory={ctx.cfg.trajectory.name}, seed "
-                    f"{ctx.cfg.seed}: the {ctx.cfg.train.model} model of train/{ctx.inputs['train'].meta['key']} as "
-                    f"feedforward: {exc}") from exc
+                    f"{ctx.cfg.seed}: the {ctx.cfg.train.model} model of "
+                    f"train/{ctx.inputs['train'].meta['key']} as feedforward: {exc}") from exc
         frames = []
         for name, arrays in series.items():
             frame = state_frame(arrays["t"], **{k: arrays[k] for k in SERIES})

@@ -25,6 +25,12 @@ from catalyst_cli.sweep import run_many
 ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table", "models")
 # The stage each `report` value makes reproduce build: the paper's tables or the models table.
 REPORT_STAGES = {"paper": "table", "extended": "models"}
+# What the models table sets per artifact, beside SET_BY_REPRODUCE.
+SET_BY_MODELS = {
+    "plant": "the models table runs every plant of models.plants; choose them with "
+             "models.plants=[default]",
+    "train.model": "the models table trains every model of models.models and models.fixed",
+}
 # Groups reproduce sets itself for every artifact; choosing one would be ignored, so it is refused.
 SET_BY_REPRODUCE = {
     "trajectory": "reproduce trains on every dataset of table.datasets; choose them with "
@@ -69,7 +75,13 @@ def target_job(overrides) -> Job:
     """The report job ``catalyst reproduce OVERRIDES`` builds: ``report=paper`` (the default) the
     paper's tables, ``report=extended`` (experiment=extended) the models table."""
     ov = report_overrides(overrides)
-    return Job(REPORT_STAGES[Job("table", ov).cfg.report], ov)
+    stage = REPORT_STAGES[Job("table", ov).cfg.report]
+    if stage == "models":
+        for o in parse(ov):
+            key = o.get_key_element().lstrip("+~")
+            if key in SET_BY_MODELS:
+                raise BadInput(f"{o.input_line!r} would be ignored: {SET_BY_MODELS[key]}")
+    return Job(stage, ov)
 
 
 def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
