@@ -50,17 +50,17 @@ def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
         keep = ["case", "n_seeds", *(c for c in COLUMNS), *(f"{c}_std" for c in COLUMNS)]
         frames.append(s[keep].assign(plant=plant, model=label[0], dataset=label[2]))
     out = pd.concat(frames, ignore_index=True)
-    # Row order: the datasets as the metrics list them, each with its learned models; then the
-    # fixed models in FIXED's order.
-    rows = list(dict.fromkeys(zip(metrics["model"], metrics["dataset"])))
-    learned = [r for r in rows if r[0] not in FIXED]
-    rows = sorted(learned, key=lambda r: [d for _, d in learned].index(r[1])) + \
-        sorted((r for r in rows if r[0] in FIXED), key=lambda r: FIXED.index(r[0]))
-    rank = {r: i for i, r in enumerate(rows)}
-    order = {c: {v: i for i, v in enumerate(dict.fromkeys(metrics[c]))} for c in ("plant", "case")}
-    out = out.assign(_p=out["plant"].map(order["plant"]), _c=out["case"].map(order["case"]),
-                     _r=[rank[r] for r in zip(out["model"], out["dataset"])])
-    out = out.sort_values(["_p", "_c", "_r"], kind="stable")
+    # Row order: plants, cases, datasets and models as the metrics first list them, each dataset
+    # with its learned models; then the fixed models in FIXED's order.
+    first = {c: list(dict.fromkeys(metrics[c])) for c in ("plant", "case", "dataset", "model")}
+
+    def rank(i):
+        r = out.iloc[i]
+        row = ((1, FIXED.index(r.model), 0) if r.model in FIXED else
+               (0, first["dataset"].index(r.dataset), first["model"].index(r.model)))
+        return (first["plant"].index(r.plant), first["case"].index(r.case), *row)
+
+    out = out.iloc[sorted(range(len(out)), key=rank)]
     return out[["plant", "case", "model", "dataset", "n_seeds", *(c for c in COLUMNS),
                 *(f"{c}_std" for c in COLUMNS)]].reset_index(drop=True)
 
@@ -81,8 +81,7 @@ def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generato
         sub = g.drop(columns=["plant", "model", "dataset"]).rename(columns={"source": "dataset"})
         rows.append(paired_comparisons(sub, targeted_joints, rng, baseline=baseline, model=model,
                                        plant=plant, n_boot=n_boot))
-    models = list(dict.fromkeys(learned["model"]))
-    if {"pplm", "ls"} <= set(models):
+    if {"pplm", "ls"} <= set(learned["model"]):
         for (plant, dataset), g in learned.groupby(["plant", "source"], sort=False):
             sub = g.drop(columns=["plant", "dataset", "source"]).rename(columns={"model": "dataset"})
             p = paired_comparisons(sub, targeted_joints, rng, baseline="pplm", model="pplm-ls",
