@@ -121,7 +121,10 @@ def stage_config(stage: str, overrides: tuple[str, ...]):
 
 def reproduce(overrides: tuple[str, ...], *, force: bool, reporter: Reporter) -> None:
     from catalyst_cli.stages.reproduce import reproduce as run
+    from catalyst_cli.stages.reproduce import target_job
 
+    target = target_job(overrides)
+    _job(target.stage, target.overrides)  # bad input anywhere in the graph: exit 2, nothing built
     run(Store(), overrides, force=force, reporter=reporter)
 
 
@@ -150,11 +153,12 @@ def show_meta(key: str) -> dict:
 
 
 def _target(stage: str | None, overrides: tuple[str, ...], runner: Runner) -> Job:
-    """The job of ``catalyst STAGE OVERRIDES``; without a stage, the table reproduce builds."""
+    """The job of ``catalyst STAGE OVERRIDES``; without a stage, the report reproduce builds."""
     if stage is None:
-        from catalyst_cli.stages.reproduce import report_overrides
+        from catalyst_cli.stages.reproduce import target_job
 
-        return _job("table", report_overrides(overrides), runner)
+        target = target_job(overrides)
+        return _job(target.stage, target.overrides, runner)
     return _job(stage, overrides, runner)
 
 

@@ -23,7 +23,15 @@ from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.sweep import planning_runner
 
-ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
+ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table", "models")
+# The stage each `report` value makes reproduce build: the paper's tables or the models table.
+REPORT_STAGES = {"paper": "table", "extended": "models"}
+# What the models table sets per artifact, beside SET_BY_REPRODUCE.
+SET_BY_MODELS = {
+    "plant": "the models table runs every plant of models.plants; choose them with "
+             "models.plants=[default]",
+    "train.model": "the models table trains every model of models.models and models.fixed",
+}
 # Groups reproduce sets itself for every artifact; choosing one would be ignored, so it is refused.
 SET_BY_REPRODUCE = {
     "trajectory": "reproduce trains on every dataset of table.datasets; choose them with "
@@ -64,6 +72,19 @@ def report_overrides(overrides) -> tuple[str, ...]:
     return tuple(out)
 
 
+def target_job(overrides) -> Job:
+    """The report job ``catalyst reproduce OVERRIDES`` builds: ``report=paper`` (the default) the
+    paper's tables, ``report=extended`` (experiment=extended) the models table."""
+    ov = report_overrides(overrides)
+    stage = REPORT_STAGES[Job("table", ov).cfg.report]
+    if stage == "models":
+        for o in parse(ov):
+            key = o.get_key_element().lstrip("+~")
+            if key in SET_BY_MODELS:
+                raise BadInput(f"{o.input_line!r} would be ignored: {SET_BY_MODELS[key]}")
+    return Job(stage, ov)
+
+
 def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
     """Every job ``target`` needs, by stage, one per key."""
     waves: dict[str, dict[str, Job]] = {s: {} for s in ORDER}
@@ -82,7 +103,7 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
     """Build every artifact the report needs (all of them again with ``force``) on the
     configured launcher (one task per artifact, started when its inputs are built), then publish
     the report to ``<root>/report/<experiment>-<robot>-<table key>/`` and ``report/latest``."""
-    target = Job("table", report_overrides(overrides))
+    target = target_job(overrides)
     start = time.perf_counter()
     runner = planning_runner(store, reporter)
     [outcome] = execute(runner, [target], force=force, force_upstream=force, reporter=reporter,
@@ -91,14 +112,19 @@ def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter
     report = publish_report(store, outcome, target, runner.cfg(target))
     print(f"report {report}")
     state = "cached" if outcome.cached else "built"
-    print(f"table {outcome.key} {state} {time.perf_counter() - start:.2f}s {outcome.path}")
+    print(f"{target.stage} {outcome.key} {state} {time.perf_counter() - start:.2f}s {outcome.path}")
     return outcome
 
 
 def publish_report(store: Store, built, target: Job, cfg=None):
     """Publish the table artifact as ``report/<experiment>-<robot>-<table key>/`` (the store
     copies it and repoints ``report/latest``), so a tiny run never replaces the paper's report.
+    The models table (report=extended) goes to ``report/extended-<robot>-<key>/`` under
+    experiment=extended, ``report/<experiment>-extended-<robot>-<key>/`` under another.
     ``cfg``: the target's config when the caller has it (default ``target.cfg``)."""
     cfg = target.cfg if cfg is None else cfg
-    name = f"{experiment_name(target.overrides)}-{cfg.robot.name}-{built.key}"
+    experiment = experiment_name(target.overrides)
+    if cfg.report != "paper" and experiment != cfg.report:
+        experiment = f"{experiment}-{cfg.report}"
+    name = f"{experiment}-{cfg.robot.name}-{built.key}"
     return store.publish_report(Path(built.path), name)

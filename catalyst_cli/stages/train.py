@@ -8,7 +8,8 @@ import numpy as np
 
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import cad_model, core_errors, read_states
+from catalyst_cli.stages.common import cad_model, check_plant, core_errors, read_states
+from catalyst_cli.stages.fixed_models import FIXED
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -28,6 +29,7 @@ class Train(Stage):
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
 
     def config(self, cfg):
+        from catalyst_cli.stages.fixed_models import train_config as fixed_config
         from catalyst_cli.stages.parametric import train_config
 
         out = super().config(cfg)
@@ -38,10 +40,14 @@ class Train(Stage):
         if train.get("init") == "kmeans":  # the paper's start: keys as before the option existed
             train.pop("init", None)
             train.pop("init_min_count", None)
+        if cfg.train.model in FIXED:
+            return fixed_config(out, cfg)
         return train_config({**out, "train": train}, cfg)
 
     def check(self, cfg):
         p = cfg.train
+        if p.model == "oracle":  # the oracle model is the plant's
+            check_plant(cfg)
         if p.model == "ls":
             from catalyst_cli.stages.parametric import check_ls
 
@@ -51,6 +57,8 @@ class Train(Stage):
             holdout_rows(p.holdout_s, traj.dt, int(round(traj.t_fin / traj.dt)) + 1)
 
     def inputs(self, job: Job) -> dict[str, Job]:
+        if job.cfg.train.model in FIXED:  # no training data (stages/fixed_models)
+            return {}
         deps = {"collect": job.upstream("collect")}
         p = job.cfg.train
         # C* comes from Stage 1, and so does the start of init=stage1
@@ -66,6 +74,10 @@ class Train(Stage):
             from catalyst_cli.stages.parametric import build_ls
 
             return build_ls(ctx)
+        if p.model in FIXED:
+            from catalyst_cli.stages.fixed_models import build_fixed
+
+            return build_fixed(ctx)
         dof = len(ctx.cfg.robot.q_min)
         dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
         t, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
