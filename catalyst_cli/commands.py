@@ -123,9 +123,12 @@ def reproduce(overrides: tuple[str, ...], *, force: bool, reporter: Reporter) ->
     from catalyst_cli.stages.reproduce import reproduce as run
     from catalyst_cli.stages.reproduce import target_job
 
-    target = target_job(overrides)
-    _job(target.stage, target.overrides)  # bad input anywhere in the graph: exit 2, nothing built
-    run(Store(), overrides, force=force, reporter=reporter)
+    store = Store()
+    runner = planning_runner(store, reporter)
+    target = target_job(overrides, runner)
+    # bad input anywhere in the graph: exit 2, nothing built (the plan cache answers when warm)
+    _job(target.stage, target.overrides, runner)
+    run(store, overrides, force=force, reporter=reporter, runner=runner)
 
 
 def list_rows(stage: str | None) -> list[dict]:
@@ -157,7 +160,7 @@ def _target(stage: str | None, overrides: tuple[str, ...], runner: Runner) -> Jo
     if stage is None:
         from catalyst_cli.stages.reproduce import target_job
 
-        target = target_job(overrides)
+        target = target_job(overrides, runner)
         return _job(target.stage, target.overrides, runner)
     return _job(stage, overrides, runner)
 

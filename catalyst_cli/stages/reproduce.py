@@ -72,11 +72,13 @@ def report_overrides(overrides) -> tuple[str, ...]:
     return tuple(out)
 
 
-def target_job(overrides) -> Job:
+def target_job(overrides, runner: Runner | None = None) -> Job:
     """The report job ``catalyst reproduce OVERRIDES`` builds: ``report=paper`` (the default) the
-    paper's tables, ``report=extended`` (experiment=extended) the models table."""
+    paper's tables, ``report=extended`` (experiment=extended) the models table. With a runner,
+    its plan cache answers for the config."""
     ov = report_overrides(overrides)
-    stage = REPORT_STAGES[Job("table", ov).cfg.report]
+    table = Job("table", ov)
+    stage = REPORT_STAGES[(runner.cfg(table) if runner is not None else table.cfg).report]
     if stage == "models":
         for o in parse(ov):
             key = o.get_key_element().lstrip("+~")
@@ -99,13 +101,14 @@ def plan(runner: Runner, target: Job) -> dict[str, dict[str, Job]]:
     return waves
 
 
-def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter: Reporter):
+def reproduce(store: Store, overrides: tuple[str, ...], *, force: bool, reporter: Reporter,
+              runner: Runner | None = None):
     """Build every artifact the report needs (all of them again with ``force``) on the
     configured launcher (one task per artifact, started when its inputs are built), then publish
     the report to ``<root>/report/<experiment>-<robot>-<table key>/`` and ``report/latest``."""
-    target = target_job(overrides)
     start = time.perf_counter()
-    runner = planning_runner(store, reporter)
+    runner = planning_runner(store, reporter) if runner is None else runner
+    target = target_job(overrides, runner)
     [outcome] = execute(runner, [target], force=force, force_upstream=force, reporter=reporter,
                         label="reproduce")
     reporter.close()
