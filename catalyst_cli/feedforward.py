@@ -69,7 +69,7 @@ class Feedforward:
         if name is None:
             raise BadInput(f"model file {model_path} names no robot; pass robot=NAME")
         cfg = compose((f"robot={name}",))
-        robot_model = RobotModel.from_file(resolve_path(cfg.robot.urdf))
+        robot_model = RobotModel.from_file(resolve_path(cfg.robot.urdf), cfg.robot.locked_joints)
         if robot_model.dof != len(cfg.robot.q_min):
             raise BadInput(f"robot {name}: its URDF has {robot_model.dof} joints but "
                            f"robot.q_min lists {len(cfg.robot.q_min)}")

@@ -25,6 +25,7 @@ from hydra.initialize import get_gh_backup, restore_gh_from_backup
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from catalyst_cli.config.locking import keep_free_joints
 from catalyst_cli.config.schema import did_you_mean, validate
 from catalyst_cli.errors import BadInput
 
@@ -98,6 +99,7 @@ def _compose(overrides: tuple[str, ...], dirs: tuple[Path, ...], state: tuple) -
         from hydra._internal.config_loader_impl import ConfigLoaderImpl  # private: hydra 1.3
 
         ConfigLoaderImpl._apply_overrides_to_config(values, raw)
+        keep_free_joints(raw)  # robot.locked_joints: the robot's lists of the free joints alone
         plain = OmegaConf.to_container(raw, resolve=True)
     except (HydraException, OmegaConfBaseException, ValueError) as exc:
         raise BadInput(_explain(exc, overrides, dirs)) from exc

@@ -14,7 +14,7 @@ import json
 import re
 from collections import Counter
 from dataclasses import dataclass, field, fields
-from typing import Optional
+from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -41,6 +41,14 @@ class RobotConfig:
     q_max: list[float]
     qd_max: list[float]
     qdd_max: list[float]
+    # The evaluation's feedback gains for this arm (evaluate.kp/kd refer to them): N·m/rad and
+    # N·m·s/rad, a scalar or one per joint. They are in torque units, so they depend on the
+    # arm's inertia (robots/README.md, step 5).
+    eval_kp: Any
+    eval_kd: Any
+    # Joint (1-based) -> angle (rad) it is held at; the pipeline runs on the other joints
+    # (config/locking.py). null: every joint is free.
+    locked_joints: Optional[dict[str, float]]  # keys "1", "3": JSON (the keys) keeps no int keys
 
     def __post_init__(self):
         lists = {key: getattr(self, key) for key in ("q_min", "q_max", "qd_max", "qdd_max")}
@@ -51,6 +59,12 @@ class RobotConfig:
             per_joint(values, n, f"robot.{key}", positive=key in ("qd_max", "qdd_max"))
         for j, (lo, hi) in enumerate(zip(self.q_min, self.q_max), start=1):
             require(lo < hi, f"robot.q_min[{j}]", lo, f"must be below robot.q_max[{j}]={hi}")
+        for key in ("eval_kp", "eval_kd"):
+            value = getattr(self, key)
+            if not isinstance(value, (int, float)):
+                per_joint(list(value), n, f"robot.{key}", positive=True)
+            else:
+                require(value > 0, f"robot.{key}", value, "gains must be > 0")
 
 
 @dataclass

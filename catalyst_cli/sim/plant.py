@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from catalyst_cli.errors import BadInput
-from catalyst_cli.sim.robot import RobotModel, compile_spec, load_mujoco_spec
+from catalyst_cli.sim.robot import RobotModel, compile_spec, load_mujoco_spec, lock_joints
 
 _INTEGRATORS = {
     "euler": mujoco.mjtIntegrator.mjINT_EULER,
@@ -209,12 +209,14 @@ class Plant:
     (a mechanical stop would inject impact torques into the training data instead).
     """
 
-    def __init__(self, mjcf_path, spec: PlantSpec):
+    def __init__(self, mjcf_path, spec: PlantSpec, locked=None):
+        """``locked``: joint number (1-based) -> held angle, fixed in the model (``lock_joints``)."""
         if not isinstance(spec, PlantSpec):
             raise TypeError(f"spec must be a PlantSpec; got {type(spec).__name__}")
         self.path = os.fspath(mjcf_path)
         self.spec = spec
         mspec = load_mujoco_spec(self.path)
+        lock_joints(mspec, locked, self.path)
         if spec.payload_mass > 0:
             self._add_payload(mspec)
         model = compile_spec(mspec, self.path)

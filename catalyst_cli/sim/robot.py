@@ -51,6 +51,51 @@ def load_mujoco_spec(path) -> mujoco.MjSpec:
         raise BadInput(f"robot file {path}: {_one_line(exc)}") from exc
 
 
+def lock_joints(spec: mujoco.MjSpec, locked, path) -> None:
+    """Fix joints of a parsed model at given angles, in place: each becomes part of its link.
+
+    locked : mapping joint number (1-based, in the file's joint order) -> angle (rad, or m for
+    a slide joint). The link keeps its mass and inertia, so its gravity and its coupling with the
+    free joints act on them exactly as in the full model at that angle; the held joint has no
+    dof, so no holding torque appears anywhere (robot.locked_joints; docs/choices.md). The
+    motors of locked joints are removed too.
+    """
+    if not locked:
+        return
+    joints = list(spec.joints)
+    for key, angle in locked.items():
+        j = int(key)
+        if not 1 <= j <= len(joints):
+            raise BadInput(f"robot file {os.fspath(path)}: robot.locked_joints names joint {j}; "
+                           f"the file has {len(joints)}")
+        joint = joints[j - 1]
+        body, angle = joint.parent, float(angle)
+        pos, quat = np.asarray(body.pos, dtype=float), np.asarray(body.quat, dtype=float)
+        if body.alt.type != mujoco.mjtOrientation.mjORIENTATION_QUAT:
+            raise BadInput(f"robot file {os.fspath(path)}: body {body.name} of locked joint "
+                           f"{joint.name} must give its orientation as a quaternion")
+        quat = quat / np.linalg.norm(quat)
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, quat)
+        axis = np.asarray(joint.axis, dtype=float)
+        axis = axis / np.linalg.norm(axis)
+        if joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
+            body.pos = pos + rot.reshape(3, 3) @ (axis * angle)
+        else:  # a rotation by angle about the joint axis through the joint's anchor
+            turn, turned = np.empty(4), np.empty(4)
+            mujoco.mju_axisAngle2Quat(turn, axis, angle)
+            anchor = np.asarray(joint.pos, dtype=float)
+            spun = np.empty(3)
+            mujoco.mju_rotVecQuat(spun, anchor, turn)
+            body.pos = pos + rot.reshape(3, 3) @ (anchor - spun)
+            mujoco.mju_mulQuat(turned, quat, turn)
+            body.quat = turned
+        for actuator in list(spec.actuators):
+            if actuator.target == joint.name:
+                spec.delete(actuator)
+        spec.delete(joint)
+
+
 def compile_spec(spec: mujoco.MjSpec, path) -> mujoco.MjModel:
     """Compile an MjSpec and check that it is a physically valid serial robot."""
     for joint in spec.joints:  # the compiler silently treats min > max as "no limits"
@@ -133,10 +178,12 @@ class RobotModel:
         self.q_range = np.array(model.jnt_range, dtype=float).copy()
 
     @classmethod
-    def from_file(cls, path) -> RobotModel:
-        """Load a .urdf or .xml/.mjcf file. BadInput (one line naming the file) if it is missing,
-        malformed, fails to compile or is physically invalid (see :func:`validate_model`)."""
+    def from_file(cls, path, locked=None) -> RobotModel:
+        """Load a .urdf or .xml/.mjcf file, with the joints ``locked`` fixed (see
+        :func:`lock_joints`). BadInput (one line naming the file) if it is missing, malformed,
+        fails to compile or is physically invalid (see :func:`validate_model`)."""
         spec = load_mujoco_spec(path)
+        lock_joints(spec, locked, path)
         return cls(compile_spec(spec, path), os.fspath(path))
 
     def __repr__(self) -> str:

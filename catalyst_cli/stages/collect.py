@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.config import resolve_path
 from catalyst_cli.stages import imported
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (cad_model, check_plant, check_within_limits, plain,
-                                        read_states, robot_section, state_frame)
+from catalyst_cli.stages.common import (cad_model, check_plant, check_within_limits, make_plant,
+                                        plain, read_states, robot_section, state_frame)
 from catalyst_cli.store import catalog
 
 
@@ -40,14 +39,14 @@ class Collect(Stage):
     def build(self, ctx: BuildContext) -> dict:
         if ctx.cfg.dataset is not None:
             return imported.build(ctx)
-        from catalyst_cli.sim import Plant, PlantSpec, SimulationDiverged, run_computed_torque
+        from catalyst_cli.sim import SimulationDiverged, run_computed_torque
 
         cfg, p = ctx.cfg, plain(ctx.cfg.collect)
         nominal = cad_model(cfg)
         path = catalog.path(ctx.inputs["stage2"].path, "stage2.trajectory")
         t, ref = read_states(path, nominal.dof, ("q", "qd", "qdd"))
         check_within_limits(path, cfg, ref)
-        plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
+        plant = make_plant(cfg)
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, p["tag"]]))
         dt = float(t[1] - t[0])
         with ctx.reporter.task(f"collect: {len(t)} steps at {1 / dt:.0f} Hz", None):

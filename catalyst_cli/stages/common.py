@@ -89,10 +89,25 @@ def _urdf_velocities(path: str) -> dict[str, float]:
 
 
 @functools.lru_cache(maxsize=8)
-def _load(path: str):
+def _load(path: str, locked: tuple = ()):
     from catalyst_cli.sim import RobotModel
 
-    return RobotModel.from_file(path)
+    return RobotModel.from_file(path, dict(locked))
+
+
+def locked_joints(cfg: DictConfig) -> tuple[tuple[int, float], ...]:
+    """robot.locked_joints as ((joint, angle), ...), 1-based joints; () when every joint is free."""
+    locked = cfg.robot.get("locked_joints") or {}
+    return tuple((int(j), float(a)) for j, a in locked.items())
+
+
+def make_plant(cfg: DictConfig):
+    """The simulated plant: the robot's MJCF with conf/plant's effects and the locked joints
+    fixed."""
+    from catalyst_cli.sim import Plant, PlantSpec
+
+    return Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)),
+                 dict(locked_joints(cfg)))
 
 
 def cad_model(cfg: DictConfig):
@@ -101,7 +116,7 @@ def cad_model(cfg: DictConfig):
 
 
 def _robot_model(cfg: DictConfig, kind: str):
-    model = _load(str(resolve_path(cfg.robot[kind])))
+    model = _load(str(resolve_path(cfg.robot[kind])), locked_joints(cfg))
     if model.dof != len(cfg.robot.q_min):
         raise BadInput(f"robot.{kind} has {model.dof} joints but robot.q_min lists "
                        f"{len(cfg.robot.q_min)}")
@@ -114,7 +129,7 @@ def check_plant(cfg: DictConfig) -> None:
 
     cad_model(cfg)
     PlantSpec.from_dict(plain(cfg.plant))
-    _load(str(resolve_path(cfg.robot.mjcf)))
+    _load(str(resolve_path(cfg.robot.mjcf)), locked_joints(cfg))
 
 
 def limits(cfg: DictConfig) -> dict[str, np.ndarray]:

@@ -10,10 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.config import resolve_path
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (cad_model, check_plant, core_errors, limits, plain,
-                                        robot_section, state_frame)
+from catalyst_cli.stages.common import (cad_model, check_plant, core_errors, limits, make_plant,
+                                        plain, robot_section, state_frame)
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -78,11 +77,11 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
     The same true plant as `collect` (its unmodeled effects and noise, seeded per reference).
     """
     from catalyst_cli.core.trajectories import reference_tag, references
-    from catalyst_cli.sim import Plant, PlantSpec, SimulationDiverged, run_feedforward_tracking
+    from catalyst_cli.sim import SimulationDiverged, run_feedforward_tracking
 
     case = plain(cfg.evaluate)
     nominal = cad_model(cfg)
-    plant = Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)))
+    plant = make_plant(cfg)
     tag = reference_tag(case)  # validation references get plant noise of their own seed space too
     series = {}
     with core_errors(f"evaluate={case['name']}", keys="evaluate"):

@@ -11,6 +11,7 @@ import time
 import numpy as np
 
 from catalyst_cli.config import resolve_path
+from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.common import cad_model, core_errors, limits, read_states, robot_section
 from catalyst_cli.store import catalog
 
@@ -31,6 +32,8 @@ def train_config(keyed: dict, cfg) -> dict:
 def _regressor(cfg):
     from catalyst_cli.sim.regressor import InertialRegressor
 
+    if cfg.robot.locked_joints:  # Pinocchio reads the full URDF; its reduced model is not wired
+        raise BadInput("train.model=ls does not support robot.locked_joints yet")
     InertialRegressor.from_file(resolve_path(cfg.robot.urdf))  # names a missing inertial first
     return InertialRegressor.for_robot(cad_model(cfg))
 

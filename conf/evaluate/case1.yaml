@@ -7,8 +7,8 @@ n_references: 3
 amplitude: 0.5        # rad
 n_waypoints: 8        # including the rest points at both ends (about 1.4 s per segment)
 spacing_power: 0.5
-kp: 225.0             # N·m/rad, every joint (feedback tau_FB = kp e + kd de/dt, same for every dataset)
-kd: 30.0              # N·m·s/rad; damping ratio 30 / (2 sqrt(225 I)) = 1 / sqrt(I) for joint inertia I (kg·m²)
+kp: ${robot.eval_kp}  # N·m/rad (feedback tau_FB = kp e + kd de/dt, same for every dataset): the arm's
+kd: ${robot.eval_kd}  # N·m·s/rad, gains in torque units depend on its inertia (conf/robot)
 tag: 201              # seed space: SeedSequence([seed, tag, r]) for reference r = 1..3
 split: test          # test | validation: which references (choose settings on validation only)
 validation_tag: 251   # seed space of the validation references: SeedSequence([seed, validation_tag, r])

@@ -8,8 +8,8 @@ amplitude: 1.0        # rad
 orders: [4, 5, 5]     # harmonics per reference
 base_frequencies: [0.1, 0.2, 0.3]   # Hz, distinct; whole periods in 10 s
 coefficient_decay: 1.0  # harmonic k drawn with standard deviation k^-decay
-kp: 225.0             # N·m/rad, every joint (feedback tau_FB = kp e + kd de/dt, same for every dataset)
-kd: 30.0              # N·m·s/rad; damping ratio 30 / (2 sqrt(225 I)) = 1 / sqrt(I) for joint inertia I (kg·m²)
+kp: ${robot.eval_kp}  # N·m/rad (feedback tau_FB = kp e + kd de/dt, same for every dataset): the arm's
+kd: ${robot.eval_kd}  # N·m·s/rad, gains in torque units depend on its inertia (conf/robot)
 tag: 202              # seed space: SeedSequence([seed, tag, r]) for reference r = 1..3
 split: test          # test | validation: which references (choose settings on validation only)
 validation_tag: 252   # seed space of the validation references: SeedSequence([seed, validation_tag, r])

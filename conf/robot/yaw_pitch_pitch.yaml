@@ -8,3 +8,6 @@ q_min: [-1.5, -1.5, -1.5]                   # rad, range of motion (paper Sec. I
 q_max: [1.5, 1.5, 1.5]
 qd_max: [5.0, 5.0, 5.0]                     # rad/s, |qd| <= qd_max (qd_min = -qd_max)
 qdd_max: [30.0, 30.0, 30.0]                 # rad/s^2, |qdd| <= qdd_max
+eval_kp: 225.0                              # N·m/rad, the evaluation's feedback gains (evaluate.kp)
+eval_kd: 30.0                               # N·m·s/rad (evaluate.kd); see robots/README.md, step 5
+locked_joints: null                         # joint (1-based) -> held angle, rad; null: all free

@@ -8,3 +8,6 @@ q_min: [-1.5, -1.5, -1.5, -1.5]              # rad
 q_max: [1.5, 1.5, 1.5, 1.5]
 qd_max: [5.0, 5.0, 5.0, 5.0]                 # rad/s
 qdd_max: [30.0, 30.0, 30.0, 30.0]            # rad/s^2
+eval_kp: [225.0, 225.0, 225.0, 60.0]   # N·m/rad: the light wrist needs lower gains at 1 kHz
+eval_kd: [30.0, 30.0, 30.0, 8.0]       # N·m·s/rad (robots/README.md, step 5)
+locked_joints: null
