@@ -269,3 +269,28 @@ def test_c_min_above_c_max_is_rejected():
     q, Y = sine_example(32)
     with pytest.raises(ValueError, match=r"c_min \(5\) must not exceed c_max \(3\)"):
         stage1.sweep(q, Y, 5, 3, seed=0)
+
+
+def test_lbfgs_moves_from_a_start_projected_onto_the_width_bound():
+    # Six dependent joints (the Panda): EM's narrow gates are clipped onto std_min, and the SVD
+    # returns their widths a few ulps past it. A projected point must count as feasible, or
+    # L-BFGS sees an infinite cost at its start and stops after 0 iterations (issue 22).
+    from catalyst_cli.core.centres._minimise import Problem, minimise_lbfgs
+
+    rng = np.random.default_rng(3)
+    C, dq = 4, 6
+    u = rng.normal(size=(300, dq))
+    V = np.column_stack([np.sin(u @ rng.normal(size=dq)), u[:, 0] * u[:, 1]])
+    pb = Problem(u=u, V=V, C=C, ridge=1e-9, feat=obj.quad_features(u), lo=u.min(0), hi=u.max(0),
+                 std_min=0.6114083385737449, std_max=100.0)
+    starts = []
+    for _ in range(20):
+        theta = random_gates(rng, C, dq)
+        theta[C + C * dq:] += 1.5  # log-diagonals up: widths below std_min, to be clipped
+        projected = pb.project(theta)
+        widths = 1.0 / obj.gate_precision_sv(projected, C, dq)
+        assert widths.min() == pytest.approx(pb.std_min, rel=1e-12)  # on the bound
+        assert pb.feasible(projected)
+        starts.append(theta)
+    _, n_iter, history = minimise_lbfgs(pb, starts[0], 1e-6, 20)
+    assert n_iter > 0 and history[-1] < history[0]

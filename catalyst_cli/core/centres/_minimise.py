@@ -30,6 +30,10 @@ LBFGS_WINDOW = 10
 # LM: stop after this many consecutive accepted steps that each improve e by less than l_tol, so
 # that one short step taken under heavy damping does not end the search.
 LM_PATIENCE = 2
+# L-BFGS: weight of the squared distance to the feasible set, in units of the start's cost.
+LBFGS_PENALTY = 1.0
+# Relative slack of the gate-width bounds in Problem.feasible (round-off of the projection).
+FEASIBLE_RTOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -61,10 +65,14 @@ class Problem:
         return obj.gauss_newton_system(theta, self.u, self.V, self.C, self.ridge, self.feat)
 
     def feasible(self, theta) -> bool:
+        """Whether the gate widths lie in [std_min, std_max], up to FEASIBLE_RTOL: a width that
+        ``project`` clipped to a bound comes back from the SVD a few ulps past it, and L-BFGS
+        started there would see an infinite cost and stop after 0 iterations."""
         if not self._finite(theta):
             return False
         std = 1.0 / obj.gate_precision_sv(theta, self.C, self.dq)
-        return bool(np.all(std >= self.std_min) and np.all(std <= self.std_max))
+        return bool(np.all(std >= self.std_min * (1 - FEASIBLE_RTOL))
+                    and np.all(std <= self.std_max * (1 + FEASIBLE_RTOL)))
 
     def _finite(self, theta) -> bool:
         # exp of the log-diagonal of P must not overflow: |log| < 300 is ~1e130 either way.
@@ -157,7 +165,10 @@ def minimise_lm(pb: Problem, theta0, l_tol: float, max_iter: int):
 def minimise_lbfgs(pb: Problem, theta0, l_tol: float, max_iter: int):
     """L-BFGS-B with the analytic gradient. Returns (theta, n_iter, history of cost values).
 
-    Infeasible gate widths get an infinite cost, so the line search backs off from them.
+    Infeasible gate widths are scored at their projection plus a quadratic penalty on the
+    distance to it, so the line search sees a continuous cost there. (An infinite cost, as
+    before, stopped the search after one step whenever the start sat on a width bound, as EM's
+    gates do with six dependent joints; issue 22.) Only feasible points are returned.
     """
     theta0 = pb.project(np.array(theta0, dtype=float))
     f0 = pb.cost(theta0)[0]
@@ -165,12 +176,15 @@ def minimise_lbfgs(pb: Problem, theta0, l_tol: float, max_iter: int):
     best = [f0, theta0]
 
     def fun(theta):
-        if not pb.feasible(theta):
+        inside = theta if pb.feasible(theta) else pb.project(theta.copy())
+        if inside is None:
             return np.inf, np.zeros_like(theta)
-        f, g, _ = pb.cost(theta)
+        f, g, _ = pb.cost(inside)
         if f < best[0]:
-            best[:] = [f, theta.copy()]
-        return f / f0, g / f0  # O(1) values, so that the line search tolerances mean something
+            best[:] = [f, inside.copy()]
+        # O(1) values, so that the line search tolerances mean something.
+        gap = theta - inside
+        return f / f0 + LBFGS_PENALTY * gap @ gap, g / f0 + 2 * LBFGS_PENALTY * gap
 
     def callback(intermediate_result):
         history.append(float(intermediate_result.fun) * f0)
