@@ -137,6 +137,26 @@ def limits(cfg: DictConfig) -> dict[str, np.ndarray]:
     return {k: np.asarray(r[k], dtype=float) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
 
 
+def rest_pose(cfg: DictConfig) -> np.ndarray:
+    """Where every training trajectory and test reference starts and ends at rest: the centre
+    of each joint's range, shape (dof,).
+
+    core/'s trajectory families rest at q = 0 and need q_min < 0 < q_max. The paper's ranges
+    straddle 0 symmetrically; a real arm's need not (the Panda's joint 4 lies in [-3.07, -0.07]).
+    So the stages hand core the limits relative to this pose (``centred_limits``) and add it to
+    the q it returns: a trajectory then rests at the centre and keeps its full margin to both
+    ends (docs/choices.md). On a symmetric range the pose is 0 and nothing changes.
+    """
+    lim = limits(cfg)
+    return (lim["q_min"] + lim["q_max"]) / 2
+
+
+def centred_limits(cfg: DictConfig) -> dict[str, np.ndarray]:
+    """``limits`` with the range relative to ``rest_pose`` (what core's families take)."""
+    lim, rest = limits(cfg), rest_pose(cfg)
+    return {**lim, "q_min": lim["q_min"] - rest, "q_max": lim["q_max"] - rest}
+
+
 def joint_columns(prefix: str, dof: int) -> list[str]:
     return [f"{prefix}{j}" for j in range(1, dof + 1)]
 

@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (cad_model, check_plant, core_errors, limits, make_plant,
-                                        plain, robot_section, state_frame)
+from catalyst_cli.stages.common import (cad_model, centred_limits, check_plant, core_errors,
+                                        make_plant, plain, rest_pose, robot_section, state_frame)
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -85,7 +85,8 @@ def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, 
     tag = reference_tag(case)  # validation references get plant noise of their own seed space too
     series = {}
     with core_errors(f"evaluate={case['name']}", keys="evaluate"):
-        refs = references(case, limits(cfg), cfg.seed)
+        refs = [(name, t, q + rest_pose(cfg), qd, qdd)  # rest at the range's centre (common)
+                for name, t, q, qd, qdd in references(case, centred_limits(cfg), cfg.seed)]
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, tag, r]))

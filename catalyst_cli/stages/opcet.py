@@ -10,7 +10,8 @@ from catalyst_cli.core.excitation.targets import align_rmse, density_alignment, 
 from catalyst_cli.core.trajectories import Trajectory, as_limits, time_grid
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages.base import BuildContext
-from catalyst_cli.stages.common import cad_model, core_errors, limits, plain
+from catalyst_cli.stages.common import (cad_model, centred_limits, core_errors, limits, plain,
+                                        rest_pose)
 from catalyst_cli.store import catalog
 
 # The paper's alignment RMSE (rad): Fig. 3(c) at w_s = 0.2, Fig. 6 for the w_s sweep.
@@ -27,7 +28,7 @@ def check_opcet(cfg) -> None:
     with core_errors("trajectory"):
         time_grid(settings.t_fin, settings.dt)
     with core_errors("robot"):
-        lim = as_limits(limits(cfg))
+        lim = as_limits(centred_limits(cfg))
     dof = len(lim.q_min)
     if any(j > dof for j in settings.ill_joints):
         raise BadInput(f"trajectory.ill_joints {settings.ill_joints} names a joint beyond the "
@@ -63,14 +64,17 @@ def targets(ctx: BuildContext, settings: OpcetSettings):
 
 def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
     settings = OpcetSettings.from_mapping(plain(ctx.cfg.trajectory))
-    lim = limits(ctx.cfg)
+    lim, centred, rest = limits(ctx.cfg), centred_limits(ctx.cfg), rest_pose(ctx.cfg)
     with core_errors("trajectory"):
         target = targets(ctx, settings)
+    # The OPCET rests at 0 in core; the targets move with the range (stages.common.rest_pose).
+    relative = None if target is None else (target[0], target[1] - rest[target[3]], *target[2:])
     with ctx.reporter.task(f"stage2: OPCET, {settings.n_starts} starts", None), \
             core_errors(f"trajectory={settings.name}", keys="trajectory"):
-        res = optimize_opcet(settings, tuple(lim[k] for k in ("q_min", "q_max", "qd_max",
-                                                               "qdd_max")), target,
+        res = optimize_opcet(settings, tuple(centred[k] for k in ("q_min", "q_max", "qd_max",
+                                                                   "qdd_max")), relative,
                              seed=ctx.cfg.seed)
+    res_q = res.q + rest
     summary = {
         "losses": res.losses, "start_losses": res.start_losses, "margins": res.margins,
         "n_iter": res.n_iter, "n_starts": res.n_starts, "optimiser_wall_s": res.wall_s,
@@ -81,7 +85,7 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
     }
     if target is not None:
         dep, means = target[3], target[1]
-        al = align_rmse(res.q[:, dep], means, seed=ctx.cfg.seed, n_init=settings.align_n_init,
+        al = align_rmse(res_q[:, dep], means, seed=ctx.cfg.seed, n_init=settings.align_n_init,
                         max_samples=settings.align_max_samples)
         catalog.save(ctx.out, "stage2.alignment", dict(
             targets=means, fitted=al["means_fresh"], fitted_target_init=al["means_target_init"],
@@ -100,4 +104,4 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
                           f"{al['align_rmse_target_init']:.4f} rad (EM started at the targets); "
                           f"paper {paper if paper is not None else 'n/a'}; data distributed like the "
                           f"targets' mixture gives {density['align_rmse']:.4f} rad")
-    return Trajectory(res.t, res.q, res.qd, res.qdd), summary
+    return Trajectory(res.t, res_q, res.qd, res.qdd), summary

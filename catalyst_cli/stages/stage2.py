@@ -7,8 +7,8 @@
 from __future__ import annotations
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (check_robot_limits, core_errors, limits, plain,
-                                        robot_section, state_frame)
+from catalyst_cli.stages.common import (centred_limits, check_robot_limits, core_errors, plain,
+                                        rest_pose, robot_section, state_frame)
 from catalyst_cli.store import catalog
 
 
@@ -61,8 +61,10 @@ class Stage2(Stage):
             traj, summary = build_fourier_optimal(ctx)
         else:
             with core_errors(f"trajectory={cfg.trajectory.name}", keys="trajectory"):
-                traj = baselines.training_trajectory(plain(cfg.trajectory), limits(cfg), cfg.seed)
-                summary = baselines.describe(traj, limits(cfg))
+                lim = centred_limits(cfg)  # core's families rest at 0; the arm at rest_pose
+                traj = baselines.training_trajectory(plain(cfg.trajectory), lim, cfg.seed)
+                summary = baselines.describe(traj, lim)
+                traj = traj._replace(q=traj.q + rest_pose(cfg))
             for j, c in enumerate(summary["coverage"], start=1):
                 if c < LOW_COVERAGE:  # e.g. a chirp whose end frequency the qdd limit caps
                     ctx.reporter.warn(f"stage2 {cfg.trajectory.name}: joint {j} covers only "
