@@ -68,7 +68,11 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
     with core_errors("trajectory"):
         target = targets(ctx, settings)
     # The OPCET rests at 0 in core; the targets move with the range (stages.common.rest_pose).
-    relative = None if target is None else (target[0], target[1] - rest[target[3]], *target[2:])
+    # Only when the pose is not 0: a copied array of the same values changes SLSQP's path (the
+    # BLAS rounds a contiguous copy differently from Stage 1's strided slice).
+    relative = target
+    if target is not None and np.any(rest != 0):
+        relative = (target[0], target[1] - rest[target[3]], *target[2:])
     with ctx.reporter.task(f"stage2: OPCET, {settings.n_starts} starts", None), \
             core_errors(f"trajectory={settings.name}", keys="trajectory"):
         res = optimize_opcet(settings, tuple(centred[k] for k in ("q_min", "q_max", "qd_max",
