@@ -1,5 +1,5 @@
 """The Franka Emika Panda (robots/panda): its MJCF against Pinocchio on its URDF, joint locking
-against the full model, and its configs."""
+against the full model, its friction and its configs."""
 
 from __future__ import annotations
 
@@ -14,7 +14,11 @@ from catalyst_cli.config import compose
 from catalyst_cli.errors import BadInput
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel
 
-pin = pytest.importorskip("pinocchio")
+try:  # the independent oracle; a dependency of the package (train.model=ls)
+    import pinocchio as pin
+except ImportError:
+    pin = None
+needs_pinocchio = pytest.mark.skipif(pin is None, reason="pinocchio is not installed")
 
 ROOT = Path(__file__).resolve().parents[1]
 PANDA = ROOT / "robots" / "panda"
@@ -24,6 +28,8 @@ Q_MAX = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
 
 @pytest.fixture(scope="module")
 def pinocchio_model():
+    if pin is None:
+        pytest.skip("pinocchio is not installed")
     model = pin.buildModelFromUrdf(str(PANDA / "robot.urdf"))
     return model, model.createData()
 
@@ -130,3 +136,22 @@ def test_panda_configs_compose_with_free_joint_lists():
 def test_bad_locks_are_bad_input(lock, message):
     with pytest.raises(BadInput, match=message):
         compose(("robot=panda", f"robot.locked_joints={lock}"))
+
+
+def test_realistic_plant_takes_the_panda_s_published_friction():
+    plant = compose(("plant=realistic", "robot=panda_pitch")).plant
+    # Gaz et al. 2019, joints 2, 4 and 6.
+    phi1, phi2, phi3 = [0.87224, 1.2794, 0.30301], [9.0657, 5.5903, 17.133], [0.025882, 0.036194,
+                                                                            -0.021047]
+    assert (list(plant.sigmoid_phi1), list(plant.sigmoid_phi2), list(plant.sigmoid_phi3)) == \
+        (phi1, phi2, phi3)
+    spec = PlantSpec.from_dict({k: v for k, v in plant.items() if not k.startswith(("ripple",
+                                                                                    "load"))})
+    qd = np.array([0.4, -1.0, 2.0])
+    tau = spec.effect_torque(np.zeros(3), qd, np.zeros(3))
+    for j in range(3):
+        sigmoid = phi1[j] / (1 + np.exp(-phi2[j] * (qd[j] + phi3[j])))
+        assert tau[j] == pytest.approx(sigmoid - phi1[j] / (1 + np.exp(-phi2[j] * phi3[j])))
+    # The paper's arm keeps the generic values.
+    generic = compose(("plant=realistic",)).plant
+    assert (generic.sigmoid_phi1, generic.sigmoid_phi2, generic.sigmoid_phi3) == (0.3, 8.0, 0.03)

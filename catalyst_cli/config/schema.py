@@ -49,6 +49,11 @@ class RobotConfig:
     # Joint (1-based) -> angle (rad) it is held at; the pipeline runs on the other joints
     # (config/locking.py). null: every joint is free.
     locked_joints: Optional[dict[str, float]]  # keys "1", "3": JSON (the keys) keeps no int keys
+    # Identified sigmoid friction of the real arm (Gaz et al. 2019 form), one value per joint:
+    # plant=realistic takes these instead of its generic values. Optional: most arms have none.
+    friction_phi1: Optional[list[float]] = None  # N·m
+    friction_phi2: Optional[list[float]] = None  # s/rad
+    friction_phi3: Optional[list[float]] = None  # rad/s
 
     def __post_init__(self):
         lists = {key: getattr(self, key) for key in ("q_min", "q_max", "qd_max", "qdd_max")}
@@ -59,6 +64,12 @@ class RobotConfig:
             per_joint(values, n, f"robot.{key}", positive=key in ("qd_max", "qdd_max"))
         for j, (lo, hi) in enumerate(zip(self.q_min, self.q_max), start=1):
             require(lo < hi, f"robot.q_min[{j}]", lo, f"must be below robot.q_max[{j}]={hi}")
+        phi = [getattr(self, f"friction_phi{i}") for i in (1, 2, 3)]
+        require(all(v is None for v in phi) or all(v is not None for v in phi),
+                "robot.friction_phi1", phi[0], "friction_phi1, 2 and 3 go together")
+        for i, v in enumerate(phi, start=1):
+            if v is not None:
+                per_joint(v, n, f"robot.friction_phi{i}", positive=i < 3)
         for key in ("eval_kp", "eval_kd"):
             value = getattr(self, key)
             if not isinstance(value, (int, float)):

@@ -20,9 +20,11 @@ tau_noise: 0.01          # N*m, torque measurement noise
 # Sigmoid (Stribeck-like) friction, the form Gaz et al. 2019 identified on the Franka Panda:
 # tau_f = phi1 / (1 + exp(-phi2 (qd + phi3))) - phi1 / (1 + exp(-phi2 phi3)), zero at rest.
 # The Panda's seven joints: phi1 0.30-1.28 N*m, phi2 5-17 s/rad, |phi3| <= 0.05 rad/s.
-sigmoid_phi1: 0.3        # N*m (0.3 N*m of extra friction at full speed; MuJoCo's Coulomb stays)
-sigmoid_phi2: 8.0        # s/rad
-sigmoid_phi3: 0.03       # rad/s: asymmetric, like the Panda's
+# A robot that publishes its identified values (robot.friction_phi1..3, e.g. robot=panda) uses
+# them; the others get these generic ones.
+sigmoid_phi1: ${oc.select:robot.friction_phi1,0.3}   # N*m (0.3 N*m extra at full speed; MuJoCo's Coulomb stays)
+sigmoid_phi2: ${oc.select:robot.friction_phi2,8.0}   # s/rad
+sigmoid_phi3: ${oc.select:robot.friction_phi3,0.03}  # rad/s: asymmetric, like the Panda's
 # Position-dependent torque ripple of the drives (form: Holtz & Springob 1996, a sum of harmonics
 # periodic in the drive angle): tau_r = sum_k A_k sin(k q), cycles per joint revolution.
 ripple_harmonics: [1, 2, 3]

@@ -14,3 +14,8 @@ qdd_max: [15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]                      # rad/s^
 eval_kp: [150.0, 150.0, 75.0, 75.0, 22.5, 22.5, 11.25]   # N·m/rad
 eval_kd: [20.0, 20.0, 10.0, 10.0, 3.0, 3.0, 1.5]         # N·m·s/rad
 locked_joints: null
+# Friction identified by Gaz et al. (RA-L 2019): tau_f = phi1 / (1 + exp(-phi2 (qd + phi3)))
+# - phi1 / (1 + exp(-phi2 phi3)); plant=realistic uses these values.
+friction_phi1: [0.54615, 0.87224, 0.64068, 1.2794, 0.83904, 0.30301, 0.56489]           # N*m
+friction_phi2: [5.1181, 9.0657, 10.136, 5.5903, 8.3469, 17.133, 10.336]                 # s/rad
+friction_phi3: [0.039533, 0.025882, -0.04607, 0.036194, 0.026226, -0.021047, 0.0035526] # rad/s
