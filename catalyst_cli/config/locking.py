@@ -23,7 +23,15 @@ def keep_free_joints(cfg: DictConfig) -> None:
     """Reduce ``cfg.robot``'s per-joint lists to the free joints, in place (BadInput if
     ``robot.locked_joints`` names a joint the lists do not have or an angle outside its range)."""
     robot = cfg.get("robot")
-    locked = robot.get("locked_joints") if isinstance(robot, DictConfig) else None
+    if not isinstance(robot, DictConfig):
+        return
+    # Keys robot configs gained in issue 22; named here, before an interpolation misses them.
+    missing = [k for k in ("eval_kp", "eval_kd", "locked_joints") if k not in robot]
+    if missing:
+        raise BadInput(f"robot config {robot.get('name')!r} lacks {', '.join(missing)} (e.g. "
+                       "eval_kp: 225.0, eval_kd: 30.0, locked_joints: null: the paper arm's "
+                       "evaluation gains, no joint locked; robots/README.md)")
+    locked = robot.get("locked_joints")
     if not locked:
         return
     q_min, q_max = list(robot.q_min), list(robot.q_max)
