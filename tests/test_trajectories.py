@@ -11,6 +11,7 @@ from scipy.interpolate import CubicSpline
 from scipy.signal import chirp as scipy_chirp
 from scipy.signal.windows import tukey
 
+from catalyst_cli.config import compose
 from catalyst_cli.core import trajectories as tj
 from catalyst_cli.core.trajectories.chirp import (
     METHODS,
@@ -349,6 +350,9 @@ def test_evaluate_configs_carry_gains():
     for case in ("case1", "case2"):
         cfg = load("evaluate", case)
         assert cfg["t_fin"] == 10.0 and cfg["dt"] == 0.001
-        assert cfg["kp"] > 0 and cfg["kd"] > 0
+        # The gains are the robot's (torque units depend on its inertia): the paper arm's 225 / 30.
+        assert (cfg["kp"], cfg["kd"]) == ("${robot.eval_kp}", "${robot.eval_kd}")
+        composed = compose((f"evaluate={case}",)).evaluate
+        assert (composed.kp, composed.kd) == (225.0, 30.0)
     assert load("evaluate", "case1")["family"] == "cubic"
     assert load("evaluate", "case2")["family"] == "fourier"
