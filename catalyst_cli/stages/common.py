@@ -154,6 +154,8 @@ def rest_pose(cfg: DictConfig) -> np.ndarray:
 def centred_limits(cfg: DictConfig) -> dict[str, np.ndarray]:
     """``limits`` with the range relative to ``rest_pose`` (what core's families take)."""
     lim, rest = limits(cfg), rest_pose(cfg)
+    if not np.any(rest):
+        return lim
     return {**lim, "q_min": lim["q_min"] - rest, "q_max": lim["q_max"] - rest}
 
 

@@ -12,7 +12,8 @@ import numpy as np
 
 from catalyst_cli.config import resolve_path
 from catalyst_cli.errors import BadInput
-from catalyst_cli.stages.common import cad_model, core_errors, limits, read_states, robot_section
+from catalyst_cli.stages.common import (cad_model, centred_limits, core_errors, limits, read_states,
+                                        rest_pose, robot_section)
 from catalyst_cli.store import catalog
 
 BASE_STATES_TAG = 501  # seed space of the base-set states: SeedSequence([seed, BASE_STATES_TAG])
@@ -83,8 +84,10 @@ def build_fourier_optimal(ctx):
         bm = base_set(cfg, reg, float(t.rank_tol), int(t.n_base_states))
     full = full_regressor(reg)
 
+    rest = rest_pose(cfg)  # core plans around q = 0; the regressor needs the arm's own angles
+
     def base_regressor(q, qd, qdd):
-        return full(q, qd, qdd)[:, :, bm.independent]
+        return full(q + rest, qd, qdd)[:, :, bm.independent]
 
     # The OPCET's settings object carries the basis, limit and optimiser keys; its loss weights
     # are unused (the information objective replaces Eq. 8).
@@ -101,13 +104,13 @@ def build_fourier_optimal(ctx):
     start = time.perf_counter()
     with ctx.reporter.task(f"stage2 {t.name}: log det over {bm.rank} base parameters", None):
         with core_errors("trajectory"):
-            res = optimize_information(settings, list(limits(cfg).values()), base_regressor,
-                                       cfg.seed)
+            res = optimize_information(settings, list(centred_limits(cfg).values()),
+                                       base_regressor, cfg.seed)
     summary = {"objective": "logdet", "n_base": bm.rank, "logdet": res.logdet,
                "logdet_start": res.logdet_start, "condition": res.condition,
                "condition_start": res.condition_start, "repair_scale": res.repair_scale,
                "n_iter": res.n_iter, "wall_s": round(time.perf_counter() - start, 3)}
-    return (res.t, res.q, res.qd, res.qdd), summary
+    return (res.t, res.q + rest, res.qd, res.qdd), summary
 
 
 def build_ls(ctx) -> dict:
