@@ -14,7 +14,7 @@ import json
 import re
 from collections import Counter
 from dataclasses import dataclass, field, fields
-from typing import Optional
+from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -40,6 +40,19 @@ class RobotConfig:
     q_max: list[float]
     qd_max: list[float]
     qdd_max: list[float]
+    # The evaluation's feedback gains for this arm (evaluate.kp/kd refer to them): N·m/rad and
+    # N·m·s/rad, a scalar or one per joint. They are in torque units, so they depend on the
+    # arm's inertia (robots/README.md, step 5).
+    eval_kp: Any
+    eval_kd: Any
+    # Joint (1-based) -> angle (rad) it is held at; the pipeline runs on the other joints
+    # (config/locking.py). null: every joint is free.
+    locked_joints: Optional[dict[str, float]]  # keys "1", "3": JSON (the keys) keeps no int keys
+    # Identified sigmoid friction of the real arm (Gaz et al. 2019 form), one value per joint:
+    # plant=realistic takes these instead of its generic values. Optional: most arms have none.
+    friction_phi1: Optional[list[float]] = None  # N·m
+    friction_phi2: Optional[list[float]] = None  # s/rad
+    friction_phi3: Optional[list[float]] = None  # rad/s
 
     def __post_init__(self):
         lists = {key: getattr(self, key) for key in ("q_min", "q_max", "qd_max", "qdd_max")}
@@ -50,6 +63,18 @@ class RobotConfig:
             per_joint(values, n, f"robot.{key}", positive=key in ("qd_max", "qdd_max"))
         for j, (lo, hi) in enumerate(zip(self.q_min, self.q_max), start=1):
             require(lo < hi, f"robot.q_min[{j}]", lo, f"must be below robot.q_max[{j}]={hi}")
+        phi = [getattr(self, f"friction_phi{i}") for i in (1, 2, 3)]
+        require(all(v is None for v in phi) or all(v is not None for v in phi),
+                "robot.friction_phi1", phi[0], "friction_phi1, 2 and 3 go together")
+        for i, v in enumerate(phi, start=1):
+            if v is not None:
+                per_joint(v, n, f"robot.friction_phi{i}", positive=i < 3)
+        for key in ("eval_kp", "eval_kd"):
+            value = getattr(self, key)
+            if not isinstance(value, (int, float)):
+                per_joint(list(value), n, f"robot.{key}", positive=True)
+            else:
+                require(value > 0, f"robot.{key}", value, "gains must be > 0")
 
 
 @dataclass

@@ -89,10 +89,25 @@ def _urdf_velocities(path: str) -> dict[str, float]:
 
 
 @functools.lru_cache(maxsize=8)
-def _load(path: str):
+def _load(path: str, locked: tuple = ()):
     from catalyst_cli.sim import RobotModel
 
-    return RobotModel.from_file(path)
+    return RobotModel.from_file(path, dict(locked))
+
+
+def locked_joints(cfg: DictConfig) -> tuple[tuple[int, float], ...]:
+    """robot.locked_joints as ((joint, angle), ...), 1-based joints; () when every joint is free."""
+    locked = cfg.robot.get("locked_joints") or {}
+    return tuple((int(j), float(a)) for j, a in locked.items())
+
+
+def make_plant(cfg: DictConfig):
+    """The simulated plant: the robot's MJCF with conf/plant's effects and the locked joints
+    fixed."""
+    from catalyst_cli.sim import Plant, PlantSpec
+
+    return Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)),
+                 dict(locked_joints(cfg)))
 
 
 def cad_model(cfg: DictConfig):
@@ -101,7 +116,7 @@ def cad_model(cfg: DictConfig):
 
 
 def _robot_model(cfg: DictConfig, kind: str):
-    model = _load(str(resolve_path(cfg.robot[kind])))
+    model = _load(str(resolve_path(cfg.robot[kind])), locked_joints(cfg))
     if model.dof != len(cfg.robot.q_min):
         raise BadInput(f"robot.{kind} has {model.dof} joints but robot.q_min lists "
                        f"{len(cfg.robot.q_min)}")
@@ -114,12 +129,34 @@ def check_plant(cfg: DictConfig) -> None:
 
     cad_model(cfg)
     PlantSpec.from_dict(plain(cfg.plant))
-    _load(str(resolve_path(cfg.robot.mjcf)))
+    _load(str(resolve_path(cfg.robot.mjcf)), locked_joints(cfg))
 
 
 def limits(cfg: DictConfig) -> dict[str, np.ndarray]:
     r = cfg.robot
     return {k: np.asarray(r[k], dtype=float) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
+
+
+def rest_pose(cfg: DictConfig) -> np.ndarray:
+    """Where every training trajectory and test reference starts and ends at rest: the centre
+    of each joint's range, shape (dof,).
+
+    core/'s trajectory families rest at q = 0 and need q_min < 0 < q_max. The paper's ranges
+    straddle 0 symmetrically; a real arm's need not (the Panda's joint 4 lies in [-3.07, -0.07]).
+    So the stages hand core the limits relative to this pose (``centred_limits``) and add it to
+    the q it returns: a trajectory then rests at the centre and keeps its full margin to both
+    ends (docs/choices.md). On a symmetric range the pose is 0 and nothing changes.
+    """
+    lim = limits(cfg)
+    return (lim["q_min"] + lim["q_max"]) / 2
+
+
+def centred_limits(cfg: DictConfig) -> dict[str, np.ndarray]:
+    """``limits`` with the range relative to ``rest_pose`` (what core's families take)."""
+    lim, rest = limits(cfg), rest_pose(cfg)
+    if not np.any(rest):
+        return lim
+    return {**lim, "q_min": lim["q_min"] - rest, "q_max": lim["q_max"] - rest}
 
 
 def joint_columns(prefix: str, dof: int) -> list[str]:
