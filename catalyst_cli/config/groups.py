@@ -15,6 +15,7 @@ from typing import Any, Optional
 from omegaconf import DictConfig
 
 from catalyst_cli.config.checks import per_joint, require
+from catalyst_cli.config.opcet_settings import OpcetSettings
 
 
 
@@ -136,13 +137,8 @@ class FourierOptimalConfig(_Baseline):
                 "must be >= 1")
 
 
-def trajectory_families() -> dict:
-    """Each trajectory family's schema. OpcetSettings is imported here, not at the top, so that
-    composing (and a warm rerun) does not import SciPy and scikit-learn through core."""
-    from catalyst_cli.config.opcet_settings import OpcetSettings
-
-    return {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig,
-            "fourier_optimal": FourierOptimalConfig}
+TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig,
+                       "fourier_optimal": FourierOptimalConfig}
 
 
 @dataclass
@@ -252,11 +248,10 @@ def sections(cfg: DictConfig) -> dict[str, type]:
     out = {"stage1": Stage1Config, "plant": PlantConfig, "collect": CollectConfig,
            "evaluate": EvaluateConfig, "diagnose": DiagnoseConfig}
     family = cfg.get("trajectory", {}).get("family")
-    families = trajectory_families()
-    if family not in families:
+    if family not in TRAJECTORY_FAMILIES:
         raise ValueError(f"trajectory.family={family!r}: must be one of "
-                         f"{', '.join(families)}")
-    out["trajectory"] = families[family]
+                         f"{', '.join(TRAJECTORY_FAMILIES)}")
+    out["trajectory"] = TRAJECTORY_FAMILIES[family]
     return out
 
 
