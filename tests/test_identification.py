@@ -148,7 +148,7 @@ _NO_INERTIAL = re.compile(r"\s*<inertial>\s*<.*?</inertial>", re.S)
     ("train.model=nope", "train.model"),
     ("train.rank_tol=0.5", "rank-deficient"),
     ("plant.damping=-0.05", "plant.damping"),
-    ("NO_INERTIAL", "inertial"),
+    ("NO_INERTIAL", "inertia"),  # "no inertial" (LS) or MuJoCo's "mass and inertia"
 ], ids=["unknown-model", "rank-deficient", "negative-friction", "no-inertials"])
 def test_ls_bad_input_is_one_error_line_and_writes_no_model(override, fragment, tmp_path):
     if override == "NO_INERTIAL":

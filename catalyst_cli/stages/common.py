@@ -50,7 +50,7 @@ def robot_section(cfg: DictConfig) -> dict:
     for kind in ("urdf", "mjcf"):
         path = resolve_path(section[kind])
         if not path.is_file():
-            raise BadInput(f"robot.{kind}: file not found: {path}")
+            raise BadInput(f"robot file {path}: no such file (robot.{kind})")
         section[f"{kind}_sha256"] = sha256_file(path)
     check_robot_limits(cfg)
     return section
