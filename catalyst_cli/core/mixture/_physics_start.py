@@ -67,8 +67,9 @@ def stage1_start(Z: np.ndarray, q_columns, weights: np.ndarray, means: np.ndarra
                           kind="stable")[:min_count]
         labels[near] = k
     counts = np.bincount(labels, minlength=C)
-    for k in np.flatnonzero(counts == 0):  # a later fix-up took every row of an earlier one
-        raise ValueError(f"component {k} lost its rows to a neighbour's; lower min_count")
+    if np.any(counts == 0):  # a later fix-up took every row of an earlier one
+        raise ValueError(f"component(s) {np.flatnonzero(counts == 0).tolist()} lost their rows "
+                         "to a neighbour's; lower min_count")
     sums = np.zeros((C, Z.shape[1]))
     np.add.at(sums, labels, Z)
     means_init = sums / counts[:, None]

@@ -144,12 +144,17 @@ def fit_gaussian_mixture(
 
     start = {}
     if labels_init is not None:
-        weights, means, covariances = _labels_start(Z, labels_init, n_components, reg_covar)
-        precisions = np.linalg.inv(covariances)
-        start = {"weights_init": weights, "precisions_init": 0.5 * (
+        # the start the own engines take (their initial M step on one-hot responsibilities)
+        from catalyst_cli.core.mixture._em_fast import fit as fast_fit
+
+        first = fast_fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
+                         max_iter=0, tol=tol, n_init=1, random_state=None, means_init=None,
+                         labels_init=labels_init).state
+        precisions = first.prec_chol @ first.prec_chol.transpose(0, 2, 1)
+        start = {"weights_init": first.weights, "precisions_init": 0.5 * (
             precisions + precisions.transpose(0, 2, 1)),
             "init_params": "random_from_data"}  # its draw is then discarded
-        means_init = means if means_init is None else means_init
+        means_init = first.means if means_init is None else means_init
     gm = GaussianMixture(
         n_components=n_components,
         covariance_type="full",
@@ -179,21 +184,6 @@ def _check_labels(labels, n: int, n_components: int, n_init: int) -> np.ndarray:
     if n_init != 1:
         raise ValueError(f"labels_init fixes the start, so n_init must be 1 (got {n_init})")
     return labels.astype(np.intp)
-
-
-def _labels_start(Z, labels, n_components, reg_covar):
-    """The M step on one-hot responsibilities, as scikit-learn's ``_initialize`` takes it
-    (counts plus 10 eps; weights normalised by n)."""
-    resp = np.zeros((Z.shape[0], n_components))
-    resp[np.arange(Z.shape[0]), labels] = 1.0
-    nk = resp.sum(axis=0) + 10 * np.finfo(resp.dtype).eps
-    means = resp.T @ Z / nk[:, None]
-    cov = np.empty((n_components, Z.shape[1], Z.shape[1]))
-    for k in range(n_components):
-        diff = Z - means[k]
-        cov[k] = (resp[:, k] * diff.T) @ diff / nk[k]
-        cov[k].flat[:: Z.shape[1] + 1] += reg_covar
-    return nk / Z.shape[0], means, cov
 
 
 def blas_thread_limit() -> int:
