@@ -9,6 +9,7 @@ dependencies coming from this environment.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -21,7 +22,7 @@ import pytest
 from reliability_tools import LINE, TINY, copy_store, env_for, error_lines
 
 PROJECT = Path(__file__).resolve().parents[1]
-SOURCES = ("catalyst_cli", "conf", "robots", "setup.py", "pyproject.toml", "README.md")
+SOURCES = ("catalyst_cli", "conf", "robots", "setup.py", "pyproject.toml", "README.md", ".gitignore")
 
 
 def _files(folder: Path) -> dict[str, bytes]:
@@ -39,10 +40,16 @@ def installed(tmp_path_factory) -> Path:
         copy = shutil.copytree if (PROJECT / name).is_dir() else shutil.copy2
         copy(PROJECT / name, src / name, **({"ignore": shutil.ignore_patterns("__pycache__")}
                                             if (PROJECT / name).is_dir() else {}))
+    # a checkout of its own, as a user's clone is: the build records its commit
+    git = ["git", "-C", str(src), "-c", "user.name=t", "-c", "user.email=t@example.org"]
+    for args in (["init", "-q"], ["add", "-A"], ["commit", "-q", "-m", "sources"]):
+        subprocess.run([*git, *args], check=True, capture_output=True, timeout=120)
     proc = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
                            "--no-build-isolation", "--target", str(target), str(src)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    (target / "commit").write_text(subprocess.run([*git, "rev-parse", "HEAD"], check=True,
+                                                  capture_output=True, text=True).stdout.strip())
     return target
 
 
@@ -101,6 +108,10 @@ def test_new_robot_then_reproduce_it_and_find_it_by_config_dir(installed, tiny_r
     line = _last(_run(["reproduce", TINY, "robot=mybot"], installed, home, root))
     assert line["state"] == "built"
     table = Path(line["path"])
+    # built by a package with no .git: the commit comes from the build's record
+    commit = (installed / "commit").read_text()
+    assert json.loads((table / "meta.json").read_text())["git"]["commit"] == commit
+    assert f"- Commit: `{commit}`; dirty: no" in (table / "REPORT.md").read_text()
     ref_table = Path(LINE.match(tiny_reference.info["stdout"].strip().splitlines()[-1])["path"])
     for name in ("table1.csv", "table2.csv"):
         # the same numbers; the paper's columns appear only for the paper's arm, not for mybot

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import json
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,11 +113,22 @@ def _default_experiment() -> str:
 def git_state() -> dict:
     """{"commit": HEAD or None, "dirty": whether tracked or untracked files differ from it}.
 
-    ``dirty`` is None when there is no git checkout (an installed package).
+    An installed package has no checkout: it reports the commit its build recorded
+    (``_build_info.json``, written by setup.py), or None for both when the build had no git.
     """
     commit = _git("rev-parse", "HEAD")
-    status = _git("status", "--porcelain") if commit else None
-    return {"commit": commit or None, "dirty": None if status is None else bool(status.strip())}
+    if not commit:
+        return _build_info()
+    status = _git("status", "--porcelain")
+    return {"commit": commit, "dirty": None if status is None else bool(status.strip())}
+
+
+def _build_info() -> dict:
+    try:
+        info = json.loads((Path(__file__).parents[1] / "_build_info.json").read_text())
+        return {"commit": info.get("commit") or None, "dirty": info.get("dirty")}
+    except (OSError, ValueError, AttributeError):
+        return {"commit": None, "dirty": None}
 
 
 def _git(*args: str) -> str | None:
