@@ -3,9 +3,10 @@ defaults:
   - robot: yaw_pitch_pitch
   - plant: default
   - stage1: default
-  - trajectory: catalyst
   - collect: default
   - train: default
+  # after train and stage1: trajectory=catalyst_plus overrides both groups for its own jobs
+  - trajectory: catalyst
   - evaluate: case1
   - diagnose: default
   - table: default
