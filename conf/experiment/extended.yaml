@@ -14,3 +14,12 @@
 # plant=default are shared (same keys), so after `make reproduce-tables` less is left to build.
 report: extended
 seeds: [0, 1, 2, 3]
+# CATALYST+ (issue 20, beyond the paper; docs/catalyst_plus.md): the row trajectory=catalyst_plus,
+# and the ablation arms (report/ablation.py): S1, S2, S3 each alone on top of CATALYST. Each arm
+# is a trajectory config (conf/trajectory/catalyst_s<n>.yaml) selecting its switch's groups, so
+# the graph builds it like any dataset and it shares CATALYST's artifacts wherever it equals it.
+# catalyst stays first: the fixed models and the pairs' first baseline use it.
+models:
+  datasets: [catalyst, catalyst_plus, spread, ill_centered, chirp, cubic, fourier_optimal,
+             catalyst_s1, catalyst_s2, catalyst_s3]
+  beyond_paper: [catalyst_plus, fourier_optimal, catalyst_s1, catalyst_s2, catalyst_s3]

@@ -1,0 +1,4 @@
+# Tiny sizes for the ablation arm trajectory=catalyst_s1: those of the OPCET it extends.
+defaults:
+  - tiny_catalyst
+  - _self_
