@@ -18,7 +18,12 @@ MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "cad": "CAD only (floor)"
 FIXED = ("cad", "oracle")
 NO_DATASET = "-"  # the dataset column of a fixed model: it needs no training data
 # Datasets beyond the paper's five (report.LABELS names those).
-DATASET_LABELS = {**LABELS, "fourier_optimal": "Fourier, log det optimal"}
+DATASET_LABELS = {**LABELS, "fourier_optimal": "Fourier, log det optimal",
+                  "catalyst_plus": "CATALYST+ (switches 1-3)",
+                  "catalyst_s1": "CATALYST + S1 (recoverable Stage 1)",
+                  "catalyst_s2": "CATALYST + S2 (no high harmonics)",
+                  "catalyst_s3": "CATALYST + S3 (Stage 1 EM start)"}
+PLUS = "catalyst_plus"  # issue 20: pairs.csv holds it minus every other row of its plant
 COLUMNS = ("torque_error", "torque_rmse_nm", "fb_torque_pct", "tracking_error")
 _HEAD = {"torque_error": "torque nRMSE", "torque_rmse_nm": "torque RMSE [N·m]",
          "fb_torque_pct": "C_FB [%]", "tracking_error": "tracking nRMSE"}
@@ -29,7 +34,8 @@ def _cells(metrics: pd.DataFrame) -> pd.DataFrame:
     within each model (the LS and fixed models have one fit, the PPLM ``train.n_fits``), and the
     dataset column replaced by the row label ``model:dataset``."""
     frames = []
-    for (plant, model), g in metrics.groupby(["plant", "model"], sort=False):
+    # per dataset too: a dataset's own train group may set its number of fits (catalyst_plus: 1)
+    for (plant, model, _), g in metrics.groupby(["plant", "model", "dataset"], sort=False):
         cell = average_fits(g.drop(columns=["plant", "model"]))
         frames.append(cell.assign(plant=plant, model=model, source=cell["dataset"],
                                   dataset=model + ":" + cell["dataset"]))
@@ -72,7 +78,8 @@ def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generato
     - within each plant x learned model: ``baseline`` minus each other dataset (as the paper's
       report pairs them);
     - within each plant x dataset: PPLM minus LS on the same data and references, written with
-      ``baseline = dataset = <dataset>`` and ``model = "pplm-ls"`` (verdicts "PPLM lower/higher").
+      ``baseline = dataset = <dataset>`` and ``model = "pplm-ls"`` (verdicts "PPLM lower/higher");
+    - per plant, when catalyst_plus is among the datasets: it minus every other row (`_plus_pairs`).
     """
     cells = _cells(metrics)
     learned = cells[~cells["model"].isin(FIXED)]
@@ -88,10 +95,36 @@ def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generato
                                    plant=plant, n_boot=n_boot)
             p["verdict"] = p["verdict"].str.replace("pplm ", "PPLM ", regex=False)
             rows.append(p.assign(baseline=dataset, dataset=dataset))
+    rows += [_plus_pairs(g, targeted_joints, rng, plant, n_boot)
+             for plant, g in cells.groupby("plant", sort=False)]
     rows = [r for r in rows if len(r)]
     if not rows:
         return pd.DataFrame(columns=list(PAIR_COLUMNS))
     return pd.concat(rows, ignore_index=True)[list(PAIR_COLUMNS)]
+
+
+def _plus_pairs(cells: pd.DataFrame, targeted_joints, rng: np.random.Generator, plant: str,
+                n_boot: int) -> pd.DataFrame:
+    """One plant's ``catalyst_plus`` rows minus every other row of its table (each dataset x
+    model and the fixed models), written with ``baseline = catalyst_plus``; ``model`` is the
+    model when both rows share it, else ``<plus's model>-<other's>`` (e.g. ``pplm-ls``,
+    ``pplm-cad``). No rows without catalyst_plus."""
+    plus = [m for m in dict.fromkeys(cells["model"]) if m not in FIXED
+            and ((cells["model"] == m) & (cells["source"] == PLUS)).any()]
+    rows = []
+    sub = cells.drop(columns=["plant", "model", "source"])  # dataset = "model:dataset"
+    for model in plus:
+        p = paired_comparisons(sub, targeted_joints, rng, baseline=f"{model}:{PLUS}",
+                               n_boot=n_boot)
+        if p.empty:
+            continue
+        other = p["dataset"].str.partition(":")
+        same = other[0] == model
+        p = p.assign(baseline=PLUS, dataset=other[2], plant=plant,
+                     model=np.where(same, model, model + "-" + other[0]))
+        p["verdict"] = p["verdict"].str.replace(f"{model}:{PLUS}", "CATALYST+", regex=False)
+        rows.append(p[p["dataset"] != PLUS])  # its PPLM - LS row is among the pplm-ls rows
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(PAIR_COLUMNS))
 
 
 def _case(case: str) -> str:
@@ -143,9 +176,16 @@ def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
              "|---|---|---|---|---:|---:|---|"]
     for r in rows.itertuples():
         name = DATASET_LABELS.get
-        what = (f"PPLM − LS on {name(r.dataset, r.dataset)}" if r.model == "pplm-ls" else
-                f"{name(r.baseline, r.baseline)} − {name(r.dataset, r.dataset)}")
-        model = "both" if r.model == "pplm-ls" else MODEL_LABELS.get(r.model, r.model)
+        mine, _, theirs = str(r.model).partition("-")
+        if r.model == "pplm-ls" and r.baseline == r.dataset:
+            what = f"PPLM − LS on {name(r.dataset, r.dataset)}"
+        elif theirs:  # catalyst_plus against a row of another model (_plus_pairs)
+            other = "" if theirs in FIXED else f"{name(r.dataset, r.dataset)}, "
+            what = (f"{name(r.baseline, r.baseline)}, {MODEL_LABELS.get(mine, mine)} − "
+                    f"{other}{MODEL_LABELS.get(theirs, theirs)}")
+        else:
+            what = f"{name(r.baseline, r.baseline)} − {name(r.dataset, r.dataset)}"
+        model = "both" if theirs else MODEL_LABELS.get(r.model, r.model)
         lines.append(f"| {r.plant} | {model} | {_case(r.case)} | {what} | {r.mean_diff:+.{decimals}f} | "
                      f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}] | {r.verdict} |")
     return "\n".join(lines) + "\n"

@@ -32,6 +32,8 @@ class Models(Stage):
         cfg = job.cfg
         m = cfg.models
         deps = {"stage1": job.upstream("stage1")}  # the targeted joints of the torque metric
+        # A dataset's own train group may set its fits (trajectory=catalyst_plus: one, issue 20)
+        n_fits = {d: job.on_dataset("train", d)[0].cfg.train.n_fits for d in m.datasets}
         for p in m.plants:
             for c in m.cases:
                 for s in cfg.seeds:
@@ -39,7 +41,7 @@ class Models(Stage):
                     for d in m.datasets:
                         for model in m.models:
                             # the LS fit is deterministic: one fit; the PPLM averages n_fits
-                            for f in range(cfg.train.n_fits if model == "pplm" else 1):
+                            for f in range(n_fits[d] if model == "pplm" else 1):
                                 deps[f"evaluate:{p}:{model}:{d}:{c}:{s}:{f}"], _ = job.on_dataset(
                                     "evaluate", d, *at, f"train.model={model}", f"train.fit={f}")
                     for model in m.fixed:  # the same key on every dataset: none is read
@@ -48,6 +50,7 @@ class Models(Stage):
         return deps
 
     def build(self, ctx: BuildContext) -> dict:
+        from catalyst_cli.report import ablation
         from catalyst_cli.report import models as report
 
         cfg, out, m = ctx.cfg, ctx.out, ctx.cfg.models
@@ -73,13 +76,17 @@ class Models(Stage):
         # The paper report's baseline is CATALYST; here the first dataset (catalyst by default).
         pairs = report.models_pairs(metrics, targeted, rng, baseline=m.datasets[0],
                                     n_boot=m.n_boot)
+        extra = ablation.ablation_pairs(metrics, targeted, rng, n_boot=m.n_boot)  # issue 20
+        if len(extra):
+            pairs = pd.concat([pairs, extra], ignore_index=True)
         catalog.save(out, "models.pairs", pairs)
         ident = pd.DataFrame(ident, columns=["plant", "dataset", "seed", "parameter",
                                              "rel_std_pct", "condition", "n_base"])
         catalog.save(out, "models.identification", ident)
         parts = [report.models_markdown(summary, p, list(m.cases), list(m.beyond_paper),
                                         m.decimals) for p in m.plants]
-        parts += [report.pairs_summary_markdown(pairs, m.decimals),
+        parts += [ablation.ablation_markdown(pairs, summary),
+                  report.pairs_summary_markdown(pairs, m.decimals),
                   report.identification_markdown(ident)]
         text = "\n".join(p for p in parts if p)
         catalog.save(out, "models.tables", text)

@@ -1,0 +1,115 @@
+"""The ablation table of CATALYST+ (issue 20): each switch alone and all of them together, paired
+against the paper's CATALYST and against Cubic, per plant and learned model.
+
+The arms are datasets of ``models.datasets`` (conf/trajectory/catalyst_s<n>.yaml and
+catalyst_plus.yaml, each selecting its switches' config groups); the table shows those present.
+Every figure is a row of pairs.csv: ``baseline`` = the arm, ``dataset`` = what it is compared
+with, so a negative difference means the arm's error is lower.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from catalyst_cli.report.models import DATASET_LABELS, FIXED, MODEL_LABELS, PLUS, _case, _cells
+from catalyst_cli.report.tables import PAIR_COLUMNS, paired_comparisons
+
+# The single switches on top of the paper's CATALYST, then all together.
+SWITCH_ARMS = ("catalyst_s1", "catalyst_s2", "catalyst_s3")
+ARMS = ("catalyst", *SWITCH_ARMS, PLUS)
+AGAINST = ("catalyst", "cubic")  # every arm is paired against these two
+ABLATION_METRICS = ("torque_error", "torque_error_targeted", "fb_torque_pct")
+_HEAD = {"torque_error": "torque nRMSE, all joints", "torque_error_targeted":
+         "torque nRMSE, targeted joints", "fb_torque_pct": "C_FB [%]"}
+
+
+def ablation_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generator, *,
+                   n_boot: int) -> pd.DataFrame:
+    """The pairs.csv rows the ablation needs beyond the models table's own: each single-switch
+    arm (SWITCH_ARMS) minus CATALYST and minus Cubic, per plant and learned model.
+
+    CATALYST's and catalyst_plus's rows come from `report.models.models_pairs` (baselines
+    catalyst and catalyst_plus). Columns: PAIR_COLUMNS; no rows without an arm present.
+    """
+    cells = _cells(metrics)
+    rows = []
+    for (plant, model), g in cells[~cells["model"].isin(FIXED)].groupby(["plant", "model"],
+                                                                         sort=False):
+        sub = g.drop(columns=["plant", "model", "dataset"]).rename(columns={"source": "dataset"})
+        sub = sub[sub["dataset"].isin([*SWITCH_ARMS, *AGAINST])]
+        for arm in (a for a in SWITCH_ARMS if a in set(sub["dataset"])):
+            p = paired_comparisons(sub[sub["dataset"].isin([arm, *AGAINST])], targeted_joints,
+                                   rng, baseline=arm, model=model, plant=plant, n_boot=n_boot)
+            rows.append(p[p["dataset"].isin(AGAINST)])
+    rows = [r for r in rows if len(r)]
+    if not rows:
+        return pd.DataFrame(columns=list(PAIR_COLUMNS))
+    return pd.concat(rows, ignore_index=True)[list(PAIR_COLUMNS)]
+
+
+def _interval(row, d: int) -> str:
+    if row is None:
+        return "-"
+    if not np.isfinite(row.mean_diff):
+        return "nan"
+    if not np.isfinite(row.ci_low):  # one seed: no interval
+        return f"{row.mean_diff:+.{d}f}"
+    text = f"{row.mean_diff:+.{d}f} [{row.ci_low:+.{d}f}, {row.ci_high:+.{d}f}]"
+    return f"**{text}**" if row.ci_low > 0 or row.ci_high < 0 else text
+
+
+def _arm_minus(pairs: pd.DataFrame, arm: str, other: str, case: str, metric: str):
+    """The pairs row arm - other, or the negated row other - arm (CATALYST's rows), or None."""
+    def pick(base, against):
+        r = pairs[(pairs["baseline"] == base) & (pairs["dataset"] == against)
+                  & (pairs["case"] == case) & (pairs["metric"] == metric)]
+        return next(r.itertuples(), None)
+
+    row = pick(arm, other)
+    if row is not None:
+        return row
+    row = pick(other, arm)
+    if row is None:
+        return None
+    return row._replace(mean_diff=-row.mean_diff, ci_low=-row.ci_high, ci_high=-row.ci_low)
+
+
+def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int = 3) -> str:
+    """The ablation table of every plant x learned model with at least one arm beside CATALYST.
+
+    ``pairs``: the stage's pairs.csv (models_pairs and ablation_pairs together); ``summary``:
+    models.csv (`models_summary`), for each arm's own mean torque nRMSE. Cells: arm minus
+    CATALYST and arm minus Cubic, mean difference and 95 % Student t interval over the paired
+    seeds, bold where the interval excludes 0. Empty string without an arm.
+    """
+    parts = []
+    for (plant, model), s in summary.groupby(["plant", "model"], sort=False):
+        if model in FIXED:
+            continue
+        present = [a for a in ARMS if a in set(s["dataset"])]
+        if "catalyst" not in present or len(present) < 2:
+            continue
+        p = pairs[(pairs["plant"] == plant) & (pairs["model"] == model)]
+        n = int(s["n_seeds"].max())
+        against = [a for a in AGAINST if a in set(s["dataset"])]
+        head = ["Arm", "Case", "torque nRMSE"] + [
+            f"{_HEAD[m]} − {DATASET_LABELS.get(a, a).replace('(Proposed) ', '')}"
+            for m in ABLATION_METRICS for a in against]
+        lines = [f"Ablation of CATALYST+ (issue 20), plant={plant}, {MODEL_LABELS.get(model, model)}"
+                 f": each arm minus the paper's CATALYST and minus Cubic, paired on the same "
+                 f"seeds and references (mean difference [95 % t interval], n = {n} seeds; "
+                 "bold: the interval excludes 0; negative: the arm's error is lower):", "",
+                 "| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
+        for arm in present:
+            for case in dict.fromkeys(s["case"]):
+                mean = s[(s["dataset"] == arm) & (s["case"] == case)]["torque_error"]
+                cells = [f"{float(mean.iloc[0]):.{decimals}f}" if len(mean) else "-"]
+                for metric in ABLATION_METRICS:
+                    d = 2 if metric == "fb_torque_pct" else decimals
+                    cells += ["" if a == arm else _interval(_arm_minus(p, arm, a, case, metric), d)
+                              for a in against]
+                lines.append(f"| {DATASET_LABELS.get(arm, arm)} | {_case(case)} | "
+                             + " | ".join(cells) + " |")
+        parts.append("\n".join(lines) + "\n")
+    return "\n".join(parts)

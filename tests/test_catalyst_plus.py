@@ -1,0 +1,213 @@
+"""CATALYST+ (issue 20): trajectory=catalyst_plus, the ablation arms, and the ablation table.
+
+The config tests compose the real Hydra tree and plan the real graph; the pipeline test runs the
+extended report at tiny sizes on two seeds with the arms; the interval test checks the ablation's
+figures against scipy's t interval on differences computed here by hand.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from reliability_tools import TINY, in_process
+
+from catalyst_cli.config import compose
+from catalyst_cli.progress import Reporter
+from catalyst_cli.report.ablation import ablation_markdown, ablation_pairs
+from catalyst_cli.report.models import models_pairs, models_summary
+from catalyst_cli.stages.base import Job
+from catalyst_cli.stages.reproduce import plan
+from catalyst_cli.store import Store
+from catalyst_cli.sweep import planning_runner
+
+ARMS = ["catalyst", "catalyst_s1", "catalyst_s2", "catalyst_s3", "catalyst_plus", "cubic"]
+PLUS_TRAIN = {"init": "stage1", "n_init": 1, "n_fits": 1, "select": "loglik"}
+
+
+# --- config: the switches reach their own dataset's jobs only ---------------------------------
+
+def test_catalyst_plus_selects_its_own_train_and_stage1_and_a_user_override_wins():
+    plus = compose(("trajectory=catalyst_plus",))
+    paper = compose(("trajectory=catalyst",))
+    assert {k: plus.train[k] for k in PLUS_TRAIN} == PLUS_TRAIN
+    assert paper.train.init == "kmeans" and paper.train.n_fits == 3
+    # the trajectory is CATALYST's but for its name and switch 2 (no high harmonics)
+    diff = {k for k in paper.trajectory if plus.trajectory[k] != paper.trajectory[k]}
+    assert diff == {"name", "harmonics_extra"}
+    assert list(plus.trajectory.harmonics_extra) == []
+    assert compose(("trajectory=catalyst_plus", "train.init_min_count=60")).train.init_min_count == 60
+    # tiny sizes apply to it as to catalyst (the sizes group follows the trajectory's name)
+    tiny = compose((TINY, "trajectory=catalyst_plus"))
+    assert tiny.trajectory.n_sinu == compose((TINY, "trajectory=catalyst")).trajectory.n_sinu
+
+
+@pytest.mark.parametrize("arm, section, changed", [
+    ("catalyst_s1", "stage1", None),  # switch 1's option is not in yet: the paper's Stage 1
+    ("catalyst_s2", "trajectory", {"harmonics_extra"}),
+    ("catalyst_s3", "train", {"init", "n_fits"}),  # n_init 1 and select loglik are the defaults
+])
+def test_each_arm_changes_only_its_switch(arm, section, changed):
+    a, c = compose((f"trajectory={arm}",)), compose(("trajectory=catalyst",))
+    for name in ("stage1", "trajectory", "train", "collect", "evaluate"):
+        moved = {k for k in c[name] if a[name][k] != c[name][k]}
+        assert moved == ((changed or set()) if name == section else set()), name
+
+
+def _keys(overrides):
+    runner = planning_runner(Store(), Reporter(quiet=True))
+    waves = plan(runner, Job("models", tuple(overrides)))
+    return runner, waves
+
+
+def test_adding_catalyst_plus_leaves_every_other_datasets_keys_unchanged(tmp_path, monkeypatch):
+    monkeypatch.setenv("CATALYST_OUTPUTS", str(tmp_path))
+    base = (TINY, "report=extended", "seeds=[0]", "models.plants=[default]",
+            "models.models=[pplm]", "models.fixed=[]", "models.beyond_paper=[]")
+    _, without = _keys((*base, "models.datasets=[catalyst,cubic]"))
+    runner, with_plus = _keys((*base, "models.datasets=[catalyst,catalyst_plus,cubic]"))
+    for stage in ("stage1", "stage2", "collect", "train", "evaluate"):
+        assert set(without[stage]) <= set(with_plus[stage]), stage
+    new_train = [j for k, j in with_plus["train"].items() if k not in without["train"]]
+    assert new_train, "catalyst_plus must have train jobs of its own"
+    for job in new_train:  # its train settings reach its own jobs ...
+        assert runner.cfg(job).trajectory.name == "catalyst_plus"
+        assert {k: runner.cfg(job).train[k] for k in PLUS_TRAIN} == PLUS_TRAIN
+    for job in without["train"].values():  # ... and no other dataset's
+        assert runner.cfg(job).train.init == "kmeans"
+    # one fit for catalyst_plus (its own train group), one for the tiny experiment's others too
+    evals = [j for k, j in with_plus["evaluate"].items() if k not in without["evaluate"]]
+    assert len(evals) == 2  # two cases x one seed x one fit
+
+
+# --- the ablation's intervals against an independent computation ------------------------------
+
+def _synthetic_metrics(seed=0, n_seeds=4, n_refs=3):
+    """Metric rows of every arm, case, seed, reference and joint 0..3; 3 fits except catalyst_plus
+    and catalyst_s3 (1 fit), as in the real runs."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for d_i, d in enumerate(ARMS):
+        for case in ("case1", "case2"):
+            for s in range(n_seeds):
+                for f in range(1 if d in ("catalyst_plus", "catalyst_s3") else 3):
+                    for r in range(n_refs):
+                        for j in range(4):
+                            rows.append({"dataset": d, "case": case, "seed": s, "fit": f,
+                                         "reference": r, "joint": j, "model": "pplm",
+                                         "plant": "default",
+                                         "torque_nrmse": 0.5 - 0.05 * d_i + rng.normal(0, .1),
+                                         "tracking_nrmse": rng.uniform(0.01, 0.1),
+                                         "c_fb_pct": 40 - 3 * d_i + rng.normal(0, 5),
+                                         "torque_rmse_nm": rng.uniform(0.1, 1),
+                                         "fb_rms_nm": rng.uniform(0.1, 1)})
+    return pd.DataFrame(rows)
+
+
+def _by_hand(m, dataset, case, metric, targeted):
+    """Per-seed value of one cell: fits averaged, then references (targeted: joints first)."""
+    g = m[(m.dataset == dataset) & (m.case == case)]
+    g = g.groupby(["seed", "reference", "joint"])[["torque_nrmse", "c_fb_pct"]].mean().reset_index()
+    if metric == "torque_error_targeted":
+        g = g[g.joint.isin(targeted)].groupby(["seed", "reference"])["torque_nrmse"].mean()
+        return g.groupby(level="seed").mean()
+    col = {"torque_error": "torque_nrmse", "fb_torque_pct": "c_fb_pct"}[metric]
+    return g[g.joint == 0].groupby("seed")[col].mean()
+
+
+def test_ablation_intervals_match_scipy_t_interval_on_paired_differences():
+    m = _synthetic_metrics()
+    rng = np.random.default_rng(0)
+    pairs = pd.concat([models_pairs(m, [2, 3], rng, baseline="catalyst", n_boot=200),
+                       ablation_pairs(m, [2, 3], rng, n_boot=200)], ignore_index=True)
+    checked = 0
+    for arm in ARMS[1:5]:
+        for other in ("catalyst", "cubic"):
+            for case in ("case1", "case2"):
+                for metric in ("torque_error", "torque_error_targeted", "fb_torque_pct"):
+                    row = pairs[(pairs.baseline == arm) & (pairs.dataset == other)
+                                & (pairs.case == case) & (pairs.metric == metric)
+                                & (pairs.model == "pplm")]
+                    assert len(row) == 1, (arm, other, case, metric)
+                    diff = (_by_hand(m, arm, case, metric, [2, 3])
+                            - _by_hand(m, other, case, metric, [2, 3])).to_numpy()
+                    lo, hi = stats.t.interval(0.95, len(diff) - 1, loc=diff.mean(),
+                                              scale=stats.sem(diff))
+                    r = row.iloc[0]
+                    assert r.n_seeds == len(diff) == 4
+                    np.testing.assert_allclose([r.mean_diff, r.ci_low, r.ci_high],
+                                               [diff.mean(), lo, hi], rtol=1e-10, atol=1e-12)
+                    checked += 1
+    assert checked == 4 * 2 * 2 * 3
+    # the Markdown shows each arm once per case, CATALYST - Cubic among them, with n stated
+    md = ablation_markdown(pairs, models_summary(m, [2, 3]))
+    assert "n = 4 seeds" in md
+    assert sum(line.startswith("| CATALYST+") for line in md.splitlines()) == 2
+    r = pairs[(pairs.baseline == "catalyst") & (pairs.dataset == "cubic") & (pairs.case == "case1")
+              & (pairs.metric == "torque_error") & (pairs.model == "pplm")].iloc[0]
+    assert f"{r.mean_diff:+.3f} [{r.ci_low:+.3f}, {r.ci_high:+.3f}]" in md
+
+
+def test_catalyst_plus_is_paired_against_every_other_row_of_its_plant():
+    m = _synthetic_metrics(n_seeds=3)
+    ls = m[m.dataset.isin(["catalyst_plus", "cubic"])].assign(model="ls", fit=0)
+    ls = ls.drop_duplicates(["dataset", "case", "seed", "reference", "joint"])
+    cad = m[(m.dataset == "cubic")].drop_duplicates(["case", "seed", "reference", "joint"])
+    cad = cad.assign(model="cad", dataset="-", fit=0)
+    pairs = models_pairs(pd.concat([m, ls, cad], ignore_index=True), [2, 3],
+                         np.random.default_rng(0), baseline="catalyst", n_boot=200)
+    plus = pairs[(pairs.baseline == "catalyst_plus") & (pairs.metric == "torque_error")
+                 & (pairs.case == "case1")]
+    got = set(zip(plus.model, plus.dataset))
+    others = [d for d in ARMS if d != "catalyst_plus"]
+    # each catalyst_plus row (PPLM, LS) minus every other row; its own PPLM - LS row is the
+    # models table's pplm-ls row (baseline = dataset = catalyst_plus)
+    want = ({("pplm", d) for d in others} | {("pplm-ls", "cubic"), ("pplm-cad", "-")}
+            | {("ls", "cubic"), ("ls-cad", "-")} | {("ls-pplm", d) for d in others}
+            | {("pplm-ls", "catalyst_plus")})
+    assert got == want
+
+
+# --- the tiny pipeline: every arm built, the table and pairs.csv written -----------------------
+
+TINY_ABLATION = (TINY, "report=extended", "seeds=[0,1]", f"models.datasets=[{','.join(ARMS)}]",
+                 "models.beyond_paper=[catalyst_plus,catalyst_s1,catalyst_s2,catalyst_s3]",
+                 "models.plants=[default]", "models.models=[pplm]", "models.fixed=[]",
+                 "models.cases=[case1]", "stage1.c_max=3")
+
+
+@pytest.fixture(scope="module")
+def ablation_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ablation")
+    code, out, err = in_process(["reproduce", *TINY_ABLATION, "--quiet"], root)
+    assert code == 0, err
+    return root, (root / "report" / "latest").resolve()
+
+
+def _metas(root, stage):
+    return [json.loads(p.read_text()) for p in (root / stage).glob("*/meta.json")]
+
+
+def test_tiny_ablation_builds_every_switch_on_its_own_jobs(ablation_run):
+    root, report = ablation_run
+    trains = _metas(root, "train")
+    inits = sorted(m["config"]["train"].get("init", "kmeans") for m in trains)
+    # per seed: catalyst (s1 and s2 share its key at tiny sizes) and cubic with k-means, s3 and
+    # catalyst_plus with the Stage 1 start
+    assert inits.count("stage1") == 4 and inits.count("kmeans") == 4
+    names = sorted(m["config"]["trajectory"]["name"] for m in _metas(root, "stage2"))
+    # s1, s2 (tiny: no high harmonics either way) and s3 share catalyst's trajectory (same key)
+    assert names == ["catalyst"] * 2 + ["catalyst_plus"] * 2 + ["cubic"] * 2
+    md = (report / "models.md").read_text()
+    assert "Ablation of CATALYST+" in md and "n = 2 seeds" in md
+    assert "CATALYST+ (switches 1-3) (beyond the paper)" in md
+    pairs = pd.read_csv(report / "pairs.csv")
+    for arm in ARMS[1:5]:
+        for other in ("catalyst", "cubic"):
+            assert ((pairs.baseline == arm) & (pairs.dataset == other)).any(), (arm, other)
+    plus = pairs[pairs.baseline == "catalyst_plus"]
+    assert set(plus.dataset) == set(ARMS) - {"catalyst_plus"}
