@@ -211,3 +211,54 @@ def test_tiny_ablation_builds_every_switch_on_its_own_jobs(ablation_run):
             assert ((pairs.baseline == arm) & (pairs.dataset == other)).any(), (arm, other)
     plus = pairs[pairs.baseline == "catalyst_plus"]
     assert set(plus.dataset) == set(ARMS) - {"catalyst_plus"}
+
+
+# --- switch 2 on the tiny pipeline: off is CATALYST's trajectory, on removes the high band -----
+
+HIGH = (12, 16)  # a tiny stand-in for the paper's high harmonics (4 s horizon: 3 and 4 Hz)
+S2_BASE = (TINY, "stage1.c_max=3")
+
+
+def _stage2_key(*overrides):
+    runner = planning_runner(Store(), Reporter(quiet=True))
+    return runner.key(Job("stage2", (*S2_BASE, *overrides)))
+
+
+def test_switch2_off_is_catalysts_trajectory_and_on_is_the_no_high_harmonics_arm(tmp_path,
+                                                                                 monkeypatch):
+    monkeypatch.setenv("CATALYST_OUTPUTS", str(tmp_path))
+    with_high = f"trajectory.harmonics_extra=[{','.join(map(str, HIGH))}]"
+    # off (the arm with the paper's band given back) is CATALYST's stage2 artifact, same key
+    assert _stage2_key("trajectory=catalyst_s2", with_high) == _stage2_key("trajectory=catalyst",
+                                                                            with_high)
+    # on is exactly docs/joint1.md's "no high harmonics" arm
+    assert _stage2_key("trajectory=catalyst_s2") == _stage2_key("trajectory=catalyst",
+                                                                "trajectory.harmonics_extra=[]")
+
+
+def _spectrum(root, *overrides):
+    code, out, err = in_process(["stage2", *S2_BASE, *overrides, "--quiet"], root)
+    assert code == 0, err
+    path = out.strip().splitlines()[-1].split()[-1]
+    frame = pd.read_parquet(f"{path}/trajectory.parquet")
+    q = frame[[c for c in frame.columns if c.startswith("q") and c[1:].isdigit()]].to_numpy()
+    # one period of a T-periodic multisine: FFT bin k is harmonic k (the last sample = the first)
+    amp = np.abs(np.fft.rfft(q[:-1] - q[:-1].mean(axis=0), axis=0)) / (len(q) - 1)
+    qdd = frame[[c for c in frame.columns if c.startswith("qdd")]].to_numpy()
+    return amp, np.sqrt(np.mean(qdd ** 2, axis=0))
+
+
+def test_switch2_on_the_tiny_pipeline_leaves_no_energy_at_the_high_harmonics(tmp_path):
+    root = tmp_path / "out"
+    n_low = compose(S2_BASE).trajectory.n_sinu
+    off, rms_off = _spectrum(root, "trajectory=catalyst",
+                             f"trajectory.harmonics_extra=[{','.join(map(str, HIGH))}]")
+    on, rms_on = _spectrum(root, "trajectory=catalyst_s2")
+    scale = off[1:n_low + 1].max()
+    # the paper's band puts energy at the high harmonics, on some joint at least ...
+    assert off[list(HIGH)].max() > 1e-3 * scale
+    # ... switch 2 none on any joint (closed form: a multisine of harmonics 1..n_sinu has zero
+    # Fourier coefficients elsewhere), and both carry nothing between the bands
+    assert on[list(HIGH)].max() < 1e-9 * scale
+    assert off[n_low + 1:HIGH[0]].max() < 1e-9 * scale
+    print("RMS qdd per joint, with the high harmonics / without:", rms_off, rms_on)
