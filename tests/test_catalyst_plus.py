@@ -58,20 +58,25 @@ def test_each_arm_changes_only_its_switch(arm, section, changed):
         assert moved == ((changed or set()) if name == section else set()), name
 
 
-def _keys(overrides):
+def _keys(stage, overrides):
     runner = planning_runner(Store(), Reporter(quiet=True))
-    waves = plan(runner, Job("models", tuple(overrides)))
+    waves = plan(runner, Job(stage, tuple(overrides)))
     return runner, waves
 
 
-def test_adding_catalyst_plus_leaves_every_other_datasets_keys_unchanged(tmp_path, monkeypatch):
+@pytest.mark.parametrize("stage, base", [
+    ("models", ("report=extended", "models.plants=[default]", "models.models=[pplm]",
+                "models.fixed=[]", "models.beyond_paper=[]")),
+    ("table", ("table.figures=false",)),  # the paper's table: one fit per cell at tiny sizes
+])
+def test_adding_catalyst_plus_leaves_every_other_datasets_keys_unchanged(stage, base, tmp_path,
+                                                                         monkeypatch):
     monkeypatch.setenv("CATALYST_OUTPUTS", str(tmp_path))
-    base = (TINY, "report=extended", "seeds=[0]", "models.plants=[default]",
-            "models.models=[pplm]", "models.fixed=[]", "models.beyond_paper=[]")
-    _, without = _keys((*base, "models.datasets=[catalyst,cubic]"))
-    runner, with_plus = _keys((*base, "models.datasets=[catalyst,catalyst_plus,cubic]"))
-    for stage in ("stage1", "stage2", "collect", "train", "evaluate"):
-        assert set(without[stage]) <= set(with_plus[stage]), stage
+    base = (TINY, "seeds=[0]", *base)
+    _, without = _keys(stage, (*base, f"{stage}.datasets=[catalyst,cubic]"))
+    runner, with_plus = _keys(stage, (*base, f"{stage}.datasets=[catalyst,catalyst_plus,cubic]"))
+    for s in ("stage1", "stage2", "collect", "train", "evaluate", "diagnose"):
+        assert set(without[s]) <= set(with_plus[s]), s
     new_train = [j for k, j in with_plus["train"].items() if k not in without["train"]]
     assert new_train, "catalyst_plus must have train jobs of its own"
     for job in new_train:  # its train settings reach its own jobs ...

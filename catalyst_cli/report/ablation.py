@@ -26,11 +26,28 @@ _HEAD = {"torque_error": "torque nRMSE, all joints", "torque_error_targeted":
 
 def ablation_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generator, *,
                    n_boot: int) -> pd.DataFrame:
-    """The pairs.csv rows the ablation needs beyond the models table's own: each single-switch
-    arm (SWITCH_ARMS) minus CATALYST and minus Cubic, per plant and learned model.
+    """The pairs.csv rows the ablation needs beyond the models table's own.
 
     CATALYST's and catalyst_plus's rows come from `report.models.models_pairs` (baselines
-    catalyst and catalyst_plus). Columns: PAIR_COLUMNS; no rows without an arm present.
+    catalyst and catalyst_plus); these are each single-switch arm minus CATALYST and minus Cubic.
+
+    Parameters
+    ----------
+    metrics : DataFrame
+        The models stage's metric rows (``dataset, case, seed, fit, model, plant`` and evaluate's
+        metric columns).
+    targeted_joints : sequence of int
+        1-based joints of the targeted-joint torque error.
+    rng : numpy Generator
+        Draws of the bootstrap check.
+    n_boot : int
+        Bootstrap replicates.
+
+    Returns
+    -------
+    pairs : DataFrame
+        Columns PAIR_COLUMNS; ``baseline`` = the arm (SWITCH_ARMS), ``dataset`` = catalyst or
+        cubic, per plant and learned model. No rows without an arm.
     """
     cells = _cells(metrics)
     rows = []
@@ -78,10 +95,21 @@ def _arm_minus(pairs: pd.DataFrame, arm: str, other: str, case: str, metric: str
 def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int = 3) -> str:
     """The ablation table of every plant x learned model with at least one arm beside CATALYST.
 
-    ``pairs``: the stage's pairs.csv (models_pairs and ablation_pairs together); ``summary``:
-    models.csv (`models_summary`), for each arm's own mean torque nRMSE. Cells: arm minus
-    CATALYST and arm minus Cubic, mean difference and 95 % Student t interval over the paired
-    seeds, bold where the interval excludes 0. Empty string without an arm.
+    Parameters
+    ----------
+    pairs : DataFrame
+        The stage's pairs.csv (`report.models.models_pairs` and `ablation_pairs` together).
+    summary : DataFrame
+        models.csv (`report.models.models_summary`), for each arm's own mean torque nRMSE.
+    decimals : int
+        Digits of the nRMSE cells (C_FB: 2).
+
+    Returns
+    -------
+    markdown : str
+        Per plant and model, rows arm x case; cells arm minus CATALYST and arm minus Cubic, the
+        mean difference and 95 % Student t interval over the paired seeds, bold where the
+        interval excludes 0. Empty without an arm.
     """
     parts = []
     for (plant, model), s in summary.groupby(["plant", "model"], sort=False):
