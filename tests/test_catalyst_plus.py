@@ -152,9 +152,13 @@ def test_ablation_intervals_match_scipy_t_interval_on_paired_differences():
     md = ablation_markdown(pairs, models_summary(m, [2, 3]))
     assert "n = 4 seeds" in md
     assert sum(line.startswith("| CATALYST+") for line in md.splitlines()) == 2
+    # Cubic's row: Cubic minus CATALYST, the negated CATALYST - Cubic row of pairs.csv
+    cubic = [line for line in md.splitlines() if line.startswith("| Cubic | Case 1")]
+    assert len(cubic) == 1
     r = pairs[(pairs.baseline == "catalyst") & (pairs.dataset == "cubic") & (pairs.case == "case1")
               & (pairs.metric == "torque_error") & (pairs.model == "pplm")].iloc[0]
     assert f"{r.mean_diff:+.3f} [{r.ci_low:+.3f}, {r.ci_high:+.3f}]" in md
+    assert f"{-r.mean_diff:+.3f} [{-r.ci_high:+.3f}, {-r.ci_low:+.3f}]" in cubic[0]
 
 
 def test_catalyst_plus_is_paired_against_every_other_row_of_its_plant():

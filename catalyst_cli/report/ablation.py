@@ -17,9 +17,10 @@ from catalyst_cli.report.tables import PAIR_COLUMNS, paired_comparisons
 
 # The single switches on top of the paper's CATALYST, then all together.
 SWITCH_ARMS = ("catalyst_s1", "catalyst_s2", "catalyst_s3")
-ARMS = ("catalyst", *SWITCH_ARMS, PLUS)
+ARMS = ("catalyst", *SWITCH_ARMS, PLUS, "cubic")  # the table's rows
 AGAINST = ("catalyst", "cubic")  # every arm is paired against these two
 ABLATION_METRICS = ("torque_error", "torque_error_targeted", "fb_torque_pct")
+_ROW = {**DATASET_LABELS, "catalyst": "CATALYST (paper)"}
 _HEAD = {"torque_error": "torque nRMSE, all joints", "torque_error_targeted":
          "torque nRMSE, targeted joints", "fb_torque_pct": "C_FB [%]"}
 
@@ -93,7 +94,7 @@ def _arm_minus(pairs: pd.DataFrame, arm: str, other: str, case: str, metric: str
 
 
 def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int = 3) -> str:
-    """The ablation table of every plant x learned model with at least one arm beside CATALYST.
+    """The ablation table of every plant x learned model with CATALYST and at least one arm.
 
     Parameters
     ----------
@@ -116,7 +117,7 @@ def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int 
         if model in FIXED:
             continue
         present = [a for a in ARMS if a in set(s["dataset"])]
-        if "catalyst" not in present or len(present) < 2:
+        if "catalyst" not in present or not set(present) & {*SWITCH_ARMS, PLUS}:
             continue
         p = pairs[(pairs["plant"] == plant) & (pairs["model"] == model)]
         n = int(s["n_seeds"].max())
@@ -137,7 +138,7 @@ def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int 
                     d = 2 if metric == "fb_torque_pct" else decimals
                     cells += ["" if a == arm else _interval(_arm_minus(p, arm, a, case, metric), d)
                               for a in against]
-                lines.append(f"| {DATASET_LABELS.get(arm, arm)} | {_case(case)} | "
+                lines.append(f"| {_ROW.get(arm, arm)} | {_case(case)} | "
                              + " | ".join(cells) + " |")
         parts.append("\n".join(lines) + "\n")
     return "\n".join(parts)
