@@ -11,8 +11,6 @@ import socket
 import time
 from dataclasses import dataclass
 
-from threadpoolctl import threadpool_limits
-
 from catalyst_cli.errors import RuntimeFailure
 from catalyst_cli.launch.environment import mismatch
 from catalyst_cli.launch.graph import Node
@@ -72,8 +70,8 @@ def run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
     ``upstream`` are the results of the upstream tasks (Dask passes them, so it starts this
     task only when they are done). ``fan_out`` names a joblib backend for a stage's own
     parallel loop (Stage 1's sweep over C): "dask" spreads it over the cluster.
-    ``single_thread``: one BLAS thread (a worker beside others); False in the driver's own
-    process, where a stage keeps its ``blas_threads``.
+    ``single_thread``: one thread in every thread pool (a worker beside others); False in the
+    driver's own process, where a stage keeps its ``blas_threads``.
     """
     host = socket.gethostname()
     blocked = [u.name for u in upstream if not u.ok]
@@ -86,7 +84,7 @@ def run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
             raise RuntimeFailure(f"worker environment differs from the driver's: {differs}")
         store = Store(root)
         inputs = {name: _visible(store, stage, key) for name, (stage, key) in node.inputs.items()}
-        runner = Runner(store, Reporter(quiet=quiet))
+        runner = Runner(store, Reporter(quiet=quiet), max_threads=1 if single_thread else None)
         spec = runner.stage(node.stage)
         # The driver planned the key from the config it composed; a robot file edited since
         # would make this build something else, so the key is checked here, without composing.
@@ -96,7 +94,7 @@ def run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
         if key != node.key:
             raise RuntimeFailure(f"a robot file changed while the run was in progress: "
                                  f"{node.stage} now has key {key}, planned {node.key}; rerun")
-        with threadpool_limits(limits=1 if single_thread else None), _backend(fan_out):
+        with _backend(fan_out):
             built = runner.build(node.job, node.key, inputs, cfg=node.cfg, force=node.force,
                                  keys=node.keys)
         return Result(node.name, "done", Outcome.of(node.job, built), host=host)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import datetime as dt
 import functools
+import importlib
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -15,6 +17,11 @@ from catalyst_cli.progress import SILENT, Reporter, describe
 from catalyst_cli.stages.base import BuildContext, Job, Stage, git_state
 from catalyst_cli.store import Built, Store, artifact_key
 from catalyst_cli.store.code import code_hash, library_versions
+
+# The modules that load the native thread pools a build can use: NumPy's BLAS, SciPy's own BLAS
+# and scikit-learn's OpenMP runtime (k-means). threadpoolctl limits only libraries already
+# loaded, and a pool's thread count changes how k-means and GEMM round (issue 18).
+THREAD_RUNTIMES = ("numpy", "scipy.linalg", "sklearn.utils._openmp_helpers")
 
 VERSIONED = ("catalyst-cli", "numpy", "scipy", "scikit-learn", "pandas", "pyarrow", "mujoco",
              "hydra-core", "omegaconf", "joblib")
@@ -29,11 +36,38 @@ class Keys:
     code: str
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS reports one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
+def build_threads(blas_threads: int | None, max_threads: int | None = None) -> int:
+    """The thread count of a build: the stage's ``blas_threads`` (None: every available core),
+    at most ``max_threads`` (a pool worker beside others: 1)."""
+    threads = blas_threads if blas_threads is not None else available_cores()
+    return threads if max_threads is None else min(threads, max_threads)
+
+
+def pinned_threads(threads: int):
+    """A context in which every thread pool a build can use runs ``threads`` threads.
+
+    The runtimes (THREAD_RUNTIMES) are loaded first, so the limit reaches them whatever the
+    process imported before: a build's numbers do not depend on import order.
+    """
+    for name in THREAD_RUNTIMES:
+        importlib.import_module(name)
+    return threadpool_limits(limits=threads)
+
+
 class Runner:
-    def __init__(self, store: Store, reporter: Reporter = SILENT, cache=None):
+    def __init__(self, store: Store, reporter: Reporter = SILENT, cache=None,
+                 max_threads: int | None = None):
         self.store = store
         self.reporter = reporter
         self.cache = cache  # a launch.plancache.PlanCache, or None: every key computed here
+        self.max_threads = max_threads  # a cap on every build's threads (a pool worker: 1)
         self._keys: dict[Job, Keys] = {}
 
     def stage(self, name: str) -> Stage:
@@ -111,7 +145,7 @@ class Runner:
         def make(tmp):
             start = time.perf_counter()
             ctx = BuildContext(job, cfg, tmp, inputs, self.store, self.reporter)
-            with threadpool_limits(limits=stage.blas_threads):
+            with pinned_threads(build_threads(stage.blas_threads, self.max_threads)):
                 summary = stage.build(ctx)
             return {
                 "inputs": {n: b.meta["key"] for n, b in inputs.items()},
