@@ -15,7 +15,6 @@ from typing import Any, Optional
 from omegaconf import DictConfig
 
 from catalyst_cli.config.checks import per_joint, require
-from catalyst_cli.config.opcet_settings import OpcetSettings
 
 
 
@@ -137,8 +136,19 @@ class FourierOptimalConfig(_Baseline):
                 "must be >= 1")
 
 
-TRAJECTORY_FAMILIES = {"opcet": OpcetSettings, "chirp": ChirpConfig, "cubic": CubicConfig,
-                       "fourier_optimal": FourierOptimalConfig}
+TRAJECTORY_FAMILIES = ("opcet", "chirp", "cubic", "fourier_optimal")
+
+
+def trajectory_schema(family: str) -> type:
+    """The schema of the trajectory group of ``family`` (one of TRAJECTORY_FAMILIES)."""
+    if family == "opcet":
+        # Imported here: OpcetSettings extends core/excitation's parameters, which load SciPy
+        # and scikit-learn, seconds that a planning served from the plan cache never needs.
+        from catalyst_cli.config.opcet_settings import OpcetSettings
+
+        return OpcetSettings
+    return {"chirp": ChirpConfig, "cubic": CubicConfig,
+            "fourier_optimal": FourierOptimalConfig}[family]
 
 
 @dataclass
@@ -251,7 +261,7 @@ def sections(cfg: DictConfig) -> dict[str, type]:
     if family not in TRAJECTORY_FAMILIES:
         raise ValueError(f"trajectory.family={family!r}: must be one of "
                          f"{', '.join(TRAJECTORY_FAMILIES)}")
-    out["trajectory"] = TRAJECTORY_FAMILIES[family]
+    out["trajectory"] = trajectory_schema(family)
     return out
 
 

@@ -21,7 +21,6 @@ from omegaconf.errors import OmegaConfBaseException
 
 from catalyst_cli.config import groups  # schemas of the stage-owned groups (groups imports checks only)
 from catalyst_cli.config.checks import per_joint, require
-from catalyst_cli.core.mixture.em import ENGINES as EM_ENGINES
 from catalyst_cli.errors import BadInput
 
 
@@ -108,6 +107,9 @@ class TrainConfig:
         require(self.n_init >= 1, "train.n_init", self.n_init, "must be >= 1")
         require(self.max_iter >= 1, "train.max_iter", self.max_iter, "must be >= 1")
         require(self.tol > 0, "train.tol", self.tol, "must be > 0")
+        # Imported here: core/mixture loads scikit-learn, which a cached planning never needs.
+        from catalyst_cli.core.mixture.em import ENGINES as EM_ENGINES
+
         require(self.em in EM_ENGINES, "train.em", self.em,
                 f"must be one of {', '.join(EM_ENGINES)}")
         require(self.n_fits >= 1, "train.n_fits", self.n_fits, "must be >= 1")
