@@ -27,16 +27,18 @@ from catalyst_cli.store import Store
 TINY = "experiment=tiny"
 STAGES = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table")
 # A whole chain of about one-second builds: a cubic trajectory, Stage 1 at C = 2 only, and a
-# table of that one dataset and case without figures.
+# table of that one dataset and case without figures, with the support diagnostics (beyond the
+# paper, off by default) so that the chain has every stage.
 CHEAP = (TINY, "trajectory=cubic", "stage1.c_max=2", "table.datasets=[cubic]",
-         "table.cases=[case1]", "table.figures=false")
+         "table.cases=[case1]", "table.figures=false", "table.diagnostics=true")
 LINE = re.compile(r"^(?P<stage>[a-z0-9]+) (?P<key>[0-9a-f]{16}) (?P<state>built|cached) "
                   r"(?P<seconds>\d+\.\d+)s (?P<path>\S+)$")
 # Payload content that is timing, not data, and so differs between two otherwise equal runs:
 # aic.parquet's fit_s column (seconds per C, by the interface) and REPORT.md's table of build
 # times. (Figures are written without a PDF CreationDate, so they compare as they are.)
 _WALL_ROW = re.compile(r"^(\| \w+ \| `[0-9a-f]{16}` \| [^|]* \| )[0-9.]+( \|)$", re.M)
-_WALL_SUM = re.compile(r"^Total build time by stage .*$", re.M)
+# REPORT.md's build times by stage (render.build_times): summed seconds and wall-clock span
+_WALL_SUM = re.compile(r"^\| (?:\*\*all\*\*|[a-z0-9]+) \| \d+ \| [0-9.]+ \| [0-9.]+ \|$", re.M)
 
 
 # -- the code under test --------------------------------------------------------------------------

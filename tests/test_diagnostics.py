@@ -143,21 +143,33 @@ def test_slow_fraction_hand_case():
 
 
 # -- the stage ----------------------------------------------------------------------------------
-def test_tiny_reproduction_writes_the_diagnostics(tiny_reference):
+def test_the_paper_report_has_no_diagnostics_and_table_diagnostics_adds_them(tiny_reference,
+                                                                             tmp_path):
     from catalyst_cli.stages.diagnose import COLUMNS
 
-    dirs = [p.name for p in (tiny_reference.root / "diagnose").iterdir()
+    # The paper's report (the default): no diagnose artifact, no section (beyond the paper).
+    assert not (tiny_reference.root / "diagnose").exists()
+    paper = (tiny_reference.root / "report" / "latest" / "REPORT.md").read_text()
+    assert "## Support diagnostics" not in paper
+    root = copy_store(tiny_reference.root, tmp_path / "store")
+    out = run_cli(["reproduce", TINY, "table.diagnostics=true", "--quiet"], root)
+    assert out.returncode == 0, out.stderr
+    dirs = [p.name for p in (root / "diagnose").iterdir()
             if p.is_dir() and not p.name.startswith(".")]
     assert len(dirs) == 10  # 5 datasets x 2 cases x 1 seed
     for key in dirs:
-        frame = pd.read_parquet(tiny_reference.root / "diagnose" / key / "diagnostics.parquet")
+        frame = pd.read_parquet(root / "diagnose" / key / "diagnostics.parquet")
         assert list(frame.columns) == list(COLUMNS) and len(frame) == 9  # 3 references x 3 joints
         for col in ("oos_fraction", "oos_fraction_9d", "slow_test", "slow_train"):
             assert frame[col].between(0, 1).all()
         assert (frame.std_rms > 0).all() and np.isfinite(frame.torque_nrmse).all()
-    report = (tiny_reference.root / "report" / "latest" / "REPORT.md").read_text()
+    report = (root / "report" / "latest" / "REPORT.md").read_text()
     assert "## Support diagnostics" in report and "Spearman" in report
-    assert (tiny_reference.root / "report" / "latest" / "diag_error_case1.png").stat().st_size > 0
+    assert (root / "report" / "latest" / "diag_error_case1.png").stat().st_size > 0
+    # The rest of the report is the paper's, unchanged: the same tables, byte for byte.
+    for name in ("table1.csv", "table2.csv", "per_joint.csv", "pairs.csv"):
+        assert (root / "report" / "latest" / name).read_bytes() == (
+            tiny_reference.root / "report" / "latest" / name).read_bytes(), name
 
 
 def test_diagnose_writes_figures(tiny_reference, tmp_path):

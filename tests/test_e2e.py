@@ -60,10 +60,10 @@ def test_reproduction_runs_and_publishes_the_report(ref):
 def test_every_planned_artifact_exists_and_verifies(ref, waves):
     store = Store(ref.root)
     planned = {(s, k) for s, jobs in waves.items() for k in jobs}
-    # tiny: one seed; 5 datasets; stage2 also has the Fig. 6 w_s sweep (w_s = 0.2 is catalyst's)
+    # tiny: one seed; 5 datasets; stage2 also has the Fig. 6 w_s sweep (w_s = 0.2 is catalyst's);
+    # no diagnose: the support diagnostics are beyond the paper (table.diagnostics=false)
     assert {s: len(j) for s, j in waves.items() if j} == {
-        "stage1": 1, "stage2": 7, "collect": 5, "train": 5, "evaluate": 10, "diagnose": 10,
-        "table": 1}
+        "stage1": 1, "stage2": 7, "collect": 5, "train": 5, "evaluate": 10, "table": 1}
     assert set(artifact_dirs(ref.root)) == planned, source_note()
     assert {store.status(s, k) for s, k in planned} == {"ok"}
     assert temporaries(ref.root) == []

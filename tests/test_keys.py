@@ -220,7 +220,7 @@ def test_force_rebuilds_everything_and_reports_do_not_overwrite_each_other(tmp_p
     created = {a: (root / a[0] / a[1] / "meta.json").stat().st_mtime_ns
                for a in artifact_dirs(root)}
     assert {s for s, _ in created} == {"stage1", "stage2", "collect", "train", "evaluate",
-                                       "diagnose", "table"}
+                                       "table"}  # no diagnose: beyond the paper's report
     table_key = next(k for s, k in created if s == "table")
     first = root / "report" / f"tiny-yaw_pitch_pitch-{table_key}"
     assert (root / "report" / "latest").resolve() == first

@@ -87,7 +87,7 @@ def upstream(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("upstream")
     runner = Runner(Store(root))
     job = Job("train", CHEAP)
-    for name, up in runner.stage("train").inputs(job).items():
+    for up in runner.stage("train").inputs(job).values():
         runner.ensure(up)
     return root
 

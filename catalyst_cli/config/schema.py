@@ -137,6 +137,7 @@ class TableConfig:
     cases: list[str]
     decimals: int
     figures: bool
+    diagnostics: bool  # the support-diagnostics section (issue 17): beyond the paper
     fig6_w_s: list[float]
     n_boot: int  # bootstrap replicates of the paired check (seeds x references)
     boot_seed: int  # its seed space: SeedSequence([boot_seed, 601])

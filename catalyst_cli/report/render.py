@@ -220,3 +220,37 @@ def per_joint_markdown(table: pd.DataFrame, targeted_joints: Sequence[int] | Non
                      else " Every joint has a Stage 1 target.")
         out += ["", note, ""]
     return "\n".join(out)
+
+
+def build_times(artifacts: Sequence[dict]) -> str:
+    """REPORT.md's build times (issue 18): per stage, and for the whole run, the build seconds
+    summed over its artifacts and their span on the wall clock.
+
+    Parameters
+    ----------
+    artifacts : sequence of dict
+        One per artifact: ``stage``, ``wall_s`` (its build's seconds) and ``created`` (its
+        meta's ISO 8601 time, written when the build ended, to the second).
+
+    Returns
+    -------
+    str
+        A Markdown table. A span runs from the earliest build start (``created`` minus
+        ``wall_s``) to the latest build end, so an artifact reused from an earlier run widens it.
+    """
+    import datetime as dt
+
+    def span(rows) -> float:
+        ends = [dt.datetime.fromisoformat(r["created"]).timestamp() for r in rows]
+        return max(ends) - min(e - r["wall_s"] for e, r in zip(ends, rows))
+
+    stages: dict[str, list[dict]] = {}
+    for a in artifacts:
+        stages.setdefault(a["stage"], []).append(a)
+    lines = ["| stage | artifacts | build time summed (s) | wall clock, first start to last end (s) |",
+             "|---|---:|---:|---:|"]
+    for name, rows in [*stages.items(), ("all", list(artifacts))]:
+        label = "**all**" if name == "all" else name
+        lines.append(f"| {label} | {len(rows)} | {sum(r['wall_s'] for r in rows):.1f} | "
+                     f"{span(rows):.0f} |")
+    return "\n".join(lines)

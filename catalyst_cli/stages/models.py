@@ -12,7 +12,9 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.table import BOOT_TAG, METRIC_COLUMNS, _artifacts, _provenance, _report
+from catalyst_cli.stages import diagnose
+from catalyst_cli.stages.table import (BOOT_TAG, METRIC_COLUMNS, _artifacts, _provenance, _report,
+                                       diagnose_inputs)
 from catalyst_cli.store import catalog
 
 
@@ -45,6 +47,7 @@ class Models(Stage):
                     for model in m.fixed:  # the same key on every dataset: none is read
                         deps[f"evaluate:{p}:{model}:{NO_DATASET}:{c}:{s}:0"], _ = job.on_dataset(
                             "evaluate", m.datasets[0], *at, f"train.model={model}")
+        deps.update(diagnose_inputs(job))  # the paper's datasets' PPLMs on the default plant
         return deps
 
     def build(self, ctx: BuildContext) -> dict:
@@ -83,9 +86,10 @@ class Models(Stage):
                   report.identification_markdown(ident)]
         text = "\n".join(p for p in parts if p)
         catalog.save(out, "models.tables", text)
-        catalog.save(out, "models.report", _report(_provenance(ctx), text, [], _artifacts(ctx),
-                                                   title="CATALYST extended report: the models "
-                                                         "table (beyond the paper)"))
+        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17, table.diagnostics
+        catalog.save(out, "models.report", _report(_provenance(ctx), "\n\n".join(
+            p for p in (text, diag_text) if p), diag_captions, _artifacts(ctx),
+            title="CATALYST extended report: the models table (beyond the paper)"))
         return {"n_rows": int(len(summary)), "n_pairs": int(len(pairs)),
                 "n_seeds": len(cfg.seeds), "n_fits": int(cfg.train.n_fits)}
 

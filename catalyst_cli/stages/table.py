@@ -54,8 +54,8 @@ class Table(Stage):
                     for f in range(n_fits) if n_fits > 1 else ():  # the cell averages them
                         deps[f"evaluate:{d}:{c}:{s}:{f}"], dropped = job.on_dataset(
                             "evaluate", d, *at, f"train.fit={f}")
-                    deps[f"diagnose:{d}:{c}:{s}"], _ = job.on_dataset("diagnose", d, *at)
                     unused = dropped if unused is None else unused & dropped
+        deps.update(diagnose_inputs(job))
         if unused:
             raise BadInput(f"{', '.join(sorted(unused))}: no dataset of table.datasets "
                            f"({', '.join(cfg.table.datasets)}) has this trajectory key")
@@ -123,9 +123,9 @@ class Table(Stage):
                             report.variance_markdown(variance, cfg.train.n_fits),
                             "Verdicts:\n\n" + verdict_md])
         catalog.save(out, "table.tables", text + "\n")  # what `catalyst table` prints
-        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17
-        catalog.save(out, "table.report", _report(_provenance(ctx), text + "\n\n" + diag_text,
-                                                  captions + diag_captions, _artifacts(ctx)))
+        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17; "" unless on
+        catalog.save(out, "table.report", _report(_provenance(ctx), "\n\n".join(
+            p for p in (text, diag_text) if p), captions + diag_captions, _artifacts(ctx)))
         return {**headline, "c_star": s1["c_star"], "n_seeds": n_seeds,
                 "n_fits": int(cfg.train.n_fits), "split": cfg.evaluate.split,
                 "verdicts": {v["claim"]: v["ours"] for v in items}}
@@ -193,6 +193,18 @@ def _alignment(built) -> dict:
     return {**arrays, "rmse": s["align_rmse"], "rmse_target_init": s["align_rmse_target_init"]}
 
 
+def diagnose_inputs(job: Job) -> dict[str, Job]:
+    """The diagnose artifacts of the report's support-diagnostics section (issue 17): one per
+    dataset x case x seed of ``table``, or none unless ``table.diagnostics`` (beyond the paper:
+    off in the paper's report, on in experiment=extended's)."""
+    cfg = job.cfg
+    if not cfg.table.diagnostics:
+        return {}
+    return {f"diagnose:{d}:{c}:{s}": job.on_dataset("diagnose", d, f"evaluate={c}",
+                                                     f"seed={s}")[0]
+            for d in cfg.table.datasets for c in cfg.table.cases for s in cfg.seeds}
+
+
 def _table_number(case: str, cases) -> int:
     m = re.fullmatch(r"case(\d+)", case)
     return int(m.group(1)) if m else list(cases).index(case) + 1
@@ -207,7 +219,7 @@ def _artifacts(ctx: BuildContext) -> list[dict]:
             continue
         seen.add((meta["stage"], meta["key"]))
         rows.append({"stage": meta["stage"], "key": meta["key"], "wall_s": meta["wall_s"],
-                     "seed": meta["seed"]})
+                     "seed": meta["seed"], "created": meta["created"]})
         for name, key in meta["inputs"].items():
             todo.append(ctx.store.verify(name.split(":")[0], key))
     order = {s: i for i, s in enumerate(("stage1", "stage2", "collect", "train", "evaluate",
@@ -238,11 +250,12 @@ def _report(provenance: list[str], text: str, captions: list[tuple[str, str]],
     lines += ["## Artifacts", "", "| stage | key | seed | wall time (s) |", "|---|---|---|---|"]
     lines += [f"| {a['stage']} | `{a['key']}` | {a['seed']} | {a['wall_s']:.1f} |"
               for a in artifacts]
-    totals = {}
-    for a in artifacts:
-        totals[a["stage"]] = totals.get(a["stage"], 0.0) + a["wall_s"]
-    lines += ["", "Total build time by stage (s, summed over artifacts, not wall clock): "
-              + ", ".join(f"{s} {v:.1f}" for s, v in totals.items()), ""]
+    if artifacts:
+        from catalyst_cli.report.render import build_times
+
+        lines += ["", "Build time by stage: summed over its artifacts, and on the wall clock (the "
+                  "artifacts this report rests on; the table's own build not included):", "",
+                  build_times(artifacts), ""]
     return "\n".join(lines)
 
 
