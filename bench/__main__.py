@@ -63,6 +63,8 @@ def _format(row: dict) -> str:
         ref = row.get("reference_value")
         text += f"  {row['ratio']:.2f}x vs {row.get('reference')}" + (
             f" ({ref:.4g})" if isinstance(ref, (int, float)) else "")
+    if row.get("goal"):
+        text += f"  [goal {row['goal']}]"
     if row.get("note"):
         text += f"  ({row['note']})"
     return text

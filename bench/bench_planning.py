@@ -9,7 +9,7 @@ computed from a fresh Hydra composition, as before the cache), in the same run.
   builds nothing, so the paper's sizes cost nothing): with the cache off, with an empty cache
   (the first planning, which fills it) and with the filled cache.
 - Warm rerun: ``catalyst reproduce experiment=tiny 'seeds=[0,1]'`` over a store that holds every
-  artifact (built once into <outputs>/bench/planning-store, then reused). Tiny sizes give the
+  artifact (<outputs>/bench/planning-store; one untimed run first builds what it lacks). Tiny sizes give the
   paper's graph shape; two seeds, not three, because tiny's seed 2 diverges in evaluation (the
   CATALYST PPLM in Case 2), so its 3-seed table cannot be built.
 - The floor: ``import catalyst_cli.commands`` alone, which every command pays.
@@ -77,12 +77,10 @@ def run() -> list[dict]:
                      f"plan cache filled; goal <= {GOAL_PLAN_S:g} s"))
 
     reproduce = _cli("reproduce", *WARM, "--quiet")
-    if not (STORE / "table").is_dir():  # once: every artifact of the warm case
-        timed(reproduce, STORE, cache=False)
+    timed(reproduce, STORE)  # builds what the store lacks (all, after a key change); fills the cache
     off = timed(reproduce, STORE, cache=False)
     rows.append(_row("warm_rerun_cache_off", *off, note="catalyst reproduce experiment=tiny "
                      "seeds=[0,1], every artifact cached, plan cache off"))
-    timed(reproduce, STORE)  # fills the plan cache if this store's is empty
     warm = timed(reproduce, STORE)
     rows.append(_row("warm_rerun", *warm, "warm_rerun_cache_off", off[0],
                      f"the same with the plan cache filled; goal <= {GOAL_WARM_S:g} s (tiny: "

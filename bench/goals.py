@@ -2,10 +2,11 @@
 
 Rows, and the size each is measured at:
 
-- cold reproduction: measured by a timed ``catalyst reproduce`` outside the bench (tens of
-  minutes); read from <outputs>/bench/cold_reproduction.json when it is there (``{"rows":
-  [{"name", "value", "unit", "reference", "ratio", "note"}]}``), else one row saying it was not
-  measured in this run;
+- the cold rows (the default 10-seed reproduction, the 3-seed one, the extended report): each is a
+  timed ``catalyst reproduce`` into an empty store (tens of minutes), run outside the bench; read
+  from <outputs>/bench/cold_reproduction.json and cold_extended.json when they are there
+  (``{"rows": [{"name", "value", "unit", "reference", "ratio", "note"}]}``), else one row per
+  missing file saying it was not measured in this run;
 - warm rerun and planning 10 seeds (bench_planning: the plan cache against the same command with
   it off; planning at the paper's sizes, which cost nothing to plan; the warm rerun at tiny sizes,
   the paper's graph shape);
@@ -25,13 +26,21 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
 from bench import bench_planning
 
-COLD = bench_planning.OUTPUTS / "bench" / "cold_reproduction.json"
+BENCH_DIR = bench_planning.OUTPUTS / "bench"
+# The cold rows: file -> the timed command that writes it (outside the bench).
+COLD = {"cold_reproduction.json": "`catalyst reproduce` (10 seeds) and `'seeds=[0,1,2]'`",
+        "cold_extended.json": "`catalyst reproduce experiment=extended`"}
+# Issue 18's goal of each row of its table, printed beside the row.
+GOALS = {"cold_reproduction": "<= 30 min (10 seeds)", "cold_reproduction_10_seeds": "<= 30 min",
+         "cold_reproduction_3_seeds": "<= 10 min; moonshot <= 3 min",
+         "cold_extended": "<= 60 min", "warm_rerun": "<= 3 s", "plan_10_seeds": "<= 5 s",
+         "em_iteration_onepass": ">= 10x faster than scikit-learn (ratio <= 0.1)",
+         "opcet_real_targets_cpu": "<= 20 CPU s, unchanged constraints, no worse an objective"}
 
 
 def _row(name, value, unit, reference=None, ratio=None, note=""):
@@ -41,14 +50,19 @@ def _row(name, value, unit, reference=None, ratio=None, note=""):
 
 
 def cold_rows() -> list[dict]:
-    try:
-        rows = json.loads(Path(COLD).read_text())["rows"]
-        return [{**r, "note": f"{r.get('note', '')}; read from {COLD.name}".lstrip("; ")}
-                for r in rows]
-    except (OSError, ValueError, KeyError, TypeError):
-        return [_row("cold_reproduction", None, "s",
-                     note=f"not measured in this run (a timed `catalyst reproduce` writes "
-                          f"{COLD.name})")]
+    """The rows of each cold-run file, or one "not measured" row for a missing one."""
+    out = []
+    for name, command in COLD.items():
+        path = BENCH_DIR / name
+        try:
+            rows = json.loads(path.read_text())["rows"]
+            out += [{**r, "note": f"{r.get('note', '')}; read from {name}".lstrip("; ")}
+                    for r in rows]
+        except (OSError, ValueError, KeyError, TypeError):
+            out.append(_row(name.removesuffix(".json"), None, "s",
+                            note=f"not measured in this run (a timed {command} into an empty "
+                                 f"store writes {name})"))
+    return out
 
 
 def em_rows() -> list[dict]:
@@ -89,6 +103,8 @@ def run() -> list[dict]:
     load = os.getloadavg()[0]
     rows = cold_rows() + bench_planning.run() + em_rows() + opcet_rows()
     for row in rows:
+        if row["name"] in GOALS:
+            row.setdefault("goal", GOALS[row["name"]])
         if "load average" not in row["note"]:
             row["note"] += f"; load average {load:.1f} at the start of the bench"
     return rows
