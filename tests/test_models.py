@@ -19,7 +19,7 @@ from catalyst_cli.stages.common import plain
 
 # Two cheap datasets and one seed keep the tiny extended reproduction well under a minute.
 EXTENDED = (TINY, "report=extended", "models.datasets=[cubic,chirp]", "models.beyond_paper=[]",
-            "table.diagnostics=true", "table.datasets=[cubic,chirp]")
+            "table.datasets=[cubic,chirp]")  # the diagnostics section's datasets
 
 
 def _plant(*overrides) -> Plant:
@@ -88,7 +88,7 @@ def test_extended_report_has_every_model_once_per_plant(extended):
         assert d.at[(case, "oracle"), "torque_rmse_nm"] < d.at[(case, "cad"), "torque_rmse_nm"]
     text = (report / "REPORT.md").read_text()
     assert "CAD only (floor)" in text and "Oracle" in text and "condition number" in text
-    # table.diagnostics (experiment=extended's setting): the support section, 2 x 2 x 1 diagnoses
+    # the support diagnostics (beyond the paper, so in this report): 2 x 2 x 1 diagnoses
     assert "## Support diagnostics" in text and "Spearman" in text
     assert set(pd.read_csv(report / "diagnostics.csv")["dataset"]) == {"cubic", "chirp"}
     assert sum(stage == "diagnose" for stage, _ in artifact_dirs(root)) == 4

@@ -86,7 +86,7 @@ class Models(Stage):
                   report.identification_markdown(ident)]
         text = "\n".join(p for p in parts if p)
         catalog.save(out, "models.tables", text)
-        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17, table.diagnostics
+        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17
         catalog.save(out, "models.report", _report(_provenance(ctx), "\n\n".join(
             p for p in (text, diag_text) if p), diag_captions, _artifacts(ctx),
             title="CATALYST extended report: the models table (beyond the paper)"))

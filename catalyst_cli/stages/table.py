@@ -55,7 +55,8 @@ class Table(Stage):
                         deps[f"evaluate:{d}:{c}:{s}:{f}"], dropped = job.on_dataset(
                             "evaluate", d, *at, f"train.fit={f}")
                     unused = dropped if unused is None else unused & dropped
-        deps.update(diagnose_inputs(job))
+        if cfg.table.diagnostics:  # beyond the paper: off in its report (issue 18)
+            deps.update(diagnose_inputs(job))
         if unused:
             raise BadInput(f"{', '.join(sorted(unused))}: no dataset of table.datasets "
                            f"({', '.join(cfg.table.datasets)}) has this trajectory key")
@@ -194,12 +195,10 @@ def _alignment(built) -> dict:
 
 
 def diagnose_inputs(job: Job) -> dict[str, Job]:
-    """The diagnose artifacts of the report's support-diagnostics section (issue 17): one per
-    dataset x case x seed of ``table``, or none unless ``table.diagnostics`` (beyond the paper:
-    off in the paper's report, on in experiment=extended's)."""
+    """The diagnose artifacts of a report's support-diagnostics section (issue 17): one per
+    dataset x case x seed of ``table`` (the PPLM on the job's plant). The extended report
+    always has the section; the paper's only with ``table.diagnostics``."""
     cfg = job.cfg
-    if not cfg.table.diagnostics:
-        return {}
     return {f"diagnose:{d}:{c}:{s}": job.on_dataset("diagnose", d, f"evaluate={c}",
                                                      f"seed={s}")[0]
             for d in cfg.table.datasets for c in cfg.table.cases for s in cfg.seeds}

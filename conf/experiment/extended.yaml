@@ -13,6 +13,4 @@
 # ~52 min, too close to the budget for a loaded machine. The paper run's artifacts on
 # plant=default are shared (same keys), so after `make reproduce-tables` less is left to build.
 report: extended
-table:
-  diagnostics: true  # the support diagnostics (issue 17) are beyond the paper: in this report
 seeds: [0, 1, 2, 3]
