@@ -33,6 +33,7 @@ class Stage1Config:
     max_iter: int
     reg_covar: float
     constant_rtol: float
+    gate_ratio: Optional[float]  # null: the paper's Eq. 7 | kappa > 0: EM-recoverable gates (issue 20)
 
     def __post_init__(self):
         require(self.n_samples >= 16, "stage1.n_samples", self.n_samples, "must be >= 16")
@@ -51,6 +52,9 @@ class Stage1Config:
         for key in ("l_tol", "reg_covar", "constant_rtol"):
             require(getattr(self, key) > 0, f"stage1.{key}", getattr(self, key), "must be > 0")
         require(self.seed >= 0, "stage1.seed", self.seed, "must be >= 0")
+        if self.gate_ratio is not None:
+            require(0 < self.gate_ratio < float("inf"), "stage1.gate_ratio", self.gate_ratio,
+                    "must be a positive number or null")
 
 
 @dataclass

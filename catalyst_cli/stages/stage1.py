@@ -14,11 +14,15 @@ class Stage1(Stage):
     name = "stage1"
     version = 1
     reads = ("robot", "stage1")
-    summary_fields = ("c_star", "c_star_on_boundary", "rmse", "aic_criterion")
+    summary_fields = ("c_star", "c_star_on_boundary", "rmse", "aic_criterion", "gate_ratio",
+                      "marginal_recovery_rmse")
 
     def config(self, cfg):
         # n_jobs is left out on purpose: results are identical for any number of workers.
-        return {"robot": robot_section(cfg), "stage1": dict(cfg.stage1)}
+        stage1 = dict(cfg.stage1)
+        if stage1.get("gate_ratio") is None:  # the paper's Eq. 7: keys as before the switch existed
+            stage1.pop("gate_ratio", None)
+        return {"robot": robot_section(cfg), "stage1": stage1}
 
     def check(self, cfg):
         cad_model(cfg)
@@ -44,15 +48,15 @@ class Stage1(Stage):
         Y_all, names = s1.upper_triangle(model.mass_matrix(q))
         kept, dropped = s1.drop_constant_entries(Y_all, names, rtol=p.constant_rtol)
         Y = Y_all[:, kept]
+        fit_kwargs = dict(n_init=p.n_init, l_tol=p.l_tol, max_iter=p.max_iter,
+                          reg_covar=p.reg_covar, gate_ratio=p.gate_ratio)
         with ctx.reporter.task(f"stage1: fitting C = {p.c_min}..{p.c_max}", None), \
                 core_errors("stage1"):
             fits = s1.sweep(q_dep, Y, p.c_min, p.c_max, seed=p.seed, n_jobs=cfg.n_jobs,
-                            n_init=p.n_init, l_tol=p.l_tol, max_iter=p.max_iter,
-                            reg_covar=p.reg_covar)
+                            **fit_kwargs)
         pinned = p.c_star
         if pinned is not None and not p.c_min <= pinned <= p.c_max:
-            fits += s1.sweep(q_dep, Y, pinned, pinned, seed=p.seed, n_jobs=1, n_init=p.n_init,
-                             l_tol=p.l_tol, max_iter=p.max_iter, reg_covar=p.reg_covar)
+            fits += s1.sweep(q_dep, Y, pinned, pinned, seed=p.seed, n_jobs=1, **fit_kwargs)
         with core_errors("stage1"):
             c_best, boundary = s1.select_c_star(fits, p.aic)
         c_star = pinned if pinned is not None else c_best
@@ -78,6 +82,12 @@ class Stage1(Stage):
 
         residual = conditional_mean(best.weights, best.means, best.covariances, q_dep, len(dep)) - Y
         span = Y.max(axis=0) - Y.min(axis=0)
+        recovery = {}
+        if p.gate_ratio is not None:  # what the switch is for; the paper's path skips the cost
+            with ctx.reporter.task("stage1: EM on draws from psi_opt's q-marginal", None), \
+                    core_errors("stage1"):
+                recovery = s1.marginal_recovery(best, lim["q_min"][dep], lim["q_max"][dep],
+                                                seed=p.seed)
         return {
             "c_star": int(c_star),
             "c_best_aic": int(c_best),
@@ -94,6 +104,10 @@ class Stage1(Stage):
             "m_entries": kept_names,
             "dropped_entries": list(dropped),
             "n_samples": int(len(q_dep)),
+            "gate_ratio": p.gate_ratio,
+            **s1.gate_geometry(best),
+            "marginal_recovery_rmse": recovery.get("align_rmse"),
+            "marginal_recovery_rmse_target_init": recovery.get("align_rmse_target_init"),
         }
 
 

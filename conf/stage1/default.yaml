@@ -21,3 +21,7 @@ l_tol: 1.0e-04       # stop the minimisation when e improves by less than this, 
 max_iter: 300        # cap on Levenberg-Marquardt iterations per C
 reg_covar: 1.0e-06   # EM diagonal loading and residual-covariance floor, in z-scored units
 constant_rtol: 1.0e-09  # an entry of vec_u M whose range is below this times max|M| is dropped
+# Beyond the paper (issue 20, switch 1). null: Eq. 7 as the paper states it. kappa > 0: every gate's
+# standard deviations (z-scored q) stay below kappa times its centre's distance to the nearest
+# other centre, so that EM on data placed like psi_opt's q-marginal can recover its centres.
+gate_ratio: null

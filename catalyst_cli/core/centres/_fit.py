@@ -143,7 +143,8 @@ def _check(q, Y, C, n_init, l_tol, max_iter, reg_covar):
 
 def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: int = 300,
             reg_covar: float = 1e-6, em_max_iter: int = 200, em_engine: str = "fast",
-            bound_means: bool = True, method: str = "lm") -> Stage1Fit:
+            bound_means: bool = True, method: str = "lm",
+            gate_ratio: float | None = None) -> Stage1Fit:
     """Fit psi for one C (Algorithm 1, steps 1-2) and compute AIC(C).
 
     Parameters
@@ -170,6 +171,11 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
         Keep mu_k^q inside the box spanned by q.
     method : {"lm", "lbfgs"}
         The minimiser (see `_minimise`).
+    gate_ratio : float or None
+        None: the paper's Eq. 7 minimisation. kappa > 0 (issue 20): every gate's standard
+        deviations (z-scored q) stay below kappa times the distance from its centre to the nearest
+        other centre, and every weight stays at least RECOVERABLE_WEIGHT_FLOOR / C (`_minimise`),
+        so that the q-marginal of psi is a set of clusters EM can recover.
 
     Returns
     -------
@@ -185,6 +191,8 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
     q, Y, C = _check(q, Y, C, n_init, l_tol, max_iter, reg_covar)
     if method not in MINIMISERS:
         raise ValueError(f"method ({method!r}) must be one of {sorted(MINIMISERS)}")
+    if gate_ratio is not None and not (np.isfinite(gate_ratio) and gate_ratio > 0):
+        raise ValueError(f"gate_ratio ({gate_ratio}) must be a positive number or None")
     n, dq = q.shape
     m = Y.shape[1]
     # Internal coordinates: q z-scored per column (GMR is affine-equivariant in its input, so this
@@ -224,7 +232,7 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
     pb = Problem(u=u, V=V, C=C, ridge=RIDGE * n, feat=obj.quad_features(u),
                  # The means are the operating points Stage 2 must visit: keep them in the box.
                  lo=lo if bound_means else None, hi=hi if bound_means else None,
-                 std_min=GATE_STD_MIN * spacing, std_max=GATE_STD_MAX)
+                 std_min=GATE_STD_MIN * spacing, std_max=GATE_STD_MAX, gate_ratio=gate_ratio)
     theta, n_iter = pb.project(theta0), 0
     if max_iter > 0:
         theta, n_iter, _ = MINIMISERS[method](pb, theta, l_tol, max_iter)

@@ -10,7 +10,9 @@ l_tol (Algorithm 1's "while Delta e > l_tol"), or after max_iter iterations.
 - ``lbfgs``: L-BFGS-B on the same cost with the analytic gradient.
 
 Both keep theta feasible: means inside the box [lo, hi], and every gate's standard deviations
-(eigenvalues of Sigma_k^qq) inside [std_min, std_max].
+(eigenvalues of Sigma_k^qq) inside [std_min, std_max]; with a gate_ratio kappa (issue 20) also
+below kappa times the distance from the gate's centre to the nearest other centre, and every
+mixture weight at least RECOVERABLE_WEIGHT_FLOOR / C.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 from scipy.optimize import minimize
+from scipy.special import softmax
 
 from catalyst_cli.core.centres import _objective as obj
 
@@ -32,6 +35,10 @@ LBFGS_WINDOW = 10
 LM_PATIENCE = 2
 # L-BFGS: weight of the squared distance to the feasible set, in units of the start's cost.
 LBFGS_PENALTY = 1.0
+# With a gate_ratio: the smallest mixture weight, times C. A component EM is to find must hold
+# a share of psi's q-marginal; unconstrained, Eq. 7 leaves weights of 1e-4 beside one of 0.95
+# (the gates' partition is as sharp with narrow gates and skewed weights).
+RECOVERABLE_WEIGHT_FLOOR = 0.5
 # Relative slack of the gate-width bounds in Problem.feasible (round-off of the projection).
 FEASIBLE_RTOL = 1e-9
 
@@ -41,7 +48,9 @@ class Problem:
     """Data and constraints of one fit, in the internal coordinates.
 
     u (n, dq), V (n, m), feat = quad_features(u); lo, hi (dq,) bounds on the means or None;
-    std_min, std_max bound the gate standard deviations.
+    std_min, std_max bound the gate standard deviations; gate_ratio (None: off) caps those of
+    gate k further at gate_ratio times its centre's distance to the nearest other centre, and
+    floors the weights at RECOVERABLE_WEIGHT_FLOOR / C.
     """
 
     u: np.ndarray
@@ -53,6 +62,7 @@ class Problem:
     hi: np.ndarray | None
     std_min: float
     std_max: float
+    gate_ratio: float | None = None
 
     @property
     def dq(self) -> int:
@@ -64,6 +74,21 @@ class Problem:
     def system(self, theta):
         return obj.gauss_newton_system(theta, self.u, self.V, self.C, self.ridge, self.feat)
 
+    def width_caps(self, theta):
+        """The upper bound on every gate's standard deviations: std_max, or per component (C,)
+        min(std_max, max(std_min, gate_ratio * nearest-centre distance)) with a gate_ratio."""
+        if self.gate_ratio is None:
+            return self.std_max
+        mu = theta[_mean_slice(self.C, self.dq)].reshape(self.C, self.dq)
+        # Nearest rather than median spacing: EM separates two clusters by the gap between
+        # them, so a pair of close centres must have narrow gates even where others are sparse.
+        cap = self.gate_ratio * obj.nearest_centre_distance(mu)
+        return np.minimum(self.std_max, np.maximum(self.std_min, cap))
+
+    @property
+    def weight_floor(self) -> float | None:
+        return None if self.gate_ratio is None else RECOVERABLE_WEIGHT_FLOOR / self.C
+
     def feasible(self, theta) -> bool:
         """Whether the gate widths lie in [std_min, std_max], up to FEASIBLE_RTOL: a width that
         ``project`` clipped to a bound comes back from the SVD a few ulps past it, and L-BFGS
@@ -71,8 +96,12 @@ class Problem:
         if not self._finite(theta):
             return False
         std = 1.0 / obj.gate_precision_sv(theta, self.C, self.dq)
+        cap = np.reshape(self.width_caps(theta), (-1, 1))
+        if self.weight_floor is not None and np.any(
+                softmax(theta[:self.C]) < self.weight_floor * (1 - FEASIBLE_RTOL)):
+            return False
         return bool(np.all(std >= self.std_min * (1 - FEASIBLE_RTOL))
-                    and np.all(std <= self.std_max * (1 + FEASIBLE_RTOL)))
+                    and np.all(std <= cap * (1 + FEASIBLE_RTOL)))
 
     def _finite(self, theta) -> bool:
         # exp of the log-diagonal of P must not overflow: |log| < 300 is ~1e130 either way.
@@ -80,17 +109,20 @@ class Problem:
                     and np.all(np.abs(theta[self.C + self.C * self.dq:]) < 300.0))
 
     def project(self, theta):
-        """Nearest feasible point: means clipped to the box, gate widths clipped to the range.
+        """Nearest feasible point: means clipped to the box, then gate widths clipped to the range
+        (with a gate_ratio, the range that the clipped means allow, and the weights floored).
 
         Returns None when theta is too far out to be projected (overflowing gate widths).
         """
         if not self._finite(theta):
             return None
-        theta = obj.clip_gate_widths(theta, self.C, self.dq, self.std_min, self.std_max)
+        theta = np.array(theta, dtype=float)
+        if self.weight_floor is not None:
+            theta = obj.floor_weights(theta, self.C, self.weight_floor)
         if self.lo is not None:
             s = _mean_slice(self.C, self.dq)
             theta[s] = np.clip(theta[s], np.tile(self.lo, self.C), np.tile(self.hi, self.C))
-        return theta
+        return obj.clip_gate_widths(theta, self.C, self.dq, self.std_min, self.width_caps(theta))
 
 
 def _mean_slice(C: int, dq: int) -> slice:

@@ -64,15 +64,51 @@ def gate_precision_sv(theta: np.ndarray, C: int, dq: int) -> np.ndarray:
     return np.linalg.svd(unpack(theta, C, dq).prec_chol, compute_uv=False)
 
 
-def clip_gate_widths(theta: np.ndarray, C: int, dq: int, std_min: float, std_max: float):
-    """theta with the eigenvalues of every Sigma_k^qq clipped to [std_min^2, std_max^2]."""
+def clip_gate_widths(theta: np.ndarray, C: int, dq: int, std_min: float, std_max):
+    """theta with the eigenvalues of every Sigma_k^qq clipped to [std_min^2, std_max^2].
+
+    std_max is one float, or one per component, shape (C,).
+    """
     gp = unpack(theta, C, dq)
     lam, vec = np.linalg.eigh(gp.prec_chol @ np.transpose(gp.prec_chol, (0, 2, 1)))
+    if np.ndim(std_max) > 0:
+        std_max = np.reshape(std_max, (C, 1))
     if np.all((lam >= std_max ** -2) & (lam <= std_min ** -2)):
         return np.array(theta, dtype=float)
     var = 1.0 / np.clip(lam, std_max ** -2, std_min ** -2)
     cov = np.einsum("kij,kj,klj->kil", vec, var, vec)
     return pack(gp.alpha, gp.mu, precision_cholesky(0.5 * (cov + np.transpose(cov, (0, 2, 1)))))
+
+
+def floor_weights(theta: np.ndarray, C: int, floor: float) -> np.ndarray:
+    """theta with the mixture weights softmax(alpha) raised to at least floor (floor * C <= 1).
+
+    The weights below the floor are set to it and the others scaled down in proportion, until
+    none is below it (the Euclidean projection onto the floored simplex moves the large weights by
+    equal amounts instead; proportional scaling keeps their ratios, and so the gates' partition
+    among them). alpha_0 is kept (the softmax gauge that the minimisers hold fixed).
+    """
+    theta = np.array(theta, dtype=float)
+    w = softmax(theta[:C])
+    low = w < floor
+    if not np.any(low):
+        return theta
+    for _ in range(C):
+        rest = 1.0 - floor * np.count_nonzero(low)
+        w = np.where(low, floor, w * rest / np.sum(w[~low]))
+        if not np.any(w[~low] < floor):
+            break
+        low |= w < floor
+    log_w = np.log(w)
+    theta[:C] = log_w - log_w[0] + theta[0]
+    return theta
+
+
+def nearest_centre_distance(mu: np.ndarray) -> np.ndarray:
+    """Distance from each centre mu_k (C, dq) to its nearest other centre, shape (C,); inf if C = 1."""
+    dist = np.sqrt(((mu[:, None, :] - mu[None, :, :]) ** 2).sum(axis=-1))
+    np.fill_diagonal(dist, np.inf)
+    return dist.min(axis=1)
 
 
 def quad_features(u: np.ndarray) -> np.ndarray:
