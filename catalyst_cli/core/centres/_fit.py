@@ -174,7 +174,8 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
     gate_ratio : float or None
         None: the paper's Eq. 7 minimisation. kappa > 0 (issue 20): every gate's standard
         deviations (z-scored q) stay below kappa times the distance from its centre to the nearest
-        other centre, and every weight stays at least RECOVERABLE_WEIGHT_FLOOR / C (`_minimise`),
+        other centre, the centres at least GATE_STD_MIN-widths / kappa apart, and the weights
+        equal (`_minimise`),
         so that the q-marginal of psi is a set of clusters EM can recover.
 
     Returns

@@ -11,8 +11,8 @@ l_tol (Algorithm 1's "while Delta e > l_tol"), or after max_iter iterations.
 
 Both keep theta feasible: means inside the box [lo, hi], and every gate's standard deviations
 (eigenvalues of Sigma_k^qq) inside [std_min, std_max]; with a gate_ratio kappa (issue 20) also
-below kappa times the distance from the gate's centre to the nearest other centre, and every
-mixture weight at least RECOVERABLE_WEIGHT_FLOOR / C.
+below kappa times the distance from the gate's centre to the nearest other centre, no two
+centres closer than std_min / kappa, and every mixture weight held at 1 / C.
 """
 
 from __future__ import annotations
@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import linalg
 from scipy.optimize import minimize
-from scipy.special import softmax
 
 from catalyst_cli.core.centres import _objective as obj
 
@@ -35,10 +34,6 @@ LBFGS_WINDOW = 10
 LM_PATIENCE = 2
 # L-BFGS: weight of the squared distance to the feasible set, in units of the start's cost.
 LBFGS_PENALTY = 1.0
-# With a gate_ratio: the smallest mixture weight, times C. A component EM is to find must hold
-# a share of psi's q-marginal; unconstrained, Eq. 7 leaves weights of 1e-4 beside one of 0.95
-# (the gates' partition is as sharp with narrow gates and skewed weights).
-RECOVERABLE_WEIGHT_FLOOR = 0.5
 # Relative slack of the gate-width bounds in Problem.feasible (round-off of the projection).
 FEASIBLE_RTOL = 1e-9
 
@@ -49,8 +44,8 @@ class Problem:
 
     u (n, dq), V (n, m), feat = quad_features(u); lo, hi (dq,) bounds on the means or None;
     std_min, std_max bound the gate standard deviations; gate_ratio (None: off) caps those of
-    gate k further at gate_ratio times its centre's distance to the nearest other centre, and
-    floors the weights at RECOVERABLE_WEIGHT_FLOOR / C.
+    gate k further at gate_ratio times its centre's distance to the nearest other centre, keeps
+    the centres at least std_min / gate_ratio apart, and holds the weights at 1 / C.
     """
 
     u: np.ndarray
@@ -86,8 +81,18 @@ class Problem:
         return np.minimum(self.std_max, np.maximum(self.std_min, cap))
 
     @property
-    def weight_floor(self) -> float | None:
-        return None if self.gate_ratio is None else RECOVERABLE_WEIGHT_FLOOR / self.C
+    def min_separation(self) -> float | None:
+        # Without it the cap bottoms out at std_min: two centres 2 std_min apart, both gates
+        # std_min wide, are one cluster to EM (seen at C = 39), however small kappa is.
+        return None if self.gate_ratio is None else self.std_min / self.gate_ratio
+
+    @property
+    def equal_weights(self) -> bool:
+        # EM splits data among its components by mass, so every centre it is to find needs a
+        # like share of psi's q-marginal. Left free, Eq. 7 sets weights of 1e-4 beside 0.95 (narrow
+        # gates with skewed weights partition as sharply); bounded within 2x of 1/C, EM still
+        # lost centres at C = 39 (docs/catalyst_plus.md).
+        return self.gate_ratio is not None
 
     def feasible(self, theta) -> bool:
         """Whether the gate widths lie in [std_min, std_max], up to FEASIBLE_RTOL: a width that
@@ -97,8 +102,11 @@ class Problem:
             return False
         std = 1.0 / obj.gate_precision_sv(theta, self.C, self.dq)
         cap = np.reshape(self.width_caps(theta), (-1, 1))
-        if self.weight_floor is not None and np.any(
-                softmax(theta[:self.C]) < self.weight_floor * (1 - FEASIBLE_RTOL)):
+        if self.equal_weights and np.any(theta[:self.C] != theta[0]):
+            return False
+        if self.min_separation is not None and np.any(obj.nearest_centre_distance(
+                theta[_mean_slice(self.C, self.dq)].reshape(self.C, self.dq))
+                < self.min_separation * (1 - FEASIBLE_RTOL)):
             return False
         return bool(np.all(std >= self.std_min * (1 - FEASIBLE_RTOL))
                     and np.all(std <= cap * (1 + FEASIBLE_RTOL)))
@@ -110,18 +118,22 @@ class Problem:
 
     def project(self, theta):
         """Nearest feasible point: means clipped to the box, then gate widths clipped to the range
-        (with a gate_ratio, the range that the clipped means allow, and the weights floored).
+        (with a gate_ratio, the range that the clipped means allow, and the weights equal).
 
         Returns None when theta is too far out to be projected (overflowing gate widths).
         """
         if not self._finite(theta):
             return None
         theta = np.array(theta, dtype=float)
-        if self.weight_floor is not None:
-            theta = obj.floor_weights(theta, self.C, self.weight_floor)
+        if self.equal_weights:
+            theta[:self.C] = theta[0]  # alpha_0 is the softmax gauge the minimisers hold
         if self.lo is not None:
             s = _mean_slice(self.C, self.dq)
             theta[s] = np.clip(theta[s], np.tile(self.lo, self.C), np.tile(self.hi, self.C))
+        if self.min_separation is not None:
+            s = _mean_slice(self.C, self.dq)
+            theta[s] = obj.separate_centres(theta[s].reshape(self.C, self.dq),
+                                            self.min_separation, self.lo, self.hi).ravel()
         return obj.clip_gate_widths(theta, self.C, self.dq, self.std_min, self.width_caps(theta))
 
 
@@ -134,6 +146,8 @@ def _free_parameters(pb: Problem, theta, grad):
     a bound by a gradient pointing outwards (projected Newton)."""
     free = np.ones(theta.size, dtype=bool)
     free[0] = False  # gauge: the softmax is unchanged by a common shift of the logits
+    if pb.equal_weights:
+        free[:pb.C] = False
     if pb.lo is not None:
         s = _mean_slice(pb.C, pb.dq)
         mu, g = theta[s], grad[s]

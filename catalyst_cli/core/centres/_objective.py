@@ -80,35 +80,42 @@ def clip_gate_widths(theta: np.ndarray, C: int, dq: int, std_min: float, std_max
     return pack(gp.alpha, gp.mu, precision_cholesky(0.5 * (cov + np.transpose(cov, (0, 2, 1)))))
 
 
-def floor_weights(theta: np.ndarray, C: int, floor: float) -> np.ndarray:
-    """theta with the mixture weights softmax(alpha) raised to at least floor (floor * C <= 1).
-
-    The weights below the floor are set to it and the others scaled down in proportion, until
-    none is below it (the Euclidean projection onto the floored simplex moves the large weights by
-    equal amounts instead; proportional scaling keeps their ratios, and so the gates' partition
-    among them). alpha_0 is kept (the softmax gauge that the minimisers hold fixed).
-    """
-    theta = np.array(theta, dtype=float)
-    w = softmax(theta[:C])
-    low = w < floor
-    if not np.any(low):
-        return theta
-    for _ in range(C):
-        rest = 1.0 - floor * np.count_nonzero(low)
-        w = np.where(low, floor, w * rest / np.sum(w[~low]))
-        if not np.any(w[~low] < floor):
-            break
-        low |= w < floor
-    log_w = np.log(w)
-    theta[:C] = log_w - log_w[0] + theta[0]
-    return theta
-
-
 def nearest_centre_distance(mu: np.ndarray) -> np.ndarray:
     """Distance from each centre mu_k (C, dq) to its nearest other centre, shape (C,); inf if C = 1."""
-    dist = np.sqrt(((mu[:, None, :] - mu[None, :, :]) ** 2).sum(axis=-1))
+    dist = _distances(mu)
     np.fill_diagonal(dist, np.inf)
     return dist.min(axis=1)
+
+
+def separate_centres(mu: np.ndarray, d_min: float, lo=None, hi=None,
+                     max_sweeps: int = 100) -> np.ndarray:
+    """Centres (C, dq) pushed apart until no two lie closer than d_min (and back into [lo, hi]).
+
+    Each sweep moves both centres of every pair that is too close apart along the line through
+    them, by half the shortfall each (one pair after another); a few sweeps settle it unless the
+    box is too small for C centres that far apart, when the last sweep's centres are returned.
+    """
+    mu = np.array(mu, dtype=float)
+    for _ in range(max_sweeps):
+        close = np.argwhere(np.triu(_distances(mu) < d_min * (1 - 1e-12), 1))
+        if len(close) == 0:
+            break
+        for a, b in close:
+            gap = mu[a] - mu[b]
+            dist = float(np.sqrt(gap @ gap))
+            if dist >= d_min:
+                continue
+            direction = gap / dist if dist > 0 else np.eye(mu.shape[1])[0]
+            shift = 0.5 * (d_min - dist) * direction
+            mu[a] += shift
+            mu[b] -= shift
+        if lo is not None:
+            mu = np.clip(mu, lo, hi)
+    return mu
+
+
+def _distances(mu):
+    return np.sqrt(((mu[:, None, :] - mu[None, :, :]) ** 2).sum(axis=-1))
 
 
 def quad_features(u: np.ndarray) -> np.ndarray:
