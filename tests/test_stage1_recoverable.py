@@ -141,6 +141,18 @@ def test_projection_with_the_switch_on_caps_widths_by_the_nearest_centre_hand_ca
     np.testing.assert_array_equal(off.project(theta), theta)  # inside [std_min, std_max]
 
 
+def test_centres_closer_than_the_minimum_separation_are_pushed_apart_hand_case():
+    """Two centres 0.1 apart, d_min 0.3: each moves 0.1 outwards along their line (midpoint
+    kept); a third far away stays; inside a box that cuts one off, it is clipped back."""
+    from catalyst_cli.core.centres._objective import separate_centres
+
+    mu = np.array([[0.0, 0.0], [0.1, 0.0], [2.0, 2.0]])
+    np.testing.assert_allclose(separate_centres(mu, 0.3), [[-0.1, 0.0], [0.2, 0.0], [2.0, 2.0]],
+                               atol=1e-12)
+    out = separate_centres(mu, 0.3, lo=np.array([0.0, -1.0]), hi=np.array([3.0, 3.0]))
+    assert np.all(out[:, 0] >= 0.0) and np.linalg.norm(out[0] - out[1]) >= 0.3 * (1 - 1e-9)
+
+
 def test_fit_one_refuses_a_bad_gate_ratio():
     q = s1.sample_configurations(LO, HI, 32, 0)
     for bad in (0.0, -0.5, np.inf, np.nan):
