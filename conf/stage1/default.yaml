@@ -23,5 +23,7 @@ reg_covar: 1.0e-06   # EM diagonal loading and residual-covariance floor, in z-s
 constant_rtol: 1.0e-09  # an entry of vec_u M whose range is below this times max|M| is dropped
 # Beyond the paper (issue 20, switch 1). null: Eq. 7 as the paper states it. kappa > 0: every gate's
 # standard deviations (z-scored q) stay below kappa times its centre's distance to the nearest
-# other centre, so that EM on data placed like psi_opt's q-marginal can recover its centres.
+# other centre, no two centres closer than std_min / kappa, and the weights equal, so that EM on
+# data placed like psi_opt's q-marginal can recover its centres. 0.1 is the value chosen by that
+# criterion at paper size (docs/catalyst_plus.md, "Switch 1").
 gate_ratio: null
