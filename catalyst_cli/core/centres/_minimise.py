@@ -95,9 +95,10 @@ class Problem:
         return self.gate_ratio is not None
 
     def feasible(self, theta) -> bool:
-        """Whether the gate widths lie in [std_min, std_max], up to FEASIBLE_RTOL: a width that
-        ``project`` clipped to a bound comes back from the SVD a few ulps past it, and L-BFGS
-        started there would see an infinite cost and stop after 0 iterations."""
+        """Whether theta meets every constraint (with a gate_ratio also equal weights and the
+        centres' separation); the gate widths lie in [std_min, cap] up to FEASIBLE_RTOL: a width
+        that ``project`` clipped to a bound comes back from the SVD a few ulps past it, and
+        L-BFGS started there would see an infinite cost and stop after 0 iterations."""
         if not self._finite(theta):
             return False
         std = 1.0 / obj.gate_precision_sv(theta, self.C, self.dq)
