@@ -3,5 +3,7 @@
 defaults:
   - default
   - _self_
-# SWITCH 1: fill in its option when it lands (e.g. `gate_ratio: <kappa>`); until then this group
-# equals stage1/default.yaml, and S1 and catalyst_plus use the paper's Stage 1 (same key).
+# kappa = 0.1: the largest value tried whose Stage 2 fresh-EM alignment meets issue 20's 0.07 rad
+# goal at paper size (0.022 rad on OPCET seeds 0-2), chosen on recoverability alone, never on a
+# reference (docs/catalyst_plus.md, "Switch 1").
+gate_ratio: 0.1

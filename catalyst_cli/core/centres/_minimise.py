@@ -10,7 +10,9 @@ l_tol (Algorithm 1's "while Delta e > l_tol"), or after max_iter iterations.
 - ``lbfgs``: L-BFGS-B on the same cost with the analytic gradient.
 
 Both keep theta feasible: means inside the box [lo, hi], and every gate's standard deviations
-(eigenvalues of Sigma_k^qq) inside [std_min, std_max].
+(eigenvalues of Sigma_k^qq) inside [std_min, std_max]; with a gate_ratio kappa (issue 20) also
+below kappa times the distance from the gate's centre to the nearest other centre, no two
+centres closer than std_min / kappa, and every mixture weight held at 1 / C.
 """
 
 from __future__ import annotations
@@ -41,7 +43,9 @@ class Problem:
     """Data and constraints of one fit, in the internal coordinates.
 
     u (n, dq), V (n, m), feat = quad_features(u); lo, hi (dq,) bounds on the means or None;
-    std_min, std_max bound the gate standard deviations.
+    std_min, std_max bound the gate standard deviations; gate_ratio (None: off) caps those of
+    gate k further at gate_ratio times its centre's distance to the nearest other centre, keeps
+    the centres at least std_min / gate_ratio apart, and holds the weights at 1 / C.
     """
 
     u: np.ndarray
@@ -53,6 +57,7 @@ class Problem:
     hi: np.ndarray | None
     std_min: float
     std_max: float
+    gate_ratio: float | None = None
 
     @property
     def dq(self) -> int:
@@ -64,15 +69,48 @@ class Problem:
     def system(self, theta):
         return obj.gauss_newton_system(theta, self.u, self.V, self.C, self.ridge, self.feat)
 
+    def width_caps(self, theta):
+        """The upper bound on every gate's standard deviations: std_max, or per component (C,)
+        min(std_max, max(std_min, gate_ratio * nearest-centre distance)) with a gate_ratio."""
+        if self.gate_ratio is None:
+            return self.std_max
+        mu = theta[_mean_slice(self.C, self.dq)].reshape(self.C, self.dq)
+        # Nearest rather than median spacing: EM separates two clusters by the gap between
+        # them, so a pair of close centres must have narrow gates even where others are sparse.
+        cap = self.gate_ratio * obj.nearest_centre_distance(mu)
+        return np.minimum(self.std_max, np.maximum(self.std_min, cap))
+
+    @property
+    def min_separation(self) -> float | None:
+        # Without it the cap bottoms out at std_min: two centres 2 std_min apart, both gates
+        # std_min wide, are one cluster to EM (seen at C = 39), however small kappa is.
+        return None if self.gate_ratio is None else self.std_min / self.gate_ratio
+
+    @property
+    def equal_weights(self) -> bool:
+        # EM splits data among its components by mass, so every centre it is to find needs a
+        # like share of psi's q-marginal. Left free, Eq. 7 sets weights of 1e-4 beside 0.95 (narrow
+        # gates with skewed weights partition as sharply); bounded within 2x of 1/C, EM still
+        # lost centres at C = 39 (docs/catalyst_plus.md).
+        return self.gate_ratio is not None
+
     def feasible(self, theta) -> bool:
-        """Whether the gate widths lie in [std_min, std_max], up to FEASIBLE_RTOL: a width that
-        ``project`` clipped to a bound comes back from the SVD a few ulps past it, and L-BFGS
-        started there would see an infinite cost and stop after 0 iterations."""
+        """Whether theta meets every constraint (with a gate_ratio also equal weights and the
+        centres' separation); the gate widths lie in [std_min, cap] up to FEASIBLE_RTOL: a width
+        that ``project`` clipped to a bound comes back from the SVD a few ulps past it, and
+        L-BFGS started there would see an infinite cost and stop after 0 iterations."""
         if not self._finite(theta):
             return False
         std = 1.0 / obj.gate_precision_sv(theta, self.C, self.dq)
+        cap = np.reshape(self.width_caps(theta), (-1, 1))
+        if self.equal_weights and np.any(theta[:self.C] != theta[0]):
+            return False
+        if self.min_separation is not None and np.any(obj.nearest_centre_distance(
+                theta[_mean_slice(self.C, self.dq)].reshape(self.C, self.dq))
+                < self.min_separation * (1 - FEASIBLE_RTOL)):
+            return False
         return bool(np.all(std >= self.std_min * (1 - FEASIBLE_RTOL))
-                    and np.all(std <= self.std_max * (1 + FEASIBLE_RTOL)))
+                    and np.all(std <= cap * (1 + FEASIBLE_RTOL)))
 
     def _finite(self, theta) -> bool:
         # exp of the log-diagonal of P must not overflow: |log| < 300 is ~1e130 either way.
@@ -80,17 +118,24 @@ class Problem:
                     and np.all(np.abs(theta[self.C + self.C * self.dq:]) < 300.0))
 
     def project(self, theta):
-        """Nearest feasible point: means clipped to the box, gate widths clipped to the range.
+        """Nearest feasible point: means clipped to the box, then gate widths clipped to the range
+        (with a gate_ratio, the range that the clipped means allow, and the weights equal).
 
         Returns None when theta is too far out to be projected (overflowing gate widths).
         """
         if not self._finite(theta):
             return None
-        theta = obj.clip_gate_widths(theta, self.C, self.dq, self.std_min, self.std_max)
+        theta = np.array(theta, dtype=float)
+        if self.equal_weights:
+            theta[:self.C] = theta[0]  # alpha_0 is the softmax gauge the minimisers hold
         if self.lo is not None:
             s = _mean_slice(self.C, self.dq)
             theta[s] = np.clip(theta[s], np.tile(self.lo, self.C), np.tile(self.hi, self.C))
-        return theta
+        if self.min_separation is not None:
+            s = _mean_slice(self.C, self.dq)
+            theta[s] = obj.separate_centres(theta[s].reshape(self.C, self.dq),
+                                            self.min_separation, self.lo, self.hi).ravel()
+        return obj.clip_gate_widths(theta, self.C, self.dq, self.std_min, self.width_caps(theta))
 
 
 def _mean_slice(C: int, dq: int) -> slice:
@@ -102,6 +147,8 @@ def _free_parameters(pb: Problem, theta, grad):
     a bound by a gradient pointing outwards (projected Newton)."""
     free = np.ones(theta.size, dtype=bool)
     free[0] = False  # gauge: the softmax is unchanged by a common shift of the logits
+    if pb.equal_weights:
+        free[:pb.C] = False
     if pb.lo is not None:
         s = _mean_slice(pb.C, pb.dq)
         mu, g = theta[s], grad[s]

@@ -64,15 +64,58 @@ def gate_precision_sv(theta: np.ndarray, C: int, dq: int) -> np.ndarray:
     return np.linalg.svd(unpack(theta, C, dq).prec_chol, compute_uv=False)
 
 
-def clip_gate_widths(theta: np.ndarray, C: int, dq: int, std_min: float, std_max: float):
-    """theta with the eigenvalues of every Sigma_k^qq clipped to [std_min^2, std_max^2]."""
+def clip_gate_widths(theta: np.ndarray, C: int, dq: int, std_min: float, std_max):
+    """theta with the eigenvalues of every Sigma_k^qq clipped to [std_min^2, std_max^2].
+
+    std_max is one float, or one per component, shape (C,).
+    """
     gp = unpack(theta, C, dq)
     lam, vec = np.linalg.eigh(gp.prec_chol @ np.transpose(gp.prec_chol, (0, 2, 1)))
+    if np.ndim(std_max) > 0:
+        std_max = np.reshape(std_max, (C, 1))
     if np.all((lam >= std_max ** -2) & (lam <= std_min ** -2)):
         return np.array(theta, dtype=float)
     var = 1.0 / np.clip(lam, std_max ** -2, std_min ** -2)
     cov = np.einsum("kij,kj,klj->kil", vec, var, vec)
     return pack(gp.alpha, gp.mu, precision_cholesky(0.5 * (cov + np.transpose(cov, (0, 2, 1)))))
+
+
+def nearest_centre_distance(mu: np.ndarray) -> np.ndarray:
+    """Distance from each centre mu_k (C, dq) to its nearest other centre, shape (C,); inf if C = 1."""
+    dist = _distances(mu)
+    np.fill_diagonal(dist, np.inf)
+    return dist.min(axis=1)
+
+
+def separate_centres(mu: np.ndarray, d_min: float, lo=None, hi=None,
+                     max_sweeps: int = 100) -> np.ndarray:
+    """Centres (C, dq) pushed apart until no two lie closer than d_min (and back into [lo, hi]).
+
+    Each sweep moves both centres of every pair that is too close apart along the line through
+    them, by half the shortfall each (one pair after another); a few sweeps settle it unless the
+    box is too small for C centres that far apart, when the last sweep's centres are returned.
+    """
+    mu = np.array(mu, dtype=float)
+    for _ in range(max_sweeps):
+        close = np.argwhere(np.triu(_distances(mu) < d_min * (1 - 1e-12), 1))
+        if len(close) == 0:
+            break
+        for a, b in close:
+            gap = mu[a] - mu[b]
+            dist = float(np.sqrt(gap @ gap))
+            if dist >= d_min:
+                continue
+            direction = gap / dist if dist > 0 else np.eye(mu.shape[1])[0]
+            shift = 0.5 * (d_min - dist) * direction
+            mu[a] += shift
+            mu[b] -= shift
+        if lo is not None:
+            mu = np.clip(mu, lo, hi)
+    return mu
+
+
+def _distances(mu):
+    return np.sqrt(((mu[:, None, :] - mu[None, :, :]) ** 2).sum(axis=-1))
 
 
 def quad_features(u: np.ndarray) -> np.ndarray:
