@@ -27,6 +27,8 @@ class Stage1Config:
     c_min: int
     c_max: int
     c_star: Optional[int]
+    c_grid: Optional[list[int]]  # null: the full sweep; else the coarse C grid (issue 22)
+    refine: int
     aic: str
     n_init: int
     l_tol: float
@@ -44,6 +46,14 @@ class Stage1Config:
                 f"c_min ({self.c_min}) must not exceed c_max ({self.c_max})")
         if self.c_star is not None:
             require(self.c_star >= 1, "stage1.c_star", self.c_star, "must be >= 1 or null")
+        if self.c_grid is not None:
+            grid = list(self.c_grid)
+            require(len(grid) > 0 and all(self.c_min <= C <= self.c_max for C in grid),
+                    "stage1.c_grid", grid, f"must be a non-empty list of C within "
+                    f"[{self.c_min}, {self.c_max}]")
+        require(self.refine >= 0, "stage1.refine", self.refine, "must be >= 0")
+        require(self.c_grid is not None or self.refine == 0, "stage1.refine", self.refine,
+                "needs stage1.c_grid (null: every C is fitted)")
         require(self.aic in ("joint", "regression"), "stage1.aic", self.aic,
                 "must be 'joint' or 'regression'")
         for key in ("n_init", "max_iter"):

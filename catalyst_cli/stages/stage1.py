@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.stages.base import BuildContext, Stage
-from catalyst_cli.stages.common import cad_model, core_errors, limits, robot_section
+from catalyst_cli.stages.common import cad_model, core_errors, limits, plain, robot_section
 from catalyst_cli.store import catalog
 
 
@@ -18,7 +18,13 @@ class Stage1(Stage):
 
     def config(self, cfg):
         # n_jobs is left out on purpose: results are identical for any number of workers.
-        return {"robot": robot_section(cfg), "stage1": dict(cfg.stage1)}
+        stage1 = plain(cfg.stage1)
+        # The coarse-grid search (issue 22) is off by default: its keys then leave the section
+        # as it was before they existed, so the full sweep's config keys did not change.
+        if stage1.get("c_grid") is None:
+            stage1.pop("c_grid", None)
+            stage1.pop("refine", None)  # the schema refuses a refine without a grid
+        return {"robot": robot_section(cfg), "stage1": stage1}
 
     def check(self, cfg):
         cad_model(cfg)
@@ -44,15 +50,23 @@ class Stage1(Stage):
         Y_all, names = s1.upper_triangle(model.mass_matrix(q))
         kept, dropped = s1.drop_constant_entries(Y_all, names, rtol=p.constant_rtol)
         Y = Y_all[:, kept]
-        with ctx.reporter.task(f"stage1: fitting C = {p.c_min}..{p.c_max}", None), \
-                core_errors("stage1"):
-            fits = s1.sweep(q_dep, Y, p.c_min, p.c_max, seed=p.seed, n_jobs=cfg.n_jobs,
-                            n_init=p.n_init, l_tol=p.l_tol, max_iter=p.max_iter,
-                            reg_covar=p.reg_covar)
+        fit_kwargs = dict(n_init=p.n_init, l_tol=p.l_tol, max_iter=p.max_iter,
+                          reg_covar=p.reg_covar)
+        grid = None if p.get("c_grid") is None else list(p.c_grid)  # schema-checked
+        what = f"C = {p.c_min}..{p.c_max}" if grid is None else f"C on {grid}, refined"
+        with ctx.reporter.task(f"stage1: fitting {what}", None), core_errors("stage1"):
+            if grid is None:
+                fits = s1.sweep(q_dep, Y, p.c_min, p.c_max, seed=p.seed, n_jobs=cfg.n_jobs,
+                                **fit_kwargs)
+            else:
+                fits = s1.search(q_dep, Y, p.c_min, p.c_max, seed=p.seed, c_grid=grid,
+                                 refine=p.get("refine") or 0, criterion=p.aic, n_jobs=cfg.n_jobs,
+                                 **fit_kwargs)
         pinned = p.c_star
         if pinned is not None and not p.c_min <= pinned <= p.c_max:
-            fits += s1.sweep(q_dep, Y, pinned, pinned, seed=p.seed, n_jobs=1, n_init=p.n_init,
-                             l_tol=p.l_tol, max_iter=p.max_iter, reg_covar=p.reg_covar)
+            fits += s1.sweep(q_dep, Y, pinned, pinned, seed=p.seed, n_jobs=1, **fit_kwargs)
+        elif pinned is not None and pinned not in {f.C for f in fits}:  # skipped by the grid
+            fits += s1.sweep(q_dep, Y, p.c_min, p.c_max, seed=p.seed, cs=[pinned], **fit_kwargs)
         with core_errors("stage1"):
             c_best, boundary = s1.select_c_star(fits, p.aic)
         c_star = pinned if pinned is not None else c_best
@@ -84,6 +98,7 @@ class Stage1(Stage):
             "c_star_pinned": pinned is not None,
             "c_star_on_boundary": bool(boundary),
             "c_range": [int(p.c_min), int(p.c_max)],
+            "c_fitted": sorted(int(f.C) for f in fits),
             "aic_criterion": p.aic,
             "rmse": float(np.sqrt(np.mean(residual ** 2))),
             "rel_rmse": {n: float(np.sqrt(np.mean(residual[:, i] ** 2)) / span[i])

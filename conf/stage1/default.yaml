@@ -9,6 +9,12 @@ seed: 0              # sampler and EM initialisation (one SeedSequence child per
 c_min: 5             # paper Fig. 5 sweeps C = 5..40
 c_max: 40
 c_star: null         # null: C* = argmin AIC(C); an int pins C* instead
+# A cheaper search than the sweep over every C (issue 22, for 7-DoF arms where it costs hours):
+# fit only the C of c_grid, then every C within `refine` of the best AIC so far, until that
+# neighbourhood is fitted. Each C keeps its full-sweep seed, so each fit equals the sweep's; AIC
+# is known on fewer C (a minimum between grid points is found only if the grid's AIC points to it).
+c_grid: null         # null: every C in [c_min, c_max] (the paper); e.g. [5, 10, 20, 40]
+refine: 0            # half-width of the refinement around the best C (needs c_grid)
 # Which likelihood L enters AIC = 2 N_param - 2 log L (the paper leaves it open). regression: the
 # Gaussian likelihood of the Eq. 7 residuals (one pooled ML variance); the paper scores "the fit to
 # the above cost", and this is the likelihood whose maximiser is the Eq. 7 minimiser. joint: the

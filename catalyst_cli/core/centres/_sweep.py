@@ -162,11 +162,12 @@ def _fit_single_thread(q, Y, C, seed, fit_kwargs):
         return fit_one(q, Y, C, seed=seed, **fit_kwargs)
 
 
-def sweep(q, Y, c_min: int, c_max: int, *, seed: int, n_jobs: int = 1,
+def sweep(q, Y, c_min: int, c_max: int, *, seed: int, n_jobs: int = 1, cs=None,
           **fit_kwargs) -> list[Stage1Fit]:
-    """Algorithm 1's loop: `fit_one` for every C in [c_min, c_max], in parallel.
+    """Algorithm 1's loop: `fit_one` for every C in [c_min, c_max] (or the subset cs), in parallel.
 
-    Each C gets its own child of SeedSequence(seed), so results do not depend on n_jobs.
+    Each C gets its own child of SeedSequence(seed), indexed by C - c_min, so results depend
+    neither on n_jobs nor on which other C are fitted: a fit in a subset is the full sweep's fit.
 
     Parameters
     ----------
@@ -177,6 +178,8 @@ def sweep(q, Y, c_min: int, c_max: int, *, seed: int, n_jobs: int = 1,
     seed : int
     n_jobs : int
         joblib workers (non-zero; -1: all CPUs).
+    cs : sequence of int, optional
+        Fit only these C, each within [c_min, c_max] (default: all of them).
     **fit_kwargs
         Passed to `fit_one` (n_init, l_tol, max_iter, reg_covar, ...).
 
@@ -188,7 +191,7 @@ def sweep(q, Y, c_min: int, c_max: int, *, seed: int, n_jobs: int = 1,
     Raises
     ------
     ValueError
-        On a bad C range or n_jobs, or whatever `fit_one` refuses.
+        On a bad C range, a C of cs outside it, a bad n_jobs, or whatever `fit_one` refuses.
     """
     for name, val in (("c_min", c_min), ("c_max", c_max)):
         if not isinstance(val, (int, np.integer)) or isinstance(val, bool) or val < 1:
@@ -199,6 +202,11 @@ def sweep(q, Y, c_min: int, c_max: int, *, seed: int, n_jobs: int = 1,
         raise ValueError(f"n_jobs ({n_jobs}) must be a non-zero int")
     Cs = list(range(int(c_min), int(c_max) + 1))
     seeds = dict(zip(Cs, np.random.SeedSequence(seed).spawn(len(Cs))))
+    if cs is not None:
+        bad = [C for C in cs if C not in seeds]
+        if bad:
+            raise ValueError(f"cs ({list(cs)}) must lie within [{c_min}, {c_max}]: {bad} do not")
+        Cs = sorted({int(C) for C in cs})
     q = np.asarray(q, dtype=float)
     Y = np.asarray(Y, dtype=float)
     # Largest C first: they take longest, so the workers finish closer together.
