@@ -43,5 +43,7 @@ class ParametricModel(_Parametric):
         arrays = cls.read_arrays(path)
         if "robot_urdf" not in arrays:
             raise BadInput(f"{os.fspath(path)}: not an LS-parametric model (no robot_urdf)")
-        reg = InertialRegressor(str(arrays["robot_urdf"]), arrays["gravity"], os.fspath(path))
+        locked = {int(j): a for j, a in arrays.get("locked_joints", [])}  # none before issue 22
+        reg = InertialRegressor(str(arrays["robot_urdf"]), arrays["gravity"], os.fspath(path),
+                                locked)
         return cls(arrays, reg, reg.bias)

@@ -155,3 +155,40 @@ def test_realistic_plant_takes_the_panda_s_published_friction():
     # The paper's arm keeps the generic values.
     generic = compose(("plant=realistic",)).plant
     assert (generic.sigmoid_phi1, generic.sigmoid_phi2, generic.sigmoid_phi3) == (0.3, 8.0, 0.03)
+
+
+@needs_pinocchio
+def test_the_ls_regressor_of_a_locked_arm_gives_the_locked_plants_torques():
+    # Pinocchio's reduced model (the LS regressor) against MuJoCo's locked model (the plant's
+    # dynamics): Y(q, qd, qdd) theta of the free joints equals the locked model's inverse dynamics.
+    from catalyst_cli.sim.regressor import InertialRegressor
+
+    locked = {int(j): a for j, a in LOCK.items()}
+    cad = RobotModel.from_file(PANDA / "robot.urdf", LOCK)
+    reg = InertialRegressor.for_robot(cad, locked)
+    assert reg.dof == 3 and reg.joint_names == cad.joint_names
+    q, qd, qdd = states(50, 4, Q_MIN[FREE], Q_MAX[FREE])
+    assert_allclose(reg(q, qd, qdd) @ reg.theta, cad.inverse_dynamics(q, qd, qdd), rtol=0,
+                    atol=1e-10)
+    assert_allclose(reg.bias(q, qd), cad.bias(q, qd), rtol=0, atol=1e-10)
+
+
+@needs_pinocchio
+def test_ls_identifies_the_locked_panda_exactly_on_the_exact_plant(tmp_path):
+    # On plant=exact the plant is the CAD model (no friction, no noise), so the identified
+    # model fits the training torques as well as on the paper's arm, whose same tiny run gives
+    # an nRMSE of 5e-4 (what is left comes from the dataset, not the model: the regressor
+    # itself matches the locked plant to 1e-10, above); and the model loads for evaluation.
+    import json
+
+    from reliability_tools import in_process
+
+    args = ("robot=panda_pitch", "experiment=tiny", "trajectory=cubic", "trajectory.t_fin=5",
+            "plant=exact", "train.model=ls", "n_jobs=1")
+    code, _, err = in_process(["train", *args], tmp_path)
+    assert code == 0, err
+    (meta,) = [json.loads(p.read_text()) for p in (tmp_path / "train").glob("*/meta.json")]
+    assert meta["summary"]["train_nrmse"] < 1e-2
+    assert meta["summary"]["n_base"] < 10 * 3 + 3 * 3  # base set of the 3 free joints' columns
+    code, _, err = in_process(["evaluate", *args, "evaluate.t_fin=4"], tmp_path)
+    assert code == 0, err

@@ -35,9 +35,15 @@ class InertialRegressor:
         Gravity in the world frame (the CAD model's, so the two libraries agree).
     source : str
         The file the text came from, for messages.
+    locked : mapping, optional
+        Joint number (1-based, in the file's joint order) -> the angle it is held at
+        (robot.locked_joints). The regressor is then the free joints' only: each locked joint's
+        links are merged into their parent at that angle (Pinocchio's reduced model), so their
+        inertia enters the free joints' torques as in ``sim.robot.lock_joints``.
     """
 
-    def __init__(self, urdf: str, gravity=(0.0, 0.0, -9.81), source: str = "robot file"):
+    def __init__(self, urdf: str, gravity=(0.0, 0.0, -9.81), source: str = "robot file",
+                 locked=None):
         try:
             model = pin.buildModelFromXML(urdf)
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError with long text
@@ -45,6 +51,9 @@ class InertialRegressor:
         if model.nq != model.nv:
             raise BadInput(f"{source}: the parametric model supports revolute/prismatic joints "
                            "only (one coordinate each)")
+        self.locked = {int(j): float(a) for j, a in (locked or {}).items()}
+        if self.locked:
+            model = _reduced(model, self.locked, source)
         model.gravity.linear[:] = np.asarray(gravity, dtype=float)
         self.model, self.data = model, model.createData()
         self.urdf, self.gravity = urdf, np.asarray(gravity, dtype=float)
@@ -59,22 +68,23 @@ class InertialRegressor:
         self.names = [f"{n}.{p}" for n in self.joint_names for p in PARAMETER_NAMES]
 
     @classmethod
-    def for_robot(cls, robot: RobotModel) -> InertialRegressor:
-        """The regressor of a CAD RobotModel read from a URDF (same file, same gravity); BadInput
-        if the two libraries disagree on the joints."""
-        reg = cls.from_file(robot.path, np.array(robot._model.opt.gravity))
+    def for_robot(cls, robot: RobotModel, locked=None) -> InertialRegressor:
+        """The regressor of a CAD RobotModel read from a URDF (same file, same gravity, the same
+        ``locked`` joints it was loaded with); BadInput if the two libraries disagree on the
+        joints."""
+        reg = cls.from_file(robot.path, np.array(robot._model.opt.gravity), locked)
         if reg.joint_names != robot.joint_names:
             raise BadInput(f"robot file {robot.path}: Pinocchio orders the joints "
                            f"{reg.joint_names}, MuJoCo {robot.joint_names}")
         return reg
 
     @classmethod
-    def from_file(cls, path, gravity=(0.0, 0.0, -9.81)) -> InertialRegressor:
+    def from_file(cls, path, gravity=(0.0, 0.0, -9.81), locked=None) -> InertialRegressor:
         path = os.fspath(path)
         if not path.lower().endswith(".urdf"):
             raise BadInput(f"robot file {path}: train.model=ls needs the robot as URDF")
         with open(path, encoding="utf-8") as f:
-            return cls(f.read(), gravity, f"robot file {path}")
+            return cls(f.read(), gravity, f"robot file {path}", locked)
 
     def _check(self, *arrays):
         arrays = [np.ascontiguousarray(a, dtype=float) for a in arrays]
@@ -100,6 +110,18 @@ class InertialRegressor:
         for i in range(q.shape[0]):
             out[i] = rnea(m, d, q[i], qd[i], zero)
         return out
+
+
+def _reduced(model, locked: dict[int, float], source: str):
+    """Pinocchio's model with the ``locked`` joints (1-based) held at their angles."""
+    n = model.njoints - 1
+    bad = [j for j in locked if not 1 <= j <= n]
+    if bad:
+        raise BadInput(f"{source}: robot.locked_joints names joint {bad[0]}; the file has {n}")
+    q_held = pin.neutral(model)
+    for j, angle in locked.items():
+        q_held[model.joints[j].idx_q] = angle
+    return pin.buildReducedModel(model, sorted(locked), q_held)
 
 
 # --- The measured alternative: exact differencing of MuJoCo's inverse dynamics ----------------

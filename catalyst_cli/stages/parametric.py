@@ -11,9 +11,8 @@ import time
 import numpy as np
 
 from catalyst_cli.config import resolve_path
-from catalyst_cli.errors import BadInput
-from catalyst_cli.stages.common import (cad_model, centred_limits, core_errors, limits, read_states,
-                                        rest_pose, robot_section)
+from catalyst_cli.stages.common import (cad_model, centred_limits, core_errors, limits,
+                                        locked_joints, read_states, rest_pose, robot_section)
 from catalyst_cli.store import catalog
 
 BASE_STATES_TAG = 501  # seed space of the base-set states: SeedSequence([seed, BASE_STATES_TAG])
@@ -33,10 +32,9 @@ def train_config(keyed: dict, cfg) -> dict:
 def _regressor(cfg):
     from catalyst_cli.sim.regressor import InertialRegressor
 
-    if cfg.robot.locked_joints:  # Pinocchio reads the full URDF; its reduced model is not wired
-        raise BadInput("train.model=ls does not support robot.locked_joints yet")
-    InertialRegressor.from_file(resolve_path(cfg.robot.urdf))  # names a missing inertial first
-    return InertialRegressor.for_robot(cad_model(cfg))
+    locked = dict(locked_joints(cfg))  # the free joints' regressor, the others held (issue 22)
+    InertialRegressor.from_file(resolve_path(cfg.robot.urdf), locked=locked)  # names a missing inertial first
+    return InertialRegressor.for_robot(cad_model(cfg), locked)
 
 
 def check_ls(cfg) -> None:
@@ -154,6 +152,9 @@ def build_ls(ctx) -> dict:
                   rel_std=fit.rel_std, condition=fit.condition, sigma=fit.sigma,
                   names=np.array(names), base_names=np.array(base_names),
                   robot_urdf=np.array(reg.urdf), gravity=reg.gravity, **terms,
+                  # (joint, angle) rows of robot.locked_joints: load rebuilds the same regressor
+                  **({"locked_joints": np.array(sorted(reg.locked.items()), dtype=float)}
+                     if reg.locked else {}),
                   # The metadata INTERFACE.md lists for every model.npz.
                   robot=np.array(str(cfg.robot.name)), joint_names=np.array(reg.joint_names),
                   units=np.array("q rad, qd rad/s, qdd rad/s^2, tau N m"),

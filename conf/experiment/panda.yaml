@@ -1,0 +1,18 @@
+# @package _global_
+# The Franka Panda at paper-like sizes inside the budgets of issue 22 (cold, 3 seeds, 2 cores):
+# `catalyst reproduce robot=panda experiment=panda` (60 min) and `robot=panda_pitch
+# experiment=panda_pitch` (10 min). Horizons, references, OPCET and EM settings are the paper's;
+# what is reduced, and what it costs, is in docs/panda.md.
+seeds: [0, 1, 2]
+stage1:
+  # Seven joints: M depends on six, so a fit lives in 33 dimensions and C = 40 alone costs
+  # ~10 CPU-min; the coarse grid with refinement fits 4-8 C instead of 36 (docs/panda.md).
+  c_max: 30
+  c_grid: [5, 10, 20, 30]
+  refine: 2
+train:
+  n_fits: 1          # paper-size default 3; the seeds still give the spread (docs/statistics.md)
+table:
+  fig6_w_s: [0.2]    # Fig. 6's w_s sweep off: 0.2 is the CATALYST trajectory itself (no extra OPCET)
+diagnose:
+  figures: false     # per-artifact figures cost seconds each; the report's error overlays remain
