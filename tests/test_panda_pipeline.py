@@ -81,3 +81,22 @@ def test_tiny_reproduction_on_the_seven_joint_panda(tmp_path):
     ((_, stage1),) = artifacts(root, "stage1")
     assert stage1["summary"]["q_joints"] == [2, 3, 4, 5, 6, 7]
     check_run(root, list(range(7)))
+
+
+def test_experiment_panda_plans_without_diagnostics_and_the_default_keeps_its_keys():
+    from pathlib import Path
+
+    from catalyst_cli.stages import STAGES
+    from catalyst_cli.stages.base import Job
+    from catalyst_cli.stages.reproduce import plan, report_overrides
+    from catalyst_cli.stages.runner import Runner
+    from catalyst_cli.store import Store
+
+    runner = Runner(Store(Path("/nonexistent")))
+    waves = plan(runner, Job("table", report_overrides(("robot=panda", "experiment=panda"))))
+    # table.diagnostics=false: no diagnose artifact; fig6_w_s=[0.2]: one OPCET per dataset, seed
+    assert not waves.get("diagnose")
+    assert len(waves["stage2"]) == 5 * 3 and len(waves["train"]) == 5 * 3
+    default = Job("table", report_overrides(("experiment=tiny",)))
+    assert "diagnostics" not in STAGES["table"].config(default.cfg)["table"]
+    assert plan(runner, default)["diagnose"]

@@ -136,6 +136,7 @@ class TableConfig:
     decimals: int
     figures: bool
     fig6_w_s: list[float]
+    diagnostics: bool  # the report's support section (its diagnose inputs); issue 22
     n_boot: int  # bootstrap replicates of the paired check (seeds x references)
     boot_seed: int  # its seed space: SeedSequence([boot_seed, 601])
 

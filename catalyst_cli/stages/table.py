@@ -34,7 +34,10 @@ class Table(Stage):
 
     def config(self, cfg):
         # the robot's name decides whether the paper's columns and verdicts appear
-        return {**super().config(cfg), "robot": cfg.robot.name}
+        keyed = super().config(cfg)
+        if keyed["table"].get("diagnostics", True):  # the default: the key as before issue 22
+            keyed["table"].pop("diagnostics", None)
+        return {**keyed, "robot": cfg.robot.name}
 
     def inputs(self, job: Job) -> dict[str, Job]:
         cfg = job.cfg
@@ -54,7 +57,8 @@ class Table(Stage):
                     for f in range(n_fits) if n_fits > 1 else ():  # the cell averages them
                         deps[f"evaluate:{d}:{c}:{s}:{f}"], dropped = job.on_dataset(
                             "evaluate", d, *at, f"train.fit={f}")
-                    deps[f"diagnose:{d}:{c}:{s}"], _ = job.on_dataset("diagnose", d, *at)
+                    if cfg.table.diagnostics:  # off: no support section (issue 22)
+                        deps[f"diagnose:{d}:{c}:{s}"], _ = job.on_dataset("diagnose", d, *at)
                     unused = dropped if unused is None else unused & dropped
         if unused:
             raise BadInput(f"{', '.join(sorted(unused))}: no dataset of table.datasets "

@@ -14,5 +14,7 @@ train:
   n_fits: 1          # paper-size default 3; the seeds still give the spread (docs/statistics.md)
 table:
   fig6_w_s: [0.2]    # Fig. 6's w_s sweep off: 0.2 is the CATALYST trajectory itself (no extra OPCET)
-diagnose:
-  figures: false     # per-artifact figures cost seconds each; the report's error overlays remain
+  # The support diagnostics of issue 17 off: on 7 joints a nearest-neighbour search in 21
+  # dimensions over 180,001 training states costs ~130 CPU-s per dataset, case and seed (30 of
+  # them: more than half the budget). The report then has no support section.
+  diagnostics: false

@@ -4,5 +4,6 @@ cases: [case1, case2]
 decimals: 4
 figures: true
 fig6_w_s: [0.0, 0.2, 2.0]   # Fig. 6: the OPCET's w_s sweep (paper: RMSE 0.081, 0.067, 0.144)
+diagnostics: true  # the support section of issue 17 (one diagnose per dataset, case and seed)
 n_boot: 2000      # pairs.csv: bootstrap replicates over seeds x references (a check on the t interval)
 boot_seed: 0      # the bootstrap's seed space: SeedSequence([boot_seed, 601])
