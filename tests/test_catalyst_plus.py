@@ -47,7 +47,7 @@ def test_catalyst_plus_selects_its_own_train_and_stage1_and_a_user_override_wins
 
 
 @pytest.mark.parametrize("arm, section, changed", [
-    ("catalyst_s1", "stage1", None),  # switch 1's option is not in yet: the paper's Stage 1
+    ("catalyst_s1", "stage1", {"gate_ratio"}),
     ("catalyst_s2", "trajectory", {"harmonics_extra"}),
     ("catalyst_s3", "train", {"init", "n_fits"}),  # n_init 1 and select loglik are the defaults
 ])
@@ -186,7 +186,8 @@ def test_catalyst_plus_is_paired_against_every_other_row_of_its_plant():
 TINY_ABLATION = (TINY, "report=extended", "seeds=[0,1]", f"models.datasets=[{','.join(ARMS)}]",
                  "models.beyond_paper=[catalyst_plus,catalyst_s1,catalyst_s2,catalyst_s3]",
                  "models.plants=[default]", "models.models=[pplm]", "models.fixed=[]",
-                 "models.cases=[case1]", "stage1.c_max=3")
+                 "models.cases=[case1]", "stage1.c_max=3",
+                 "table.datasets=[catalyst,cubic]")  # the support diagnostics: these two only
 
 
 @pytest.fixture(scope="module")
@@ -205,12 +206,15 @@ def test_tiny_ablation_builds_every_switch_on_its_own_jobs(ablation_run):
     root, report = ablation_run
     trains = _metas(root, "train")
     inits = sorted(m["config"]["train"].get("init", "kmeans") for m in trains)
-    # per seed: catalyst (s1 and s2 share its key at tiny sizes) and cubic with k-means, s3 and
-    # catalyst_plus with the Stage 1 start
-    assert inits.count("stage1") == 4 and inits.count("kmeans") == 4
+    # per seed: catalyst (s2 shares its key at tiny sizes), s1 (its own Stage 1) and cubic with
+    # k-means, s3 and catalyst_plus with the Stage 1 start
+    assert inits.count("stage1") == 4 and inits.count("kmeans") == 6
     names = sorted(m["config"]["trajectory"]["name"] for m in _metas(root, "stage2"))
-    # s1, s2 (tiny: no high harmonics either way) and s3 share catalyst's trajectory (same key)
-    assert names == ["catalyst"] * 2 + ["catalyst_plus"] * 2 + ["cubic"] * 2
+    # s2 (tiny: no high harmonics either way) and s3 share catalyst's trajectory (same key); s1
+    # keeps catalyst's name on the recoverable Stage 1's targets
+    assert names == ["catalyst"] * 4 + ["catalyst_plus"] * 2 + ["cubic"] * 2
+    gates = sorted(str(m["config"]["stage1"].get("gate_ratio")) for m in _metas(root, "stage1"))
+    assert gates == ["0.1", "None"]
     md = (report / "models.md").read_text()
     assert "Ablation of CATALYST+" in md and "n = 2 seeds" in md
     assert "CATALYST+ (switches 1-3) (beyond the paper)" in md
