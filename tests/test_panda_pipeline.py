@@ -94,9 +94,14 @@ def test_experiment_panda_plans_without_diagnostics_and_the_default_keeps_its_ke
 
     runner = Runner(Store(Path("/nonexistent")))
     waves = plan(runner, Job("table", report_overrides(("robot=panda", "experiment=panda"))))
-    # table.diagnostics=false: no diagnose artifact; fig6_w_s=[0.2]: one OPCET per dataset, seed
+    # table.diagnostics=false: no diagnose artifact; fig6_w_s=[0.2]: one OPCET per dataset and
+    # seed; 3 EM fits per dataset and seed; one Stage 1 for all seeds
     assert not waves.get("diagnose")
-    assert len(waves["stage2"]) == 5 * 3 and len(waves["train"]) == 5 * 3
+    assert len(waves["stage1"]) == 1
+    assert len(waves["stage2"]) == 5 * 3 and len(waves["train"]) == 5 * 3 * 3
+    pitch = plan(runner, Job("table", report_overrides(("robot=panda_pitch",
+                                                          "experiment=panda_pitch"))))
+    assert not pitch.get("diagnose") and len(pitch["train"]) == 5 * 3
     default = Job("table", report_overrides(("experiment=tiny",)))
     assert "diagnostics" not in STAGES["table"].config(default.cfg)["table"]
     assert plan(runner, default)["diagnose"]

@@ -10,8 +10,6 @@ stage1:
   c_max: 30
   c_grid: [5, 10, 20, 30]
   refine: 2
-train:
-  n_fits: 1          # paper-size default 3; the seeds still give the spread (docs/statistics.md)
 table:
   fig6_w_s: [0.2]    # Fig. 6's w_s sweep off: 0.2 is the CATALYST trajectory itself (no extra OPCET)
   # The support diagnostics of issue 17 off: on 7 joints a nearest-neighbour search in 21
