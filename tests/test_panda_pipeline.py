@@ -83,10 +83,9 @@ def test_tiny_reproduction_on_the_seven_joint_panda(tmp_path):
     check_run(root, list(range(7)))
 
 
-def test_experiment_panda_plans_without_diagnostics_and_the_default_keeps_its_keys():
+def test_experiment_panda_plans_without_diagnostics():
     from pathlib import Path
 
-    from catalyst_cli.stages import STAGES
     from catalyst_cli.stages.base import Job
     from catalyst_cli.stages.reproduce import plan, report_overrides
     from catalyst_cli.stages.runner import Runner
@@ -102,6 +101,7 @@ def test_experiment_panda_plans_without_diagnostics_and_the_default_keeps_its_ke
     pitch = plan(runner, Job("table", report_overrides(("robot=panda_pitch",
                                                           "experiment=panda_pitch"))))
     assert not pitch.get("diagnose") and len(pitch["train"]) == 5 * 3
-    default = Job("table", report_overrides(("experiment=tiny",)))
-    assert "diagnostics" not in STAGES["table"].config(default.cfg)["table"]
-    assert plan(runner, default)["diagnose"]
+    # the paper report has no diagnostics either (issue 18); table.diagnostics=true adds them
+    assert not plan(runner, Job("table", report_overrides(("experiment=tiny",)))).get("diagnose")
+    assert plan(runner, Job("table", report_overrides(("experiment=tiny",
+                                                        "table.diagnostics=true"))))["diagnose"]
