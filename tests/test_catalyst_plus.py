@@ -275,3 +275,14 @@ def test_switch2_on_the_tiny_pipeline_leaves_no_energy_at_the_high_harmonics(tmp
     assert on[list(HIGH)].max() < 1e-9 * scale
     assert off[n_low + 1:HIGH[0]].max() < 1e-9 * scale
     print("RMS qdd per joint, with the high harmonics / without:", rms_off, rms_on)
+
+
+def test_the_paper_table_refuses_a_dataset_with_another_fit_count(tmp_path):
+    """catalyst_plus trains one fit; the paper table averages train.n_fits=3 in every cell."""
+    code, out, err = in_process(["status", "table.datasets=[catalyst,catalyst_plus]"], tmp_path)
+    assert code == 2 and not list(tmp_path.iterdir())
+    assert err.strip().splitlines() == [
+        "error: table.datasets: catalyst_plus trains 1 EM fit(s) per cell (its own train group) "
+        "but this table averages train.n_fits=3; compare it in the extended report "
+        "(experiment=extended), which reads each dataset's own count, or set train.n_fits for "
+        "every dataset"]

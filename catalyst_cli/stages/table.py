@@ -44,6 +44,13 @@ class Table(Stage):
         first = cfg.seeds[0]
         deps = {"stage1": job.upstream("stage1")}
         n_fits = cfg.train.n_fits
+        for d in cfg.table.datasets:  # a dataset's own train group may set fewer (catalyst_plus)
+            own = job.on_dataset("train", d)[0].cfg.train.n_fits
+            if own != n_fits:
+                raise BadInput(f"table.datasets: {d} trains {own} EM fit(s) per cell (its own train "
+                               f"group) but this table averages train.n_fits={n_fits}; compare it "
+                               "in the extended report (experiment=extended), which reads each "
+                               "dataset's own count, or set train.n_fits for every dataset")
         unused = None
         for d in cfg.table.datasets:
             for c in cfg.table.cases:
