@@ -116,11 +116,12 @@ def _synthetic_metrics(seed=0, n_seeds=4, n_refs=3):
 def _by_hand(m, dataset, case, metric, targeted):
     """Per-seed value of one cell: fits averaged, then references (targeted: joints first)."""
     g = m[(m.dataset == dataset) & (m.case == case)]
-    g = g.groupby(["seed", "reference", "joint"])[["torque_nrmse", "c_fb_pct"]].mean().reset_index()
+    cols = ["torque_nrmse", "c_fb_pct", "torque_rmse_nm"]
+    g = g.groupby(["seed", "reference", "joint"])[cols].mean().reset_index()
     if metric == "torque_error_targeted":
         g = g[g.joint.isin(targeted)].groupby(["seed", "reference"])["torque_nrmse"].mean()
         return g.groupby(level="seed").mean()
-    col = {"torque_error": "torque_nrmse", "fb_torque_pct": "c_fb_pct"}[metric]
+    col = {"torque_error": "torque_nrmse", "fb_torque_pct": "c_fb_pct"}.get(metric, metric)
     return g[g.joint == 0].groupby("seed")[col].mean()
 
 
@@ -130,10 +131,13 @@ def test_ablation_intervals_match_scipy_t_interval_on_paired_differences():
     pairs = pd.concat([models_pairs(m, [2, 3], rng, baseline="catalyst", n_boot=200),
                        ablation_pairs(m, [2, 3], rng, n_boot=200)], ignore_index=True)
     checked = 0
-    for arm in ARMS[1:5]:
+    for arm in ARMS[:5]:
         for other in ("catalyst", "cubic"):
             for case in ("case1", "case2"):
-                for metric in ("torque_error", "torque_error_targeted", "fb_torque_pct"):
+                for metric in ("torque_error", "torque_error_targeted", "fb_torque_pct",
+                               "torque_rmse_nm"):
+                    if arm == other or (arm == "catalyst" and metric != "torque_rmse_nm"):
+                        continue  # CATALYST's own nRMSE rows are the models table's
                     row = pairs[(pairs.baseline == arm) & (pairs.dataset == other)
                                 & (pairs.case == case) & (pairs.metric == metric)
                                 & (pairs.model == "pplm")]
@@ -147,7 +151,7 @@ def test_ablation_intervals_match_scipy_t_interval_on_paired_differences():
                     np.testing.assert_allclose([r.mean_diff, r.ci_low, r.ci_high],
                                                [diff.mean(), lo, hi], rtol=1e-10, atol=1e-12)
                     checked += 1
-    assert checked == 4 * 2 * 2 * 3
+    assert checked == 4 * 2 * 2 * 4 + 2  # and CATALYST - Cubic in N·m, per case
     # the Markdown shows each arm once per case, CATALYST - Cubic among them, with n stated
     md = ablation_markdown(pairs, models_summary(m, [2, 3]))
     assert "n = 4 seeds" in md

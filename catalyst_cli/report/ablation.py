@@ -13,24 +13,30 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.report.models import DATASET_LABELS, FIXED, MODEL_LABELS, PLUS, _case, _cells
-from catalyst_cli.report.tables import PAIR_COLUMNS, paired_comparisons
+from catalyst_cli.report.tables import PAIR_COLUMNS, PAIR_METRICS, paired_comparisons
 
 # The single switches on top of the paper's CATALYST, then all together.
 SWITCH_ARMS = ("catalyst_s1", "catalyst_s2", "catalyst_s3")
 ARMS = ("catalyst", *SWITCH_ARMS, PLUS, "cubic")  # the table's rows
 AGAINST = ("catalyst", "cubic")  # every arm is paired against these two
-ABLATION_METRICS = ("torque_error", "torque_error_targeted", "fb_torque_pct")
+# Eq. 15 divides by the range of the measured torque in the model's own closed-loop run, so a
+# feedforward that makes the feedback fight harder can lower it; the RMSE in N·m cannot.
+ABLATION_METRICS = ("torque_error", "torque_error_targeted", "torque_rmse_nm", "fb_torque_pct")
+ABSOLUTE_PAIRED = ("torque_rmse_nm",)  # paired here: the models table's pairs have nRMSE only
 _ROW = {**DATASET_LABELS, "catalyst": "CATALYST (paper)"}
 _HEAD = {"torque_error": "torque nRMSE, all joints", "torque_error_targeted":
-         "torque nRMSE, targeted joints", "fb_torque_pct": "C_FB [%]"}
+         "torque nRMSE, targeted joints", "torque_rmse_nm": "torque RMSE [N·m], all joints",
+         "fb_torque_pct": "C_FB [%]"}
 
 
 def ablation_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generator, *,
                    n_boot: int) -> pd.DataFrame:
     """The pairs.csv rows the ablation needs beyond the models table's own.
 
-    CATALYST's and catalyst_plus's rows come from `report.models.models_pairs` (baselines
-    catalyst and catalyst_plus); these are each single-switch arm minus CATALYST and minus Cubic.
+    CATALYST's and catalyst_plus's nRMSE and C_FB rows come from `report.models.models_pairs`
+    (baselines catalyst and catalyst_plus); these are each single-switch arm minus CATALYST and
+    minus Cubic in every metric, and every arm's torque RMSE in N·m (ABSOLUTE_PAIRED) minus
+    CATALYST and minus Cubic.
 
     Parameters
     ----------
@@ -47,18 +53,22 @@ def ablation_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Genera
     Returns
     -------
     pairs : DataFrame
-        Columns PAIR_COLUMNS; ``baseline`` = the arm (SWITCH_ARMS), ``dataset`` = catalyst or
-        cubic, per plant and learned model. No rows without an arm.
+        Columns PAIR_COLUMNS; ``baseline`` = the arm (SWITCH_ARMS; catalyst and catalyst_plus
+        for torque_rmse_nm only), ``dataset`` = catalyst or cubic, per plant and learned model.
+        No rows without an arm.
     """
     cells = _cells(metrics)
     rows = []
     for (plant, model), g in cells[~cells["model"].isin(FIXED)].groupby(["plant", "model"],
                                                                          sort=False):
         sub = g.drop(columns=["plant", "model", "dataset"]).rename(columns={"source": "dataset"})
-        sub = sub[sub["dataset"].isin([*SWITCH_ARMS, *AGAINST])]
-        for arm in (a for a in SWITCH_ARMS if a in set(sub["dataset"])):
+        sub = sub[sub["dataset"].isin([*SWITCH_ARMS, PLUS, *AGAINST])]
+        present = set(sub["dataset"])
+        for arm in (a for a in ("catalyst", *SWITCH_ARMS, PLUS) if a in present):
+            paired = (*PAIR_METRICS, *ABSOLUTE_PAIRED) if arm in SWITCH_ARMS else ABSOLUTE_PAIRED
             p = paired_comparisons(sub[sub["dataset"].isin([arm, *AGAINST])], targeted_joints,
-                                   rng, baseline=arm, model=model, plant=plant, n_boot=n_boot)
+                                   rng, baseline=arm, model=model, plant=plant, n_boot=n_boot,
+                                   metrics_paired=paired)
             rows.append(p[p["dataset"].isin(AGAINST)])
     rows = [r for r in rows if len(r)]
     if not rows:

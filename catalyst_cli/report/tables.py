@@ -364,10 +364,12 @@ def per_joint_table(metrics: pd.DataFrame) -> pd.DataFrame:
 def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
                        rng: np.random.Generator, *, baseline: str = "catalyst",
                        model: str = "pplm", plant: str = "default",
-                       n_boot: int = 2000) -> pd.DataFrame:
+                       n_boot: int = 2000, metrics_paired: Sequence[str] = PAIR_METRICS
+                       ) -> pd.DataFrame:
     """pairs.csv: baseline minus each other dataset, per seed on the same seed's references.
 
-    For each case, dataset != baseline and metric of PAIR_METRICS: the per-seed differences of
+    For each case, dataset != baseline and metric of ``metrics_paired`` (PAIR_METRICS, or any
+    column of `per_seed`, e.g. torque_rmse_nm): the per-seed differences of
     the per-seed means (`per_seed`), their mean and 95 % Student t interval over seeds, the
     verdict (`core.stats.verdict`), the half-width, and a percentile bootstrap over seeds x
     references (`core.stats.bootstrap_paired`, draws from ``rng``) as a check. Columns:
@@ -396,7 +398,7 @@ def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
                                f"({sorted(base.index)} vs {sorted(other.index)})")
             other_r = refs_c[refs_c["dataset"] == d].set_index(["seed", "reference"])
             refs = sorted(set(base_r.index.get_level_values("reference")))
-            for metric in PAIR_METRICS:
+            for metric in metrics_paired:
                 diff = (base.loc[seeds, metric] - other.loc[seeds, metric]).to_numpy(dtype=float)
                 mean, lo, hi = t_interval(diff)
                 grid = np.array([[base_r.at[(s, r), metric] - other_r.at[(s, r), metric]
