@@ -58,8 +58,10 @@ def _pair(a, b, names: tuple[str, str]) -> tuple[np.ndarray, np.ndarray]:
 def nrmse(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
     """Eq. 15 per column: sqrt(mean((y - y_hat)^2)) / (max y - min y).
 
-    The range comes from y alone, so a model's error is scaled by the same figure whatever it
-    predicts.
+    The range comes from y alone, so on fixed data a model's error is scaled by the same figure
+    whatever it predicts. In a closed-loop evaluation y is the torque measured in that model's
+    own run, so a feedforward that makes the feedback fight harder widens the range and lowers
+    the nRMSE; the evaluation therefore also reports the RMSE in N m.
 
     Parameters
     ----------
