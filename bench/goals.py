@@ -10,6 +10,8 @@ Rows, and the size each is measured at:
 - warm rerun and planning 10 seeds (bench_planning: the plan cache against the same command with
   it off; planning at the paper's sizes, which cost nothing to plan; the warm rerun at tiny sizes,
   the paper's graph shape);
+- the launcher's start order (bench_schedule): the tiny 2-seed store's measured build times
+  replayed on 2 workers, longest remaining path first against the planner's order;
 - one EM iteration, the default engine (``onepass``) against scikit-learn's E + M step, at the
   paper's size (180,001 x 12 rows, C = 39, one BLAS thread, CPU time, median of 3 iterations
   from the same k-means start): the ratio depends on the size, so the size is the paper's;
@@ -101,7 +103,9 @@ def opcet_rows() -> list[dict]:
 
 def run() -> list[dict]:
     load = os.getloadavg()[0]
-    rows = cold_rows() + bench_planning.run() + em_rows() + opcet_rows()
+    from bench import bench_schedule
+
+    rows = cold_rows() + bench_planning.run() + bench_schedule.run() + em_rows() + opcet_rows()
     for row in rows:
         if row["name"] in GOALS:
             row.setdefault("goal", GOALS[row["name"]])

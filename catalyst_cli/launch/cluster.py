@@ -18,6 +18,7 @@ from typing import Callable
 from catalyst_cli.errors import BadInput
 from catalyst_cli.launch.graph import Graph
 from catalyst_cli.launch.local import FAN_OUT
+from catalyst_cli.launch.priority import start_order
 from catalyst_cli.launch.task import Result, run_node
 
 EXTRA = "pip install 'catalyst-cli[cluster]'"
@@ -28,13 +29,16 @@ def run_dask(graph: Graph, root: str, launcher, n_jobs: int, env: dict,
     distributed = _import("distributed")
     with connect(launcher, n_jobs) as client:
         futures = {}
+        order = start_order(graph)
+        rank = {name: i for i, name in enumerate(order)}
         for name, node in graph.nodes.items():
             futures[name] = client.submit(
                 run_node, node, root, env, *[futures[n] for n in node.needs], key=name,
                 retries=launcher.retries, pure=False,
-                # Below joblib's tasks (priority 0): Stage 1's fits, on every chain's critical
-                # path, go before the stages queued behind them.
-                priority=-1,
+                # Longest remaining path first (launch/priority.py), all below joblib's tasks
+                # (priority 0): Stage 1's fits, on every chain's critical path, go before the
+                # stages queued behind them.
+                priority=-1 - rank[name],
                 # Stage 1's sweep over C goes to the cluster's workers through joblib's Dask
                 # backend (the task secedes from its worker thread while it waits).
                 fan_out="dask" if node.stage in FAN_OUT else None)

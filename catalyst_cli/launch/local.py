@@ -14,6 +14,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
 from catalyst_cli.launch.graph import Graph
+from catalyst_cli.launch.priority import start_order
 from catalyst_cli.launch.task import Result, UpstreamNotVisible, run_node
 
 # Stages whose build runs its own joblib loop over n_jobs processes (Stage 1's sweep over C):
@@ -46,7 +47,8 @@ def _in_process(graph, root, retries, env, on_result, quiet) -> dict[str, Result
 
 def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
     results: dict[str, Result] = {}
-    waiting = list(graph.nodes)  # not yet submitted, in topological order
+    order = start_order(graph)  # longest remaining path first; inputs before dependants
+    waiting = list(order)  # not yet submitted
     attempts: Counter[str] = Counter()
     running: dict = {}  # future -> node name
     pool = None
@@ -67,7 +69,7 @@ def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
                 alone = node.stage in FAN_OUT
                 if len(running) >= workers or (alone and running) or any(
                         graph.nodes[r].stage in FAN_OUT for r in running.values()):
-                    break  # wait: keep the topological order, so a fan-out node is not starved
+                    break  # wait: keep the order, so a fan-out node is not starved
                 waiting.remove(name)
                 if alone:
                     # A fan-out node runs in the driver's own process: its joblib loop gets the
@@ -110,7 +112,8 @@ def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
                 running.clear()
                 pool.shutdown(wait=False, cancel_futures=True)
                 pool = None
-                waiting.sort(key=list(graph.nodes).index)
+                rank = {n: i for i, n in enumerate(order)}
+                waiting.sort(key=rank.__getitem__)
     finally:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)

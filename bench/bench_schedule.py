@@ -1,0 +1,97 @@
+"""The launcher's start order, replayed: makespan of a store's measured builds under two orders.
+
+A built store records each artifact's build time (meta.json ``wall_s``). This plans the same
+command's graph as if the store were empty (the keys are the same), gives every node its measured
+time, and replays the local pool's rules on ``n_jobs`` workers (a ready node starts when a worker
+is free, in the order given; Stage 1's sweep runs alone and holds every worker) under the start
+order the launcher uses (launch/priority.py, longest remaining path first) and under the
+planner's order, which the pool used before. The ratio of the two makespans is the row; the
+sum of the build times over the workers is the floor beside it.
+
+`make bench` replays the tiny 2-seed store bench_planning builds (the paper's graph shape). Any
+store can be replayed: ``python -m bench.bench_schedule STORE [overrides ...]``, e.g. the store of
+a timed cold reproduction with ``'seeds=[0,1,2]'``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+from catalyst_cli.launch import plan
+from catalyst_cli.launch.local import FAN_OUT
+from catalyst_cli.launch.priority import start_order
+
+
+def replay(needs: dict[str, tuple[str, ...]], seconds: dict[str, float], order: list[str],
+           workers: int, alone=frozenset()) -> float:
+    """Makespan of the local pool's list scheduling of ``order`` with the given build times."""
+    done_at: dict[str, float] = {}
+    running: dict[str, float] = {}  # name -> end time
+    waiting, now = list(order), 0.0
+    while waiting or running:
+        for name in list(waiting):
+            if not all(n in done_at and done_at[n] <= now for n in needs[name]):
+                continue
+            solo = name in alone
+            if len(running) >= workers or (solo and running) or any(r in alone for r in running):
+                break
+            waiting.remove(name)
+            running[name] = now + seconds[name]
+        if not running:
+            raise ValueError("a node waits on an input that is never built")
+        first = min(running, key=running.get)
+        now = running.pop(first)
+        done_at[first] = now
+    return now
+
+
+def measured(store: Path, overrides: tuple[str, ...]):
+    """(graph, seconds by node name) for the command's graph, timed from ``store``'s builds."""
+    from catalyst_cli.stages.base import Job
+    from catalyst_cli.stages.runner import Runner
+    from catalyst_cli.store import Store
+
+    with tempfile.TemporaryDirectory() as empty:
+        graph = plan(Runner(Store(Path(empty))), [Job("table", overrides)])
+    seconds = {}
+    for name, node in graph.nodes.items():
+        meta = Path(store) / node.stage / node.key / "meta.json"
+        if not meta.exists():
+            raise FileNotFoundError(f"{meta}: not built in {store}")
+        seconds[name] = float(json.loads(meta.read_text())["wall_s"])
+    return graph, seconds
+
+
+def compare(graph, seconds: dict[str, float], workers: int) -> dict:
+    needs = {n: node.needs for n, node in graph.nodes.items()}
+    alone = frozenset(n for n, node in graph.nodes.items() if node.stage in FAN_OUT)
+    planner = replay(needs, seconds, list(graph.nodes), workers, alone)
+    priority = replay(needs, seconds, start_order(graph), workers, alone)
+    fan = sum(seconds[n] for n in alone)
+    floor = fan + (sum(seconds.values()) - fan) / workers
+    return {"priority_s": priority, "planner_s": planner, "floor_s": floor,
+            "nodes": len(graph.nodes), "workers": workers}
+
+
+def run() -> list[dict]:
+    from bench import bench_planning
+
+    store = bench_planning.STORE
+    if not (store / "table").exists():
+        bench_planning.timed(["-m", "catalyst_cli", "reproduce", *bench_planning.WARM], store)
+    r = compare(*measured(store, bench_planning.WARM), workers=2)
+    note = (f"replayed: {r['nodes']} builds of the tiny 2-seed store on 2 workers; the floor "
+            f"(Stage 1 alone, the rest spread evenly) is {r['floor_s']:.1f} s")
+    return [{"name": "schedule_priority_makespan", "value": r["priority_s"], "unit": "s",
+             "reference": "schedule_planner_makespan", "ratio": r["priority_s"] / r["planner_s"],
+             "note": note},
+            {"name": "schedule_planner_makespan", "value": r["planner_s"], "unit": "s",
+             "reference": None, "ratio": None, "note": "the planner's order (the pool's before)"}]
+
+
+if __name__ == "__main__":
+    store, *overrides = sys.argv[1:]
+    print(json.dumps(compare(*measured(Path(store), tuple(overrides)), workers=2), indent=1))
