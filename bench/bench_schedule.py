@@ -20,6 +20,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from catalyst_cli.errors import CatalystError
 from catalyst_cli.launch import plan
 from catalyst_cli.launch.local import FAN_OUT
 from catalyst_cli.launch.priority import start_order
@@ -50,12 +51,12 @@ def replay(needs: dict[str, tuple[str, ...]], seconds: dict[str, float], order: 
 
 def measured(store: Path, overrides: tuple[str, ...]):
     """(graph, seconds by node name) for the command's graph, timed from ``store``'s builds."""
-    from catalyst_cli.stages.base import Job
+    from catalyst_cli.stages.reproduce import target_job
     from catalyst_cli.stages.runner import Runner
     from catalyst_cli.store import Store
 
     with tempfile.TemporaryDirectory() as empty:
-        graph = plan(Runner(Store(Path(empty))), [Job("table", overrides)])
+        graph = plan(Runner(Store(Path(empty))), [target_job(overrides)])
     seconds = {}
     for name, node in graph.nodes.items():
         meta = Path(store) / node.stage / node.key / "meta.json"
@@ -79,9 +80,8 @@ def compare(graph, seconds: dict[str, float], workers: int) -> dict:
 def run() -> list[dict]:
     from bench import bench_planning
 
-    store = bench_planning.STORE
-    if not (store / "table").exists():
-        bench_planning.timed(["-m", "catalyst_cli", "reproduce", *bench_planning.WARM], store)
+    store = bench_planning.STORE  # bench_planning's warm rerun has built it; a rerun is cache hits
+    bench_planning.timed(["-m", "catalyst_cli", "reproduce", *bench_planning.WARM], store)
     r = compare(*measured(store, bench_planning.WARM), workers=2)
     note = (f"replayed: {r['nodes']} builds of the tiny 2-seed store on 2 workers; the floor "
             f"(Stage 1 alone, the rest spread evenly) is {r['floor_s']:.1f} s")
@@ -93,5 +93,12 @@ def run() -> list[dict]:
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < 2:
+        sys.exit("usage: python -m bench.bench_schedule STORE [overrides ...]")
     store, *overrides = sys.argv[1:]
-    print(json.dumps(compare(*measured(Path(store), tuple(overrides)), workers=2), indent=1))
+    try:
+        print(json.dumps(compare(*measured(Path(store), tuple(overrides)), workers=2), indent=1))
+    except FileNotFoundError as exc:
+        sys.exit(f"error: {exc} (replay the command that built the store, with its overrides)")
+    except CatalystError as exc:  # a wrong override: the CLI's own one-line message
+        sys.exit(f"error: {exc}")

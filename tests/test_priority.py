@@ -27,12 +27,14 @@ def _graph(needs: dict[str, tuple[str, ...]]) -> Graph:
 
 
 def test_bottom_levels_match_a_hand_count():
-    # a(1) -> b(10) -> d(1); a -> c(2) -> d; e(5) alone. Longest chains: d 1, b 11, c 3, a 12, e 5.
+    # a(1) -> b(2) -> d(1); a -> c(10) -> d; e(5) alone. Longest chains: d 1, b 3, c 11, a 12, e 5.
+    # The heavy branch c comes after b in the planner's order, so a level that kept the last
+    # dependant seen instead of the largest would give a 4.
     graph = _graph({"a": (), "b": ("a",), "c": ("a",), "d": ("b", "c"), "e": ()})
-    cost = {"a": 1, "b": 10, "c": 2, "d": 1, "e": 5}
+    cost = {"a": 1, "b": 2, "c": 10, "d": 1, "e": 5}
     levels = bottom_levels(graph, cost=lambda node: cost[node.stage])
-    assert levels == {"a": 12, "b": 11, "c": 3, "d": 1, "e": 5}
-    assert start_order(graph, cost=lambda node: cost[node.stage]) == ["a", "b", "e", "c", "d"]
+    assert levels == {"a": 12, "b": 3, "c": 11, "d": 1, "e": 5}
+    assert start_order(graph, cost=lambda node: cost[node.stage]) == ["a", "c", "e", "b", "d"]
 
 
 def test_ties_keep_the_planners_order():
@@ -70,3 +72,29 @@ def test_the_replayed_pool_gives_the_hand_makespans():
     # c, a, b, d gives c 0-5, a 5-6, then b 6-16 beside d 6-11; without the rule a runs at once.
     assert replay(needs, seconds, ["c", "a", "b", "d"], workers=2, alone={"a"}) == 16.0
     assert replay(needs, seconds, ["c", "a", "b", "d"], workers=2) == 11.0
+
+
+def test_the_local_pool_starts_nodes_in_that_order(monkeypatch):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from catalyst_cli.launch import local
+    from catalyst_cli.launch.task import Result
+
+    started = []
+
+    def run_node(node, root, env, *upstream, **kwargs):
+        started.append(node.name)
+        return Result(node.name, "done")
+
+    # One worker, so the nodes start one at a time in the order the pool picks them.
+    monkeypatch.setattr(local, "run_node", run_node)
+    monkeypatch.setattr(local, "ProcessPoolExecutor",
+                        lambda workers, mp_context=None: ThreadPoolExecutor(workers))
+    graph = Graph()
+    for name, stage, needs in (("ev", "evaluate", ()), ("co", "collect", ()), ("tr", "train", ()),
+                               ("ev2", "evaluate", ("tr",))):
+        graph.nodes[name] = SimpleNamespace(name=name, stage=stage, needs=needs, cfg=None)
+    results = local._pool(graph, "unused", 1, 0, {}, lambda res: None)
+    assert all(r.ok for r in results.values())
+    # Bottom levels: tr 11 + 1 = 12, co 4, ev 1, ev2 1; the planner's order was ev, co, tr, ev2.
+    assert started == ["tr", "co", "ev", "ev2"]

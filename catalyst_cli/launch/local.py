@@ -48,6 +48,7 @@ def _in_process(graph, root, retries, env, on_result, quiet) -> dict[str, Result
 def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
     results: dict[str, Result] = {}
     order = start_order(graph)  # longest remaining path first; inputs before dependants
+    rank = {name: i for i, name in enumerate(order)}
     waiting = list(order)  # not yet submitted
     attempts: Counter[str] = Counter()
     running: dict = {}  # future -> node name
@@ -112,7 +113,6 @@ def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
                 running.clear()
                 pool.shutdown(wait=False, cancel_futures=True)
                 pool = None
-                rank = {n: i for i, n in enumerate(order)}
                 waiting.sort(key=rank.__getitem__)
     finally:
         if pool is not None:

@@ -4,7 +4,7 @@ A node's priority is its bottom level, the estimated build seconds of the longes
 to the end of the graph (itself included). Starting the nodes with the most work behind them
 first keeps the long chains (Stage 1, then the OPCETs with targets, then their collect, fits and
 evaluations) off the tail of a run; the topological order the planner emits went seed by seed
-and dataset by dataset, so the last seeds' OPCETs started late and the run ended on them.
+and dataset by dataset, which can leave a late seed's OPCET on the run's tail.
 
 The estimates are hints about the paper-size run (the build seconds of a cold 3-seed
 reproduction, docs/performance.md). They decide only the order of independent builds, never
@@ -29,7 +29,7 @@ def build_seconds(node: Node) -> float:
     """The estimated build time of one node, in seconds."""
     if node.stage != "stage2":
         return STAGE_SECONDS.get(node.stage, OTHER_SECONDS)
-    traj = node.cfg.get("trajectory", {}) if node.cfg is not None else {}
+    traj = (node.cfg.get("trajectory") if node.cfg is not None else None) or {}
     family = traj.get("family")
     if family == "opcet":
         targets = any(traj.get(k, 0) for k in ("lambda_mu", "lambda_l2", "lambda_nll"))
@@ -53,8 +53,8 @@ def bottom_levels(graph: Graph, cost=build_seconds) -> dict[str, float]:
 def start_order(graph: Graph, cost=build_seconds) -> list[str]:
     """The node names, longest remaining path first; ties keep the planner's order.
 
-    Every node comes after its inputs: an input's level exceeds its dependant's by its own cost,
-    which is positive."""
+    Every node comes after its inputs: an input's level is at least its dependant's plus its own
+    cost, which is not negative, and ties keep the planner's (topological) order."""
     level = bottom_levels(graph, cost)
     index = {name: i for i, name in enumerate(graph.nodes)}
     return sorted(graph.nodes, key=lambda n: (-level[n], index[n]))
