@@ -22,13 +22,14 @@ from pathlib import Path
 
 from catalyst_cli.errors import CatalystError
 from catalyst_cli.launch import plan
-from catalyst_cli.launch.local import FAN_OUT
+from catalyst_cli.launch.local import FAN_OUT, must_wait
 from catalyst_cli.launch.priority import start_order
 
 
 def replay(needs: dict[str, tuple[str, ...]], seconds: dict[str, float], order: list[str],
            workers: int, alone=frozenset()) -> float:
-    """Makespan of the local pool's list scheduling of ``order`` with the given build times."""
+    """Makespan of the local pool's list scheduling of ``order`` with the given build times (the
+    pool's own admission rule, `must_wait`)."""
     done_at: dict[str, float] = {}
     running: dict[str, float] = {}  # name -> end time
     waiting, now = list(order), 0.0
@@ -36,8 +37,7 @@ def replay(needs: dict[str, tuple[str, ...]], seconds: dict[str, float], order: 
         for name in list(waiting):
             if not all(n in done_at and done_at[n] <= now for n in needs[name]):
                 continue
-            solo = name in alone
-            if len(running) >= workers or (solo and running) or any(r in alone for r in running):
+            if must_wait(name in alone, [r in alone for r in running], workers):
                 break
             waiting.remove(name)
             running[name] = now + seconds[name]

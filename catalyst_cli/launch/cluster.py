@@ -18,7 +18,7 @@ from typing import Callable
 from catalyst_cli.errors import BadInput
 from catalyst_cli.launch.graph import Graph
 from catalyst_cli.launch.local import FAN_OUT
-from catalyst_cli.launch.priority import start_order
+from catalyst_cli.launch.priority import start_rank
 from catalyst_cli.launch.task import Result, run_node
 
 EXTRA = "pip install 'catalyst-cli[cluster]'"
@@ -29,8 +29,7 @@ def run_dask(graph: Graph, root: str, launcher, n_jobs: int, env: dict,
     distributed = _import("distributed")
     with connect(launcher, n_jobs) as client:
         futures = {}
-        order = start_order(graph)
-        rank = {name: i for i, name in enumerate(order)}
+        rank = start_rank(graph)
         for name, node in graph.nodes.items():
             futures[name] = client.submit(
                 run_node, node, root, env, *[futures[n] for n in node.needs], key=name,

@@ -14,13 +14,19 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
 from catalyst_cli.launch.graph import Graph
-from catalyst_cli.launch.priority import start_order
+from catalyst_cli.launch.priority import start_rank
 from catalyst_cli.launch.task import Result, UpstreamNotVisible, run_node
 
 # Stages whose build runs its own joblib loop over n_jobs processes (Stage 1's sweep over C):
 # such a node runs alone, in the driver's process, so the loop's processes do not oversubscribe
 # the cores.
 FAN_OUT = frozenset({"stage1"})
+
+
+def must_wait(alone: bool, running_alone: list[bool], workers: int) -> bool:
+    """Whether a ready node waits: every worker is busy, or it is a fan-out node and something
+    runs, or a fan-out node runs (``running_alone``: one flag per running node)."""
+    return len(running_alone) >= workers or (alone and bool(running_alone)) or any(running_alone)
 
 
 def run_local(graph: Graph, root: str, n_jobs: int, retries: int, env: dict,
@@ -47,9 +53,8 @@ def _in_process(graph, root, retries, env, on_result, quiet) -> dict[str, Result
 
 def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
     results: dict[str, Result] = {}
-    order = start_order(graph)  # longest remaining path first; inputs before dependants
-    rank = {name: i for i, name in enumerate(order)}
-    waiting = list(order)  # not yet submitted
+    rank = start_rank(graph)  # longest remaining path first; inputs before dependants
+    waiting = list(rank)  # not yet submitted, in that order
     attempts: Counter[str] = Counter()
     running: dict = {}  # future -> node name
     pool = None
@@ -68,8 +73,8 @@ def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
                     on_result(results[name])
                     continue
                 alone = node.stage in FAN_OUT
-                if len(running) >= workers or (alone and running) or any(
-                        graph.nodes[r].stage in FAN_OUT for r in running.values()):
+                if must_wait(alone, [graph.nodes[r].stage in FAN_OUT for r in running.values()],
+                             workers):
                     break  # wait: keep the order, so a fan-out node is not starved
                 waiting.remove(name)
                 if alone:

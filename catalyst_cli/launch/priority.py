@@ -58,3 +58,8 @@ def start_order(graph: Graph, cost=build_seconds) -> list[str]:
     level = bottom_levels(graph, cost)
     index = {name: i for i, name in enumerate(graph.nodes)}
     return sorted(graph.nodes, key=lambda n: (-level[n], index[n]))
+
+
+def start_rank(graph: Graph) -> dict[str, int]:
+    """name -> its place in `start_order` (0 first), in that order."""
+    return {name: i for i, name in enumerate(start_order(graph))}
