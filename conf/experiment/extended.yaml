@@ -12,6 +12,8 @@
 # ~60 s, 104 evaluations ~140 s. 4 seeds: ~4,740 s of builds, ~42 min on 2 cores; 5 would be
 # ~52 min, too close to the budget for a loaded machine. The paper run's artifacts on
 # plant=default are shared (same keys), so after `make reproduce-tables` less is left to build.
+# Measured since (with CATALYST+ and the ablation arms below): 56 min 47 s cold on the idle 2-core
+# machine, 6,473 s of builds (docs/performance.md).
 report: extended
 seeds: [0, 1, 2, 3]
 # CATALYST+ (issue 20, beyond the paper; docs/catalyst_plus.md): the row trajectory=catalyst_plus,
