@@ -328,7 +328,7 @@ def _main(argv: list[str], debug: bool) -> int:
     try:
         code = app(args=argv, prog_name="catalyst", standalone_mode=False)
     except CatalystError as exc:
-        return _fail(exc, exc.exit_code, debug)
+        return _fail(_named_syntax_error(argv, exc), exc.exit_code, debug)
     except typer.Exit as exc:
         return exc.exit_code
     except typer.Abort:
@@ -346,6 +346,32 @@ def _main(argv: list[str], debug: bool) -> int:
     if code == 130:  # typer turns a KeyboardInterrupt (Ctrl-C) into a silent exit 130
         typer.echo(f"error: {interrupted_message(None)}", err=True)
     return code if isinstance(code, int) else 0
+
+
+def _named_syntax_error(argv: list[str], exc: CatalystError) -> CatalystError:
+    """An override Hydra cannot parse, reworded to name that override and, where it can, what
+    is open. Done here rather than in config/, which every artifact's code hash covers."""
+    from hydra.errors import OverrideParseException
+
+    if not isinstance(exc.__cause__, OverrideParseException) or "quote it" in str(exc):
+        return exc
+    from catalyst_cli.config.compose import parse
+
+    for arg in argv:
+        if arg.startswith("-") or "=" not in arg:
+            continue
+        try:
+            parse([arg])
+        except BadInput as own:
+            for open_, close in ("[]", "{}", "()"):
+                if arg.count(open_) > arg.count(close):
+                    return BadInput(f"{arg}: '{open_}' is never closed")
+            for quote in "'\"":
+                if arg.count(quote) % 2:
+                    return BadInput(f"{arg}: unclosed {quote} quote")
+            said = str(own).removeprefix(f"Error parsing override {arg!r}").lstrip("; ")
+            return BadInput(f"{arg}: {said}")
+    return exc
 
 
 def _fail(exc: BaseException, code: int, debug: bool, prefix: str = "") -> int:

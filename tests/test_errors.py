@@ -58,6 +58,17 @@ def test_a_list_the_shell_split_asks_for_quotes(tmp_path):
     assert "quote it ('seeds=[0,1]')" in line and "no viable alternative" not in line
 
 
+@pytest.mark.parametrize("override, said", [
+    ("seeds=[0,1", "seeds=[0,1: '[' is never closed"),
+    ("trajectory.name='cubic", "trajectory.name='cubic: unclosed ' quote"),
+    ("seeds=[0,1]]", "seeds=[0,1]]: extraneous input ']'"),  # Hydra's words, said once
+])
+def test_a_syntax_error_names_its_override(override, said, tmp_path):
+    line = _refused(["reproduce", TINY, "plant=default", override], tmp_path)
+    assert line.startswith(f"error: {said}"), line
+    assert "no viable alternative" not in line and "Error parsing override" not in line
+
+
 def test_a_list_of_the_wrong_length_blames_that_list(tmp_path):
     line = _refused(["stage1", TINY, "robot.q_min=[-1,-1]"], tmp_path)
     assert line.startswith("error: invalid config robot.q_min=[-1.0, -1.0]: needs one value "
