@@ -363,14 +363,14 @@ def _named_syntax_error(argv: list[str], exc: CatalystError) -> CatalystError:
         try:
             parse([arg])
         except BadInput as own:
-            for open_, close in ("[]", "{}", "()"):
-                if arg.count(open_) > arg.count(close):
-                    return BadInput(f"{arg}: '{open_}' is never closed")
-            for quote in "'\"":
-                if arg.count(quote) % 2:
-                    return BadInput(f"{arg}: unclosed {quote} quote")
             said = str(own).removeprefix(f"Error parsing override {arg!r}").lstrip("; ")
-            return BadInput(f"{arg}: {said}")
+            # a quote left open first: the brackets after it are part of the string
+            unclosed = [f"unclosed {q} quote" for q in "'\"" if arg.count(q) % 2] + [
+                f"'{o}' is never closed" for o, c in ("[]", "{}", "()") if arg.count(o) > arg.count(c)]
+            said = unclosed[0] if unclosed else said
+            named = BadInput(f"{arg}: {said}")
+            named.__cause__ = exc  # --debug still shows Hydra's traceback
+            return named
     return exc
 
 
