@@ -363,11 +363,11 @@ def _named_syntax_error(argv: list[str], exc: CatalystError) -> CatalystError:
         try:
             parse([arg])
         except BadInput as own:
-            said = str(own).removeprefix(f"Error parsing override {arg!r}").lstrip("; ")
             # a quote left open first: the brackets after it are part of the string
             unclosed = [f"unclosed {q} quote" for q in "'\"" if arg.count(q) % 2] + [
                 f"'{o}' is never closed" for o, c in ("[]", "{}", "()") if arg.count(o) > arg.count(c)]
-            said = unclosed[0] if unclosed else said
+            said = unclosed[0] if unclosed else str(own).removeprefix(
+                f"Error parsing override {arg!r}").lstrip("; ")
             named = BadInput(f"{arg}: {said}")
             named.__cause__ = exc  # --debug still shows Hydra's traceback
             return named
