@@ -332,3 +332,47 @@ def test_onepass_on_duplicates_fails_like_sklearn():
     X = np.vstack([np.tile([[1.0, 2.0]], (30, 1)), blobs(5, 100, 2, 2)])
     with pytest.raises(ValueError, match="ill-defined"):
         fit_gaussian_mixture(X, 3, reg_covar=0.0, random_state=0, engine="onepass")
+
+
+# ------------------------------------------------------------------ coarse_stride (issue 18)
+@pytest.mark.parametrize("engine", ["fast", "onepass", "sklearn"])
+def test_coarse_start_is_sklearn_on_the_subsample_then_on_every_row(engine):
+    """Oracle: scikit-learn run twice by hand, on every 4th row from its k-means start, then on
+    every row from those parameters (weights_init, means_init, precisions_init)."""
+    X = blobs(5, 2000, 3, 4)
+    ours = fit_gaussian_mixture(X, 4, random_state=2, tol=1e-4, max_iter=200, engine=engine,
+                                coarse_stride=4)
+    sub = sk_fit(X[::4], 4, random_state=2, tol=1e-4, max_iter=200)
+    full = sk_fit(X, 4, tol=1e-4, max_iter=200, weights_init=sub.weights_, means_init=sub.means_,
+                  precisions_init=sub.precisions_)
+    assert ours.n_iter_start == sub.n_iter_ and ours.n_iter == full.n_iter_
+    assert ours.converged == full.converged_
+    assert_allclose(ours.lower_bound, full.lower_bound_, rtol=LB_RTOL)
+    assert_allclose(ours.means, full.means_, rtol=PARAM_RTOL, atol=1e-10)
+    assert_allclose(ours.covariances, full.covariances_, rtol=PARAM_RTOL, atol=1e-10)
+
+
+def test_coarse_start_meets_the_convergence_rule_on_every_row():
+    """One more EM iteration on every row (scikit-learn's, from our result) gains less than tol:
+    the fit is converged on all the data, not only on the subsample."""
+    X = blobs(6, 3000, 2, 5)
+    ours = fit_gaussian_mixture(X, 5, random_state=0, tol=1e-3, max_iter=200, engine="onepass",
+                                coarse_stride=8)
+    assert ours.converged and ours.n_iter_start > 0
+    prec = np.linalg.inv(ours.covariances)
+    more = sk_fit(X, 5, tol=0, max_iter=2, weights_init=ours.weights, means_init=ours.means,
+                  precisions_init=prec)
+    plain = sk_fit(X, 5, tol=0, max_iter=1, weights_init=ours.weights, means_init=ours.means,
+                   precisions_init=prec)
+    assert abs(more.lower_bound_ - plain.lower_bound_) < 1e-3
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"coarse_stride": 0}, "coarse_stride"),
+    ({"coarse_stride": 2.5}, "coarse_stride"),
+    ({"coarse_stride": 2, "labels_init": np.arange(40) % 3}, "coarse_stride must be 1"),
+    ({"coarse_stride": 20}, "leaves 2 of 40 rows"),
+])
+def test_coarse_stride_is_checked(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        fit_gaussian_mixture(blobs(0, 40, 2, 3), 3, random_state=0, **kwargs)

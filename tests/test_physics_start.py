@@ -108,6 +108,10 @@ def test_train_init_stage1_on_the_tiny_chain(tmp_path):
     assert meta["config"]["train"]["init"] == "stage1" and "stage1" in meta["inputs"]
     code, out, _ = in_process(["config", "train", *CHEAP], root)
     assert not re.search(r"^\s+init:", out, re.M)  # the paper's start: the key as before
+    # coarse_stride (issue 18) is in the key unless it is 1, the k-means start on every row
+    assert re.search(r"^\s+coarse_stride: 8$", out, re.M)
+    code, out, _ = in_process(["config", "train", *CHEAP, "train.coarse_stride=1"], root)
+    assert code == 0 and "coarse_stride" not in out
 
 
 @pytest.mark.parametrize("extra,fragment", [
@@ -115,6 +119,7 @@ def test_train_init_stage1_on_the_tiny_chain(tmp_path):
     (["train.init=stage1", "train.n_fits=3"], "train.n_fits"),
     (["train.init=stage1", "train.n_init=2"], "train.n_init"),
     (["train.init=stage1", "train.select=validation"], "train.select"),
+    (["train.coarse_stride=0"], "train.coarse_stride"),
 ])
 def test_bad_init_exits_2_and_writes_nothing(extra, fragment, tmp_path):
     from reliability_tools import TINY, error_lines, in_process

@@ -95,6 +95,7 @@ class TrainConfig:
     n_base_states: int  # ls: random states whose regressor defines the base set
     init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition, issue 20)
     init_min_count: int  # init=stage1: the fewest training states a start component gets
+    coarse_stride: int  # init=kmeans: 1, k-means on every row starts EM | s > 1, a fit on every s-th
 
     def __post_init__(self):
         require(self.model in ("pplm", "ls", "cad", "oracle"), "train.model", self.model,
@@ -121,6 +122,8 @@ class TrainConfig:
         require(self.init in ("kmeans", "stage1"), "train.init", self.init,
                 "must be 'kmeans' or 'stage1'")
         require(self.init_min_count >= 1, "train.init_min_count", self.init_min_count,
+                "must be >= 1")
+        require(self.coarse_stride >= 1, "train.coarse_stride", self.coarse_stride,
                 "must be >= 1")
         if self.init == "stage1":  # one deterministic start: restarts and fits would repeat it
             require(self.n_init == 1, "train.n_init", self.n_init,

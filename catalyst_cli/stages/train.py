@@ -40,6 +40,8 @@ class Train(Stage):
         if train.get("init") == "kmeans":  # the paper's start: keys as before the option existed
             train.pop("init", None)
             train.pop("init_min_count", None)
+        if train.get("coarse_stride") == 1 or "init" in train:  # unused, or k-means on every
+            train.pop("coarse_stride", None)                      # row: keys as before
         if cfg.train.model in FIXED:
             return fixed_config(out, cfg)
         return train_config({**out, "train": train}, cfg)
@@ -108,6 +110,7 @@ class Train(Stage):
             "n_components_from": "config" if p.n_components is not None else "stage1",
             "loglik": float(model.loglik_),
             "n_iter": int(model.n_iter_),
+            "n_iter_start": int(model.n_iter_start_),
             "converged": bool(model.converged_),
             "fit_s": round(fit_s, 3),
             "fit_cpu_s": round(fit_cpu_s, 3),
@@ -137,7 +140,8 @@ def pplm_from_config(p, n_components: int, *, random_state: int, n_init: int | N
     with core_errors("train"):
         return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
                     n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter,
-                    tol=p.tol, random_state=random_state, em=p.em, standardize=p.standardize)
+                    tol=p.tol, random_state=random_state, em=p.em, standardize=p.standardize,
+                    coarse_stride=p.coarse_stride if p.init == "kmeans" else 1)
 
 
 def fit_state(seed: int, fit: int) -> int:

@@ -22,3 +22,6 @@ init: kmeans         # kmeans (the paper's, via fitgmdist's default) | stage1: e
                      # issue 20; needs n_init 1 and n_fits 1: the start is deterministic)
 init_min_count: 120  # init=stage1: a component its gate gives fewer states takes this many nearest
                      # its centre (10 per dimension of [q, qd, qdd, tau] on the 3-DoF arm)
+coarse_stride: 8     # init=kmeans: 1 starts EM from k-means on every row (the paper's); s > 1
+                     # starts EM on every row from the mixture fitted to every s-th row (a
+                     # start, not a subsample fit: same tol, all rows; docs/performance.md)

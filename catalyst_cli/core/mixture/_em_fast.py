@@ -257,7 +257,8 @@ def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.n
                  step: Step, *, max_iter: int, tol: float, n_init: int,
                  random_state: int | None, means_init: np.ndarray | None,
                  callback: Callback | None = None,
-                 labels_init: np.ndarray | None = None) -> RunResult:
+                 labels_init: np.ndarray | None = None,
+                 state_init: EMState | None = None) -> RunResult:
     """scikit-learn's choice among ``n_init`` starts, for either engine's step.
 
     Every start draws its k-means labels from one ``RandomState(random_state)``, as scikit-learn
@@ -265,7 +266,9 @@ def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.n
     responsibilities); ``means_init`` replaces only the means. The start with the highest final
     lower bound wins. With max_iter == 0 the last start's initial parameters are returned with
     lower bound -inf, as scikit-learn does. ``labels_init`` (n,) in 0..C-1, when given, stands in
-    for the k-means labels (one start; the caller makes sure n_init is 1).
+    for the k-means labels (one start; the caller makes sure n_init is 1). ``state_init``, when
+    given, is the start itself (scikit-learn's weights_init, means_init and precisions_init): one
+    start, no k-means.
     """
     from sklearn.utils import check_random_state
     from threadpoolctl import threadpool_limits
@@ -274,11 +277,11 @@ def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.n
     best: RunResult | None = None
     for init in range(n_init):
         labels = (kmeans_labels(X, n_components, rs)  # with the caller's thread settings
-                  if labels_init is None else labels_init)
+                  if labels_init is None and state_init is None else labels_init)
         # BLAS runs single-threaded in the EM steps: the row-block workers are the
         # parallelism, and they also share out the element-wise work.
         with threadpool_limits(limits=1, user_api="blas"):
-            state = initial_state(labels)
+            state = initial_state(labels) if state_init is None else state_init
             if means_init is not None:
                 state = EMState(state.weights, np.array(means_init, dtype=float),
                                 state.covariances, state.prec_chol)
@@ -294,7 +297,8 @@ def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.n
 def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, tol: float,
         n_init: int, random_state: int | None, means_init: np.ndarray | None,
         n_workers: int = 1, callback: Callback | None = None,
-        block: int | None = None, labels_init: np.ndarray | None = None) -> RunResult:
+        block: int | None = None, labels_init: np.ndarray | None = None,
+        state_init: EMState | None = None) -> RunResult:
     """scikit-learn's ``GaussianMixture(covariance_type="full").fit`` (no warm start).
 
     X : (n, d) float64, C-contiguous, already checked. Starts and their choice as in
@@ -315,6 +319,6 @@ def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, to
     try:
         return fit_restarts(X, n_components, initial_state, step, max_iter=max_iter, tol=tol,
                             n_init=n_init, random_state=random_state, means_init=means_init,
-                            callback=callback, labels_init=labels_init)
+                            callback=callback, labels_init=labels_init, state_init=state_init)
     finally:
         ws.close()

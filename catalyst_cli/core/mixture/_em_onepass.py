@@ -171,7 +171,8 @@ def _initial_state(mo: _Moments, labels: np.ndarray, reg_covar: float) -> EMStat
 def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, tol: float,
         n_init: int, random_state: int | None, means_init: np.ndarray | None,
         n_workers: int = 1, callback: Callback | None = None,
-        block: int | None = None, labels_init: np.ndarray | None = None) -> RunResult:
+        block: int | None = None, labels_init: np.ndarray | None = None,
+        state_init: EMState | None = None) -> RunResult:
     """`_em_fast.fit` (scikit-learn's ``GaussianMixture.fit``) with the one-pass iteration.
 
     Arguments and result as `_em_fast.fit`; ``block`` is the rows per fused block.
@@ -181,6 +182,7 @@ def fit(X: np.ndarray, n_components: int, *, reg_covar: float, max_iter: int, to
         return fit_restarts(X, n_components, lambda labels: _initial_state(mo, labels, reg_covar),
                             lambda state: iteration(mo, state, reg_covar), max_iter=max_iter,
                             tol=tol, n_init=n_init, random_state=random_state,
-                            means_init=means_init, callback=callback, labels_init=labels_init)
+                            means_init=means_init, callback=callback, labels_init=labels_init,
+                            state_init=state_init)
     finally:
         mo.close()

@@ -10,6 +10,7 @@ rounding of about 1e-9 instead of 1e-13, see that module).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 
@@ -32,6 +33,8 @@ class MixtureFit:
         Mean log-likelihood per sample of the best start, as scikit-learn reports it.
     n_iter : int
     converged : bool
+    n_iter_start : int
+        EM iterations of the coarse fit the start came from (0: none, ``coarse_stride`` 1).
     """
 
     weights: np.ndarray
@@ -40,6 +43,7 @@ class MixtureFit:
     lower_bound: float  # mean log-likelihood per sample of the best init, as sklearn reports it
     n_iter: int
     converged: bool
+    n_iter_start: int = 0
 
 
 def fit_gaussian_mixture(
@@ -54,6 +58,7 @@ def fit_gaussian_mixture(
     means_init: np.ndarray | None = None,
     labels_init: np.ndarray | None = None,
     engine: str = "sklearn",
+    coarse_stride: int = 1,
 ) -> MixtureFit:
     """Fit a full-covariance GMM by EM from a k-means start (paper Eq. 1).
 
@@ -85,6 +90,12 @@ def fit_gaussian_mixture(
         start and n_init must be 1. scikit-learn has no such argument; its engine gets the same
         start as weights_init, means_init and precisions_init.
     engine : {"sklearn", "fast", "onepass"}
+    coarse_stride : int
+        1: the start is k-means' (or ``labels_init``). s > 1: the start is the fitted mixture of
+        every s-th row of Z, itself fitted with these arguments from its own k-means start(s);
+        EM then runs on every row of Z from those parameters, with the same tol and max_iter,
+        one start. Not in the paper (issue 18): the fit is still EM on all of Z, converged by the
+        same rule, and the subsample only places its start (docs/performance.md measures it).
 
     Returns
     -------
@@ -98,7 +109,8 @@ def fit_gaussian_mixture(
         On an unknown engine, a Z that is not 2-D, finite and at least max(2, n_components)
         rows long, a negative reg_covar, max_iter or tol, n_init < 1, a means_init of the
         wrong shape, or labels_init that are not n_samples labels in range, leave a component
-        empty, or come with n_init > 1.
+        empty, or come with n_init > 1; a coarse_stride below 1, combined with labels_init, or
+        leaving fewer than max(2, n_components) rows.
     """
     if engine not in ENGINES:
         raise ValueError(f"unknown EM engine {engine!r}; expected one of {ENGINES}")
@@ -128,6 +140,21 @@ def fit_gaussian_mixture(
     if labels_init is not None:
         labels_init = _check_labels(labels_init, Z.shape[0], n_components, n_init)
     seed = _int_seed(random_state)
+    if not isinstance(coarse_stride, (int, np.integer)) or coarse_stride < 1:
+        raise ValueError(f"coarse_stride ({coarse_stride!r}) must be a positive integer")
+    if coarse_stride > 1:
+        if labels_init is not None:
+            raise ValueError("labels_init fixes the start, so coarse_stride must be 1")
+        n_coarse = len(range(0, Z.shape[0], coarse_stride))
+        if n_coarse < max(2, n_components):
+            raise ValueError(f"coarse_stride ({coarse_stride}) leaves {n_coarse} of {Z.shape[0]} "
+                             f"rows, fewer than n_components ({n_components}); lower it")
+        coarse = fit_gaussian_mixture(Z[::coarse_stride], n_components, reg_covar=reg_covar,
+                                      max_iter=max_iter, tol=tol, n_init=n_init,
+                                      random_state=seed, means_init=means_init, engine=engine)
+        fit = _fit_from(Z, coarse, reg_covar=reg_covar, max_iter=max_iter, tol=tol,
+                        engine=engine)
+        return dataclasses.replace(fit, n_iter_start=coarse.n_iter)
     if engine in _OWN_ENGINES:
         import importlib
 
@@ -165,6 +192,39 @@ def fit_gaussian_mixture(
         random_state=seed,
         means_init=means_init,
         **start,
+    ).fit(Z)
+    return MixtureFit(gm.weights_, gm.means_, gm.covariances_, float(gm.lower_bound_),
+                      int(gm.n_iter_), bool(gm.converged_))
+
+
+def _fit_from(Z: np.ndarray, start: MixtureFit, *, reg_covar: float, max_iter: int, tol: float,
+              engine: str) -> MixtureFit:
+    """EM on Z from the parameters of ``start`` (one start; scikit-learn's weights_init,
+    means_init and precisions_init)."""
+    from catalyst_cli.core.mixture._gaussian import precision_cholesky
+
+    prec_chol = precision_cholesky(start.covariances)
+    if engine in _OWN_ENGINES:
+        import importlib
+
+        from catalyst_cli.core.mixture._em_fast import EMState
+
+        module = importlib.import_module(f"catalyst_cli.core.mixture.{_OWN_ENGINES[engine]}")
+        state = EMState(start.weights, start.means, start.covariances, prec_chol)
+        res = module.fit(np.ascontiguousarray(Z), len(start.weights), reg_covar=reg_covar,
+                         max_iter=max_iter, tol=tol, n_init=1, random_state=None,
+                         means_init=None, n_workers=blas_thread_limit(), state_init=state)
+        s = res.state
+        return MixtureFit(s.weights, s.means, s.covariances, float(res.lower_bound),
+                          int(res.n_iter), bool(res.converged))
+    from sklearn.mixture import GaussianMixture
+
+    precisions = prec_chol @ prec_chol.transpose(0, 2, 1)
+    gm = GaussianMixture(
+        n_components=len(start.weights), covariance_type="full", reg_covar=reg_covar,
+        max_iter=max_iter, tol=tol, weights_init=start.weights, means_init=start.means,
+        precisions_init=0.5 * (precisions + precisions.transpose(0, 2, 1)),
+        init_params="random_from_data",  # its draw is discarded: every parameter is given
     ).fit(Z)
     return MixtureFit(gm.weights_, gm.means_, gm.covariances_, float(gm.lower_bound_),
                       int(gm.n_iter_), bool(gm.converged_))

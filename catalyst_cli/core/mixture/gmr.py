@@ -58,6 +58,8 @@ class PPLM(RegressorMixin, BaseEstimator):
     em : str, EM engine passed to `fit_gaussian_mixture` (``"sklearn"``, or a faster engine with
         the same iterates).
     standardize : bool, z-score [x, y] for EM; the fitted parameters are mapped back exactly.
+    coarse_stride : int >= 1, `fit_gaussian_mixture`'s: s > 1 starts EM on every row from a fit on
+        every s-th row (1, the default: the k-means start).
     eig_floor : float in [0, 0.5), floor on the eigenvalues of each component's input-block
         correlation matrix (0 disables); see `floored_components_`.
 
@@ -66,7 +68,7 @@ class PPLM(RegressorMixin, BaseEstimator):
     In physical units, over [x, y]: weights_ (C,), means_ (C, D), covariances_ (C, D, D); n_inputs_ = dx, n_outputs_ = dy;
     A_ (C, dy, dx), B_ (C, dy): the local linear models of Eq. 4; loglik_: mean log-likelihood
     per training sample of the fitted mixture (physical units); n_iter_, converged_: of the EM
-    run that won; floored_components_: components whose input block was floored.
+    run that won (n_iter_start_: of the coarse fit its start came from, 0 without one); floored_components_: components whose input block was floored.
     ``loglik_``, ``n_iter_`` and ``converged_`` exist only after `fit`, not after `load`;
     ``metadata_`` (robot, joint_names, units, output: whatever the file carries, {} for older
     files) only after `load` and `from_arrays`.
@@ -76,7 +78,8 @@ class PPLM(RegressorMixin, BaseEstimator):
     # fitgmdist (the paper's toolchain; it names no restarts), and one scikit-learn EM run of
     # C=27 on the paper's 180,001 x 12 data takes minutes. Raise it for robustness to bad starts.
     def __init__(self, n_components=27, *, reg_covar=1e-6, n_init=1, max_iter=100, tol=1e-3,
-                 random_state=None, em="sklearn", standardize=True, eig_floor=1e-10):
+                 random_state=None, em="sklearn", standardize=True, eig_floor=1e-10,
+                 coarse_stride=1):
         self.n_components = n_components
         self.reg_covar = reg_covar
         self.n_init = n_init
@@ -86,6 +89,7 @@ class PPLM(RegressorMixin, BaseEstimator):
         self.em = em
         self.standardize = standardize
         self.eig_floor = eig_floor
+        self.coarse_stride = coarse_stride
 
     def __sklearn_tags__(self):
         tags = super().__sklearn_tags__()
@@ -155,6 +159,7 @@ class PPLM(RegressorMixin, BaseEstimator):
             (Z - shift) / scale, self.n_components, reg_covar=self.reg_covar,
             max_iter=self.max_iter, tol=self.tol, n_init=self.n_init,
             random_state=self.random_state, engine=self.em, labels_init=labels_init,
+            coarse_stride=self.coarse_stride,
             means_init=None if means_init is None else (np.asarray(means_init, dtype=float)
                                                         - shift) / scale)
         means = mix.means * scale + shift
@@ -164,11 +169,12 @@ class PPLM(RegressorMixin, BaseEstimator):
         self._y_1d = y.ndim == 1
         self.loglik_ = self._mean_loglik(Z)
         self.n_iter_ = int(mix.n_iter)
+        self.n_iter_start_ = int(mix.n_iter_start)
         self.converged_ = bool(mix.converged)
         return self
 
     def _check_params(self):
-        for name, low in (("n_components", 1), ("n_init", 1), ("max_iter", 1)):
+        for name, low in (("n_components", 1), ("n_init", 1), ("max_iter", 1), ("coarse_stride", 1)):
             v = getattr(self, name)
             if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < low:
                 raise ValueError(f"{name} ({v!r}) must be an integer >= {low}")
