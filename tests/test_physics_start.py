@@ -128,3 +128,37 @@ def test_bad_init_exits_2_and_writes_nothing(extra, fragment, tmp_path):
     assert code == 2, err
     assert len(error_lines(err)) == 1 and fragment in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
+
+
+def test_coarse_start_only_where_the_subsample_determines_the_mixture():
+    """Hand cases of the rule (issue 18): 12 columns and C = 39 have 39 * (12 + 78) + 38 = 3,548
+    free parameters, so at 5 rows per parameter every 8th row must give at least 17,740 rows."""
+    from types import SimpleNamespace
+
+    from catalyst_cli.stages.train import coarse_stride
+
+    p = SimpleNamespace(init="kmeans", coarse_stride=8, coarse_rows_per_parameter=5)
+    assert coarse_stride(p, 180_001, 12, 39) == 8           # the paper's size: 22,500 rows
+    assert coarse_stride(p, 8 * 17_740, 12, 39) == 8
+    assert coarse_stride(p, 8 * 17_740 - 1, 12, 39) == 1    # one row short: the k-means start
+    assert coarse_stride(p, 4_001, 12, 4) == 1              # the tiny experiment
+    assert coarse_stride(SimpleNamespace(**{**vars(p), "init": "stage1"}), 180_001, 12, 39) == 1
+
+
+def test_train_stage_records_the_coarse_start(tmp_path):
+    """At tiny sizes the rule keeps the k-means start; a lower rows-per-parameter bound turns the
+    coarse start on, and the summary says which start ran."""
+    import json
+    from pathlib import Path
+
+    from reliability_tools import CHEAP, in_process
+
+    def summary(*extra):
+        code, out, err = in_process(["train", *CHEAP, *extra], tmp_path / "out")
+        assert code == 0, err
+        folder = Path(out.strip().splitlines()[-1].split()[-1])
+        return json.loads((folder / "meta.json").read_text())["summary"]
+
+    assert summary()["coarse_stride"] == 1 and summary()["n_iter_start"] == 0
+    coarse = summary("train.coarse_stride=2", "train.coarse_rows_per_parameter=0.5")
+    assert coarse["coarse_stride"] == 2 and coarse["n_iter_start"] > 0

@@ -96,6 +96,7 @@ class TrainConfig:
     init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition, issue 20)
     init_min_count: int  # init=stage1: the fewest training states a start component gets
     coarse_stride: int  # init=kmeans: 1, k-means on every row starts EM | s > 1, a fit on every s-th
+    coarse_rows_per_parameter: float  # ... only if every s-th row gives this many per parameter
 
     def __post_init__(self):
         require(self.model in ("pplm", "ls", "cad", "oracle"), "train.model", self.model,
@@ -125,6 +126,8 @@ class TrainConfig:
                 "must be >= 1")
         require(self.coarse_stride >= 1, "train.coarse_stride", self.coarse_stride,
                 "must be >= 1")
+        require(self.coarse_rows_per_parameter > 0, "train.coarse_rows_per_parameter",
+                self.coarse_rows_per_parameter, "must be > 0")
         if self.init == "stage1":  # one deterministic start: restarts and fits would repeat it
             require(self.n_init == 1, "train.n_init", self.n_init,
                     "must be 1 with train.init=stage1 (its start is deterministic)")

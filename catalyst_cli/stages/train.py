@@ -42,6 +42,7 @@ class Train(Stage):
             train.pop("init_min_count", None)
         if train.get("coarse_stride") == 1 or "init" in train:  # unused, or k-means on every
             train.pop("coarse_stride", None)                      # row: keys as before
+            train.pop("coarse_rows_per_parameter", None)
         if cfg.train.model in FIXED:
             return fixed_config(out, cfg)
         return train_config({**out, "train": train}, cfg)
@@ -97,7 +98,9 @@ class Train(Stage):
             else:
                 em_start = stage1_start_of(p, ctx.inputs, X, s["tau"], C) \
                     if p.init == "stage1" else {}
-                model = pplm_from_config(p, C, random_state=state).fit(X, s["tau"], **em_start)
+                model = pplm_from_config(p, C, random_state=state, n_rows=len(X),
+                                         dim=X.shape[1] + s["tau"].shape[1])
+                model.fit(X, s["tau"], **em_start)
                 chosen = {}
         fit_s = time.perf_counter() - start
         fit_cpu_s = time.process_time() - cpu
@@ -110,6 +113,7 @@ class Train(Stage):
             "n_components_from": "config" if p.n_components is not None else "stage1",
             "loglik": float(model.loglik_),
             "n_iter": int(model.n_iter_),
+            "coarse_stride": int(model.coarse_stride),
             "n_iter_start": int(model.n_iter_start_),
             "converged": bool(model.converged_),
             "fit_s": round(fit_s, 3),
@@ -133,15 +137,30 @@ def model_metadata(cfg) -> dict:
             "units": column_units(robot), "output": MODEL_OUTPUT}
 
 
-def pplm_from_config(p, n_components: int, *, random_state: int, n_init: int | None = None):
-    """An unfitted PPLM as the train config ``p`` describes it (n_init overridable)."""
+def pplm_from_config(p, n_components: int, *, random_state: int, n_rows: int, dim: int,
+                     n_init: int | None = None):
+    """An unfitted PPLM as the train config ``p`` describes it for n_rows training rows of
+    [x, y] with dim columns (n_init overridable)."""
     from catalyst_cli.core.mixture.gmr import PPLM
 
     with core_errors("train"):
         return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
                     n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter,
                     tol=p.tol, random_state=random_state, em=p.em, standardize=p.standardize,
-                    coarse_stride=p.coarse_stride if p.init == "kmeans" else 1)
+                    coarse_stride=coarse_stride(p, n_rows, dim, n_components))
+
+
+def coarse_stride(p, n_rows: int, dim: int, n_components: int) -> int:
+    """The stride of the EM start: p.coarse_stride when the k-means start is configured and every
+    coarse_stride-th row still gives p.coarse_rows_per_parameter rows per free parameter of the
+    mixture (C means, C full covariances, C - 1 weights), else 1 (k-means on every row, the
+    paper's start). Choice (issue 18): the rule keeps small or high-dimensional data, where a
+    subsample fit would be poorly determined, on the paper's start."""
+    if p.init != "kmeans" or p.coarse_stride == 1:
+        return 1
+    n_free = n_components * (dim + dim * (dim + 1) // 2) + n_components - 1
+    enough = n_rows // p.coarse_stride >= p.coarse_rows_per_parameter * n_free
+    return int(p.coarse_stride) if enough else 1
 
 
 def fit_state(seed: int, fit: int) -> int:
@@ -192,7 +211,8 @@ def select_on_holdout(p, n_components: int, state: int, X: np.ndarray, tau: np.n
     keep, block = holdout_block(len(X), n_block)
     errors, best = [], None
     for r_state in restart_states(state, p.n_init):
-        model = pplm_from_config(p, n_components, random_state=r_state, n_init=1)
+        model = pplm_from_config(p, n_components, random_state=r_state, n_init=1,
+                                 n_rows=int(keep.sum()), dim=X.shape[1] + tau.shape[1])
         model.fit(X[keep], tau[keep])
         err = float(np.mean(nrmse(tau[block], model.predict(X[block]))))
         if best is None or err < min(errors):

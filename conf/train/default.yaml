@@ -24,4 +24,6 @@ init_min_count: 120  # init=stage1: a component its gate gives fewer states take
                      # its centre (10 per dimension of [q, qd, qdd, tau] on the 3-DoF arm)
 coarse_stride: 8     # init=kmeans: 1 starts EM from k-means on every row (the paper's); s > 1
                      # starts EM on every row from the mixture fitted to every s-th row (a
-                     # start, not a subsample fit: same tol, all rows; docs/performance.md)
+                     # start, not a subsample fit: same tol, all rows; docs/performance.md) ...
+coarse_rows_per_parameter: 5  # ... if those rows number at least this many per free parameter
+                     # of the mixture (paper size: 22,500 rows, 6.3 per parameter; else stride 1)
