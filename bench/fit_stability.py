@@ -63,7 +63,8 @@ def main(argv=None) -> dict:
     runs = []
     for i in range(args.states):
         state = STATE_BASE + i
-        model = pplm_from_config(p, C, random_state=state, n_init=n_init)
+        model = pplm_from_config(p, C, random_state=state, n_init=n_init, n_rows=len(X),
+                                 dim=X.shape[1] + s["tau"].shape[1])
         start = time.perf_counter()
         model.fit(X, s["tau"])
         run = {"random_state": state, "loglik": float(model.loglik_),
