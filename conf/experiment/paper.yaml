@@ -1,5 +1,5 @@
 # @package _global_
-# The full reproduction at the paper's sizes: the defaults of every group, on 5 seeds.
-# Issue 17 asks for 10 seeds once issue 15 (speed) brings them inside the time budget; at 3 seeds
-# the reproduction took about 31 min on 2 cores, so 10 would take over 100 min: 5 for now.
-seeds: [0, 1, 2, 3, 4]
+# The full reproduction at the paper's sizes: the defaults of every group, on 10 seeds (issue 17).
+# Cold on an idle 2-core machine this takes 25 min 24 s (docs/performance.md), inside issue 18's
+# 30-minute budget since EM starts from a fit on every 8th row (train.coarse_stride).
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]
