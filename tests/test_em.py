@@ -352,6 +352,21 @@ def test_coarse_start_is_sklearn_on_the_subsample_then_on_every_row(engine):
     assert_allclose(ours.covariances, full.covariances_, rtol=PARAM_RTOL, atol=1e-10)
 
 
+def test_coarse_start_restarts_each_run_both_fits_and_the_best_on_every_row_wins():
+    """n_init = 2: each restart (k-means seeded by random_state, then by RandomState's first draw)
+    is scikit-learn on the subsample and then on every row; the higher final bound wins."""
+    X = blobs(7, 1600, 2, 3)  # 6 components on 3 blobs: the restarts end apart, the second higher
+    ours = fit_gaussian_mixture(X, 6, random_state=4, tol=1e-4, max_iter=200, engine="onepass",
+                                coarse_stride=4, n_init=2)
+    bounds = []
+    for state in (4, int(np.random.RandomState(4).randint(2**31 - 1))):
+        sub = sk_fit(X[::4], 6, random_state=state, tol=1e-4, max_iter=200)
+        bounds.append(sk_fit(X, 6, tol=1e-4, max_iter=200, weights_init=sub.weights_,
+                             means_init=sub.means_, precisions_init=sub.precisions_).lower_bound_)
+    assert bounds[1] > bounds[0] + 1e-4  # the second restart wins, so the choice is tested
+    assert_allclose(ours.lower_bound, max(bounds), rtol=LB_RTOL)
+
+
 def test_coarse_start_meets_the_convergence_rule_on_every_row():
     """One more EM iteration on every row (scikit-learn's, from our result) gains less than tol:
     the fit is converged on all the data, not only on the subsample."""
@@ -376,3 +391,11 @@ def test_coarse_start_meets_the_convergence_rule_on_every_row():
 def test_coarse_stride_is_checked(kwargs, match):
     with pytest.raises(ValueError, match=match):
         fit_gaussian_mixture(blobs(0, 40, 2, 3), 3, random_state=0, **kwargs)
+
+
+def test_pplm_checks_coarse_stride():
+    from catalyst_cli.core.mixture.gmr import PPLM
+
+    X = blobs(1, 60, 3, 2)
+    with pytest.raises(ValueError, match="coarse_stride"):
+        PPLM(2, coarse_stride=0).fit(X[:, :2], X[:, 2])

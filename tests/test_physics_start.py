@@ -111,7 +111,7 @@ def test_train_init_stage1_on_the_tiny_chain(tmp_path):
     # coarse_stride (issue 18) is in the key unless it is 1, the k-means start on every row
     assert re.search(r"^\s+coarse_stride: 8$", out, re.M)
     code, out, _ = in_process(["config", "train", *CHEAP, "train.coarse_stride=1"], root)
-    assert code == 0 and "coarse_stride" not in out
+    assert code == 0 and "coarse" not in out
 
 
 @pytest.mark.parametrize("extra,fragment", [
@@ -120,6 +120,7 @@ def test_train_init_stage1_on_the_tiny_chain(tmp_path):
     (["train.init=stage1", "train.n_init=2"], "train.n_init"),
     (["train.init=stage1", "train.select=validation"], "train.select"),
     (["train.coarse_stride=0"], "train.coarse_stride"),
+    (["train.coarse_rows_per_parameter=0"], "train.coarse_rows_per_parameter"),
 ])
 def test_bad_init_exits_2_and_writes_nothing(extra, fragment, tmp_path):
     from reliability_tools import TINY, error_lines, in_process
@@ -132,15 +133,16 @@ def test_bad_init_exits_2_and_writes_nothing(extra, fragment, tmp_path):
 
 def test_coarse_start_only_where_the_subsample_determines_the_mixture():
     """Hand cases of the rule (issue 18): 12 columns and C = 39 have 39 * (12 + 78) + 38 = 3,548
-    free parameters, so at 5 rows per parameter every 8th row must give at least 17,740 rows."""
+    free parameters, so at 5 rows per parameter every 8th row must give at least 17,740 rows
+    (n rows keep ceil(n / 8) of them)."""
     from types import SimpleNamespace
 
     from catalyst_cli.stages.train import coarse_stride
 
     p = SimpleNamespace(init="kmeans", coarse_stride=8, coarse_rows_per_parameter=5)
-    assert coarse_stride(p, 180_001, 12, 39) == 8           # the paper's size: 22,500 rows
-    assert coarse_stride(p, 8 * 17_740, 12, 39) == 8
-    assert coarse_stride(p, 8 * 17_740 - 1, 12, 39) == 1    # one row short: the k-means start
+    assert coarse_stride(p, 180_001, 12, 39) == 8           # the paper's size: 22,501 rows
+    assert coarse_stride(p, 8 * 17_739 + 1, 12, 39) == 8    # 17,740 rows
+    assert coarse_stride(p, 8 * 17_739, 12, 39) == 1        # 17,739: the k-means start
     assert coarse_stride(p, 4_001, 12, 4) == 1              # the tiny experiment
     assert coarse_stride(SimpleNamespace(**{**vars(p), "init": "stage1"}), 180_001, 12, 39) == 1
 
@@ -159,6 +161,7 @@ def test_train_stage_records_the_coarse_start(tmp_path):
         folder = Path(out.strip().splitlines()[-1].split()[-1])
         return json.loads((folder / "meta.json").read_text())["summary"]
 
-    assert summary()["coarse_stride"] == 1 and summary()["n_iter_start"] == 0
+    tiny = summary()
+    assert tiny["coarse_stride"] == 1 and tiny["n_iter_start"] == 0
     coarse = summary("train.coarse_stride=2", "train.coarse_rows_per_parameter=0.5")
     assert coarse["coarse_stride"] == 2 and coarse["n_iter_start"] > 0

@@ -159,7 +159,8 @@ def coarse_stride(p, n_rows: int, dim: int, n_components: int) -> int:
     if p.init != "kmeans" or p.coarse_stride == 1:
         return 1
     n_free = n_components * (dim + dim * (dim + 1) // 2) + n_components - 1
-    enough = n_rows // p.coarse_stride >= p.coarse_rows_per_parameter * n_free
+    n_coarse = -(-n_rows // p.coarse_stride)  # the rows every coarse_stride-th row keeps
+    enough = n_coarse >= p.coarse_rows_per_parameter * n_free
     return int(p.coarse_stride) if enough else 1
 
 

@@ -273,6 +273,8 @@ def fit_restarts(X: np.ndarray, n_components: int, initial_state: Callable[[np.n
     from sklearn.utils import check_random_state
     from threadpoolctl import threadpool_limits
 
+    if state_init is not None and n_init != 1:
+        raise ValueError(f"state_init fixes the start, so n_init must be 1 (got {n_init})")
     rs = check_random_state(random_state)
     best: RunResult | None = None
     for init in range(n_init):

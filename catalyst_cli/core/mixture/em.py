@@ -96,6 +96,9 @@ def fit_gaussian_mixture(
         EM then runs on every row of Z from those parameters, with the same tol and max_iter,
         one start. Not in the paper (issue 18): the fit is still EM on all of Z, converged by the
         same rule, and the subsample only places its start (docs/performance.md measures it).
+        With n_init > 1 every restart runs both fits (restart 0's k-means from random_state,
+        restart r's from the r-th draw of ``RandomState(random_state)``) and the highest final
+        lower bound on all of Z wins.
 
     Returns
     -------
@@ -145,16 +148,22 @@ def fit_gaussian_mixture(
     if coarse_stride > 1:
         if labels_init is not None:
             raise ValueError("labels_init fixes the start, so coarse_stride must be 1")
-        n_coarse = len(range(0, Z.shape[0], coarse_stride))
+        n_coarse = -(-Z.shape[0] // coarse_stride)  # the rows of Z[::coarse_stride]
         if n_coarse < max(2, n_components):
             raise ValueError(f"coarse_stride ({coarse_stride}) leaves {n_coarse} of {Z.shape[0]} "
                              f"rows, fewer than n_components ({n_components}); lower it")
-        coarse = fit_gaussian_mixture(Z[::coarse_stride], n_components, reg_covar=reg_covar,
-                                      max_iter=max_iter, tol=tol, n_init=n_init,
-                                      random_state=seed, means_init=means_init, engine=engine)
-        fit = _fit_from(Z, coarse, reg_covar=reg_covar, max_iter=max_iter, tol=tol,
-                        engine=engine)
-        return dataclasses.replace(fit, n_iter_start=coarse.n_iter)
+        best = None
+        for state in _restart_states(seed, n_init):
+            coarse = fit_gaussian_mixture(Z[::coarse_stride], n_components, reg_covar=reg_covar,
+                                          max_iter=max_iter, tol=tol, n_init=1,
+                                          random_state=state, means_init=means_init,
+                                          engine=engine)
+            fit = dataclasses.replace(_fit_from(Z, coarse, reg_covar=reg_covar,
+                                                max_iter=max_iter, tol=tol, engine=engine),
+                                      n_iter_start=coarse.n_iter)
+            if best is None or fit.lower_bound > best.lower_bound:
+                best = fit
+        return best
     if engine in _OWN_ENGINES:
         import importlib
 
@@ -197,6 +206,14 @@ def fit_gaussian_mixture(
                       int(gm.n_iter_), bool(gm.converged_))
 
 
+def _restart_states(seed: int | None, n_init: int) -> list:
+    """The k-means random states of the coarse start's restarts (see `fit_gaussian_mixture`)."""
+    if n_init == 1:
+        return [seed]
+    draws = np.random.RandomState(seed).randint(2**31 - 1, size=n_init - 1)
+    return [seed, *(int(s) for s in draws)]
+
+
 def _fit_from(Z: np.ndarray, start: MixtureFit, *, reg_covar: float, max_iter: int, tol: float,
               engine: str) -> MixtureFit:
     """EM on Z from the parameters of ``start`` (one start; scikit-learn's weights_init,
@@ -225,6 +242,7 @@ def _fit_from(Z: np.ndarray, start: MixtureFit, *, reg_covar: float, max_iter: i
         max_iter=max_iter, tol=tol, weights_init=start.weights, means_init=start.means,
         precisions_init=0.5 * (precisions + precisions.transpose(0, 2, 1)),
         init_params="random_from_data",  # its draw is discarded: every parameter is given
+        random_state=0,  # ... and so leaves NumPy's global generator alone
     ).fit(Z)
     return MixtureFit(gm.weights_, gm.means_, gm.covariances_, float(gm.lower_bound_),
                       int(gm.n_iter_), bool(gm.converged_))

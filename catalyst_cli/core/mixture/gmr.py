@@ -68,7 +68,8 @@ class PPLM(RegressorMixin, BaseEstimator):
     In physical units, over [x, y]: weights_ (C,), means_ (C, D), covariances_ (C, D, D); n_inputs_ = dx, n_outputs_ = dy;
     A_ (C, dy, dx), B_ (C, dy): the local linear models of Eq. 4; loglik_: mean log-likelihood
     per training sample of the fitted mixture (physical units); n_iter_, converged_: of the EM
-    run that won (n_iter_start_: of the coarse fit its start came from, 0 without one); floored_components_: components whose input block was floored.
+    run that won (n_iter_start_: of the coarse fit its start came from, 0 without one);
+    floored_components_: components whose input block was floored.
     ``loglik_``, ``n_iter_`` and ``converged_`` exist only after `fit`, not after `load`;
     ``metadata_`` (robot, joint_names, units, output: whatever the file carries, {} for older
     files) only after `load` and `from_arrays`.
@@ -174,7 +175,8 @@ class PPLM(RegressorMixin, BaseEstimator):
         return self
 
     def _check_params(self):
-        for name, low in (("n_components", 1), ("n_init", 1), ("max_iter", 1), ("coarse_stride", 1)):
+        for name, low in (("n_components", 1), ("n_init", 1), ("max_iter", 1),
+                          ("coarse_stride", 1)):
             v = getattr(self, name)
             if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < low:
                 raise ValueError(f"{name} ({v!r}) must be an integer >= {low}")
