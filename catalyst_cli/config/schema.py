@@ -95,8 +95,8 @@ class TrainConfig:
     n_base_states: int  # ls: random states whose regressor defines the base set
     init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition, issue 20)
     init_min_count: int  # init=stage1: the fewest training states a start component gets
-    coarse_stride: int  # init=kmeans: 1, k-means on every row starts EM | s > 1, a fit on every s-th
-    coarse_rows_per_parameter: float  # ... only if every s-th row gives this many per parameter
+    coarse_stride: int  # init=kmeans: 1, EM starts from k-means | s > 1, from a fit on every s-th row
+    coarse_rows_per_parameter: float  # the fewest subsample rows per mixture parameter for s > 1
 
     def __post_init__(self):
         require(self.model in ("pplm", "ls", "cad", "oracle"), "train.model", self.model,

@@ -22,8 +22,10 @@ init: kmeans         # kmeans (the paper's, via fitgmdist's default) | stage1: e
                      # issue 20; needs n_init 1 and n_fits 1: the start is deterministic)
 init_min_count: 120  # init=stage1: a component its gate gives fewer states takes this many nearest
                      # its centre (10 per dimension of [q, qd, qdd, tau] on the 3-DoF arm)
-coarse_stride: 8     # init=kmeans: 1 starts EM from k-means on every row (the paper's); s > 1
-                     # starts EM on every row from the mixture fitted to every s-th row (a
-                     # start, not a subsample fit: same tol, all rows; docs/performance.md) ...
-coarse_rows_per_parameter: 5  # ... if those rows number at least this many per free parameter
-                     # of the mixture (paper size: 22,500 rows, 6.3 per parameter; else stride 1)
+# The EM start with init=kmeans (issue 18, beyond the paper; docs/choices.md). coarse_stride 1:
+# k-means on every row, the paper's. s > 1: the mixture is first fitted to every s-th row, and
+# EM on every row starts from it (the same tol and max_iter; all rows are fitted). That needs at
+# least coarse_rows_per_parameter rows per free parameter of the mixture in the subsample (the
+# paper's size: 22,501 rows, 6.3 per parameter); with fewer, the start is k-means on every row.
+coarse_stride: 8
+coarse_rows_per_parameter: 5
