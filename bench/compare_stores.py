@@ -2,10 +2,11 @@
 
 ``python -m bench.compare_stores OLD NEW [OUT.csv]`` reads every test-split evaluate artifact of
 both stores whose model was trained on data (the fixed cad and oracle models are left out), names
-each by its dataset (the stage2 artifact's trajectory, with w_s when it is not the default 0.2,
-and the model and plant when they are not pplm and default), case and seed, averages the EM fits
-of a cell, and prints for each dataset and case the difference NEW - OLD of the torque nRMSE, tracking nRMSE and C_FB: mean, 95 % Student t
-interval over the seeds both stores hold, n, both means, and on how many seeds NEW is higher.
+each by its dataset (the stage2 artifact's trajectory, with w_s when it is not the default 0.2, and
+the model and plant when they are not pplm and default), case and seed, averages the EM fits of a
+cell, and prints for each dataset and case the difference NEW - OLD of the torque nRMSE, tracking
+nRMSE and C_FB: mean, 95 % Student t interval over the seeds both stores hold, n, both means, and
+on how many seeds NEW is higher.
 """
 
 from __future__ import annotations
@@ -37,7 +38,9 @@ def cells(store: Path) -> dict:
             continue
         collect = meta("collect", train["inputs"]["collect"])
         traj = meta("stage2", collect["inputs"]["stage2"])["config"]["trajectory"]
-        name = traj["name"] if traj.get("w_s") in (None, 0.2) else f"{traj['name']} w_s={traj['w_s']}"
+        name = traj["name"]
+        if traj.get("w_s") not in (None, 0.2):
+            name += f" w_s={traj['w_s']}"
         model = (train["config"].get("train") or {}).get("model", "pplm")
         plant = (m["config"].get("plant") or {}).get("name", "default")
         name += "".join(f" {v}" for v, default in ((model, "pplm"), (plant, "default"))

@@ -1,12 +1,12 @@
 """The coarse EM start (train.coarse_stride) against the k-means start on a store's training data.
 
 ``python -m bench.em_coarse STORE [STRIDE] [MAX_SEED]`` fits every collect artifact of STORE (a
-3-joint store at the paper's size, as `catalyst reproduce` builds it) of seeds 0..MAX_SEED
-(default 5, so six seeds) twice, as the train stage does at that size (z-scored [q, qd, qdd,
-tau], C = 39, Stage 1's C*; tol 1e-3, max_iter 200, `onepass`, one thread): from k-means on every row, and
-from the mixture fitted to every STRIDE-th row (default 8). It prints one line per dataset and
-the paired difference of the final log-likelihood per sample (z-scored units; coarse - k-means,
-mean and 95 % t interval), the CPU seconds of both and the iterations, and writes
+3-joint store at the paper's size, as `catalyst reproduce` builds it) of seeds 0..MAX_SEED (default
+5, so six seeds) twice, as the train stage does at that size (z-scored [q, qd, qdd, tau], C = 39,
+Stage 1's C*; tol 1e-3, max_iter 200, `onepass`, one thread): from k-means on every row, and from
+the mixture fitted to every STRIDE-th row (default 8). It prints one line per dataset and the
+paired difference of the final log-likelihood per sample (z-scored units; coarse - k-means, mean
+and 95 % t interval), the CPU seconds of both and the iterations, and writes
 <outputs>/bench/em_coarse.json. Each start draws its k-means from random state 1000 + seed.
 """
 

@@ -40,8 +40,9 @@ class Train(Stage):
         if train.get("init") == "kmeans":  # the paper's start: keys as before the option existed
             train.pop("init", None)
             train.pop("init_min_count", None)
-        if train.get("coarse_stride") == 1 or "init" in train:  # unused, or k-means on every
-            train.pop("coarse_stride", None)                      # row: keys as before
+        # coarse_stride 1 or init=stage1: the options change nothing, so the key is as before them
+        if train.get("coarse_stride") == 1 or "init" in train:
+            train.pop("coarse_stride", None)
             train.pop("coarse_rows_per_parameter", None)
         if cfg.train.model in FIXED:
             return fixed_config(out, cfg)
