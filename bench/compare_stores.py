@@ -1,12 +1,14 @@
 """Two stores' test results, paired over seeds: what a change of code did to the tables.
 
-``python -m bench.compare_stores OLD NEW [OUT.csv]`` reads every test-split evaluate artifact of
-both stores whose model was trained on data (the fixed cad and oracle models are left out), names
-each by its dataset (the stage2 artifact's trajectory, with w_s when it is not the default 0.2, and
-the model and plant when they are not pplm and default), case and seed, averages the EM fits of a
-cell, and prints for each dataset and case the difference NEW - OLD of the torque nRMSE, tracking
-nRMSE and C_FB: mean, 95 % Student t interval over the seeds both stores hold, n, both means, and
-on how many seeds NEW is higher.
+``python -m bench.compare_stores OLD NEW [OUT.csv]`` compares two paper stores (one plant, the
+paper's datasets, as `catalyst reproduce` builds them; it stops with a message on a store where
+one name would cover several trajectories or plants, such as the extended report's). It reads
+every test-split evaluate artifact of both stores whose model was trained on data (the fixed cad
+and oracle models are left out), names each by its dataset (the stage2 artifact's trajectory,
+with w_s when it is not the default 0.2, and the model when it is not pplm), case and seed,
+averages the EM fits of a cell, and prints for each dataset and case the difference NEW - OLD of
+the torque nRMSE, tracking nRMSE and C_FB: mean, 95 % Student t interval over the seeds both
+stores hold, n, both means, and on how many seeds NEW is higher.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ def cells(store: Path) -> dict:
         return json.loads((store / stage / key / "meta.json").read_text())
 
     out: dict = {}
+    seen: dict = {}
     for path in sorted((store / "evaluate").glob("*/meta.json")):
         m = json.loads(path.read_text())
         s = m["summary"]
@@ -42,9 +45,12 @@ def cells(store: Path) -> dict:
         if traj.get("w_s") not in (None, 0.2):
             name += f" w_s={traj['w_s']}"
         model = (train["config"].get("train") or {}).get("model", "pplm")
-        plant = (m["config"].get("plant") or {}).get("name", "default")
-        name += "".join(f" {v}" for v, default in ((model, "pplm"), (plant, "default"))
-                        if v != default)
+        if model != "pplm":
+            name += f" {model}"
+        what = json.dumps([traj, m["config"].get("plant")], sort_keys=True)
+        if seen.setdefault(name, what) != what:
+            sys.exit(f"{store}: {name!r} names several trajectories or plants; "
+                     "compare_stores compares paper stores")
         out.setdefault((name, s["case"], m["config"]["seed"]), []).append([s[k] for k in METRICS])
     return {k: np.mean(v, axis=0) for k, v in out.items()}
 
