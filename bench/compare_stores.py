@@ -19,7 +19,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
+
+from catalyst_cli.core.stats import t_interval
 
 METRICS = ("torque_nrmse", "tracking_nrmse", "c_fb_pct")
 
@@ -63,12 +64,11 @@ def compare(old: dict, new: dict) -> list[dict]:
             o = np.array([old[k][i] for k in seeds])
             n = np.array([new[k][i] for k in seeds])
             d = n - o
-            half = (stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))
-                    if len(d) > 1 else float("nan"))
+            mean, low, high = t_interval(d)
             rows.append({"dataset": dataset, "case": case, "metric": metric, "n": len(d),
-                         "diff": d.mean(), "ci_low": d.mean() - half, "ci_high": d.mean() + half,
+                         "diff": mean, "ci_low": low, "ci_high": high,
                          "old": o.mean(), "new": n.mean(), "new_higher": int((d > 0).sum()),
-                         "separated": bool(abs(d.mean()) > half)})
+                         "separated": bool(low > 0 or high < 0)})
     return rows
 
 

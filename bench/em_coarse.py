@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 from threadpoolctl import threadpool_limits
 
 from bench.bench_planning import OUTPUTS
 from catalyst_cli.core.mixture.em import fit_gaussian_mixture
+from catalyst_cli.core.stats import t_interval
 
 COLUMNS = [f"{p}{j}" for p in ("q", "qd", "qdd", "tau") for j in (1, 2, 3)]
 
@@ -51,10 +51,9 @@ def fit_both(folder: Path, seed: int, stride: int) -> dict:
 
 def paired(rows: list[dict]) -> dict:
     d = np.array([r["coarse"]["loglik"] - r["kmeans"]["loglik"] for r in rows])
-    half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))
+    mean, low, high = t_interval(d)
     cpu = {k: sum(r[k]["cpu_s"] for r in rows) for k in ("kmeans", "coarse")}
-    return {"n": len(d), "loglik_diff_mean": float(d.mean()),
-            "loglik_diff_ci": [float(d.mean() - half), float(d.mean() + half)],
+    return {"n": len(d), "loglik_diff_mean": mean, "loglik_diff_ci": [low, high],
             "n_lower": int((d < 0).sum()), "cpu_s": cpu, "cpu_ratio": cpu["coarse"] / cpu["kmeans"],
             "n_iter": {k: sum(r[k]["n_iter"] for r in rows) for k in ("kmeans", "coarse")},
             "n_iter_start": sum(r["coarse"]["n_iter_start"] for r in rows),

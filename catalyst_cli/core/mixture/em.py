@@ -152,18 +152,43 @@ def fit_gaussian_mixture(
         if n_coarse < max(2, n_components):
             raise ValueError(f"coarse_stride ({coarse_stride}) leaves {n_coarse} of {Z.shape[0]} "
                              f"rows, fewer than n_components ({n_components}); lower it")
+        from catalyst_cli.core.mixture._em_fast import EMState
+        from catalyst_cli.core.mixture._gaussian import precision_cholesky
+
         best = None
         for state in _restart_states(seed, n_init):
-            coarse = fit_gaussian_mixture(Z[::coarse_stride], n_components, reg_covar=reg_covar,
-                                          max_iter=max_iter, tol=tol, n_init=1,
-                                          random_state=state, means_init=means_init,
-                                          engine=engine)
-            fit = dataclasses.replace(_fit_from(Z, coarse, reg_covar=reg_covar,
-                                                max_iter=max_iter, tol=tol, engine=engine),
+            coarse = _engine_fit(Z[::coarse_stride], n_components, engine, reg_covar=reg_covar,
+                                 max_iter=max_iter, tol=tol, n_init=1, seed=state,
+                                 means_init=means_init)
+            start = EMState(coarse.weights, coarse.means, coarse.covariances,
+                            precision_cholesky(coarse.covariances))
+            # seed 0: the start is given, so nothing is drawn (and the global generator is spared)
+            fit = dataclasses.replace(_engine_fit(Z, n_components, engine, reg_covar=reg_covar,
+                                                  max_iter=max_iter, tol=tol, n_init=1, seed=0,
+                                                  means_init=None, state_init=start),
                                       n_iter_start=coarse.n_iter)
             if best is None or fit.lower_bound > best.lower_bound:
                 best = fit
         return best
+    return _engine_fit(Z, n_components, engine, reg_covar=reg_covar, max_iter=max_iter, tol=tol,
+                       n_init=n_init, seed=seed, means_init=means_init, labels_init=labels_init)
+
+
+def _restart_states(seed: int | None, n_init: int) -> list:
+    """The k-means random states of the coarse start's restarts (see `fit_gaussian_mixture`)."""
+    if n_init == 1:
+        return [seed]
+    draws = np.random.RandomState(seed).randint(2**31 - 1, size=n_init - 1)
+    return [seed, *(int(s) for s in draws)]
+
+
+def _engine_fit(Z: np.ndarray, n_components: int, engine: str, *, reg_covar: float,
+                max_iter: int, tol: float, n_init: int, seed: int | None,
+                means_init: np.ndarray | None, labels_init: np.ndarray | None = None,
+                state_init=None) -> MixtureFit:
+    """One engine's EM on checked arguments: from k-means, from ``labels_init`` or from the
+    parameters ``state_init`` (an EMState; scikit-learn's weights_init, means_init and
+    precisions_init)."""
     if engine in _OWN_ENGINES:
         import importlib
 
@@ -171,7 +196,7 @@ def fit_gaussian_mixture(
         res = module.fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
                           max_iter=max_iter, tol=tol, n_init=n_init, random_state=seed,
                           means_init=means_init, n_workers=blas_thread_limit(),
-                          labels_init=labels_init)
+                          labels_init=labels_init, state_init=state_init)
         s = res.state
         return MixtureFit(s.weights, s.means, s.covariances, float(res.lower_bound),
                           int(res.n_iter), bool(res.converged))
@@ -183,14 +208,15 @@ def fit_gaussian_mixture(
         # the start the own engines take (their initial M step on one-hot responsibilities)
         from catalyst_cli.core.mixture._em_fast import fit as fast_fit
 
-        first = fast_fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
-                         max_iter=0, tol=tol, n_init=1, random_state=None, means_init=None,
-                         labels_init=labels_init).state
-        precisions = first.prec_chol @ first.prec_chol.transpose(0, 2, 1)
-        start = {"weights_init": first.weights, "precisions_init": 0.5 * (
+        state_init = fast_fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
+                              max_iter=0, tol=tol, n_init=1, random_state=None, means_init=None,
+                              labels_init=labels_init).state
+    if state_init is not None:
+        precisions = state_init.prec_chol @ state_init.prec_chol.transpose(0, 2, 1)
+        start = {"weights_init": state_init.weights, "precisions_init": 0.5 * (
             precisions + precisions.transpose(0, 2, 1)),
             "init_params": "random_from_data"}  # its draw is then discarded
-        means_init = first.means if means_init is None else means_init
+        means_init = state_init.means if means_init is None else means_init
     gm = GaussianMixture(
         n_components=n_components,
         covariance_type="full",
@@ -201,48 +227,6 @@ def fit_gaussian_mixture(
         random_state=seed,
         means_init=means_init,
         **start,
-    ).fit(Z)
-    return MixtureFit(gm.weights_, gm.means_, gm.covariances_, float(gm.lower_bound_),
-                      int(gm.n_iter_), bool(gm.converged_))
-
-
-def _restart_states(seed: int | None, n_init: int) -> list:
-    """The k-means random states of the coarse start's restarts (see `fit_gaussian_mixture`)."""
-    if n_init == 1:
-        return [seed]
-    draws = np.random.RandomState(seed).randint(2**31 - 1, size=n_init - 1)
-    return [seed, *(int(s) for s in draws)]
-
-
-def _fit_from(Z: np.ndarray, start: MixtureFit, *, reg_covar: float, max_iter: int, tol: float,
-              engine: str) -> MixtureFit:
-    """EM on Z from the parameters of ``start`` (one start; scikit-learn's weights_init,
-    means_init and precisions_init)."""
-    from catalyst_cli.core.mixture._gaussian import precision_cholesky
-
-    prec_chol = precision_cholesky(start.covariances)
-    if engine in _OWN_ENGINES:
-        import importlib
-
-        from catalyst_cli.core.mixture._em_fast import EMState
-
-        module = importlib.import_module(f"catalyst_cli.core.mixture.{_OWN_ENGINES[engine]}")
-        state = EMState(start.weights, start.means, start.covariances, prec_chol)
-        res = module.fit(np.ascontiguousarray(Z), len(start.weights), reg_covar=reg_covar,
-                         max_iter=max_iter, tol=tol, n_init=1, random_state=None,
-                         means_init=None, n_workers=blas_thread_limit(), state_init=state)
-        s = res.state
-        return MixtureFit(s.weights, s.means, s.covariances, float(res.lower_bound),
-                          int(res.n_iter), bool(res.converged))
-    from sklearn.mixture import GaussianMixture
-
-    precisions = prec_chol @ prec_chol.transpose(0, 2, 1)
-    gm = GaussianMixture(
-        n_components=len(start.weights), covariance_type="full", reg_covar=reg_covar,
-        max_iter=max_iter, tol=tol, weights_init=start.weights, means_init=start.means,
-        precisions_init=0.5 * (precisions + precisions.transpose(0, 2, 1)),
-        init_params="random_from_data",  # its draw is discarded: every parameter is given
-        random_state=0,  # ... and so leaves NumPy's global generator alone
     ).fit(Z)
     return MixtureFit(gm.weights_, gm.means_, gm.covariances_, float(gm.lower_bound_),
                       int(gm.n_iter_), bool(gm.converged_))
