@@ -16,9 +16,19 @@ FOUR = ("experiment=tiny", "robot=yaw_pitch_pitch_pitch", "evaluate.kp=[225,225,
 
 
 def test_the_tiny_reproduction_runs_on_a_four_joint_arm(tmp_path):
+    """The reproduction evaluates the LS model: a PPLM fitted to 4 s of tiny data on this arm
+    extrapolates to hundreds of N m and its evaluation diverges for most seeds and Stage 2 paths
+    (seen: seeds 1 and 2 at commit 6864852), which says nothing about the pipeline. The PPLM's
+    fit on four joints is checked on its own below."""
     root = tmp_path / "out"
-    code, out, err = in_process(["reproduce", *FOUR], root)
+    code, out, err = in_process(["reproduce", *FOUR, "train.model=ls"], root)
     assert code == 0, err
+    code, out, err = in_process(["train", *FOUR[:2], "trajectory=catalyst"], root)
+    assert code == 0, err
+    (pplm,) = [f for f in (root / "train").glob("[0-9a-f]" * 16)
+               if read_json(f / "meta.json")["config"]["train"].get("model", "pplm") == "pplm"]
+    with np.load(pplm / "model.npz") as model:
+        assert model["means"].shape[1] == 4 * 4      # [q, qd, qdd, tau] of four joints
     (stage1,) = (root / "stage1").glob("[0-9a-f]" * 16)
     assert read_json(stage1 / "meta.json")["summary"]["q_joints"] == [2, 3, 4]
     with np.load(stage1 / "psi.npz") as psi:

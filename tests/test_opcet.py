@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from catalyst_cli.config.opcet_settings import OpcetSettings
-from catalyst_cli.core.excitation.optimise import JointLimits, optimize_opcet
+from catalyst_cli.core.excitation.optimise import JointLimits, _solve_start, optimize_opcet
 from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
 from catalyst_cli.core.trajectories import time_grid
 from catalyst_cli.core.excitation.losses import (LossWeights, TargetMixture, decorrelation_loss,
@@ -300,6 +300,9 @@ def test_infeasible_and_bad_inputs():
         OpcetSettings.from_mapping({"lambda_muu": 1.0})
     with pytest.raises(BadInput, match="trajectory.w_s"):
         _tiny(w_s=-1.0)
+    for bad in (0.0, -0.01):
+        with pytest.raises(BadInput, match="trajectory.hessian_init must be positive"):
+            _tiny(hessian_init=bad)
     with pytest.raises(BadInput, match="lacks"):
         OpcetSettings.from_mapping({"w_s": 0.2})
     # the weights carry their own checks (one copy: OpcetParams builds them)
@@ -350,3 +353,39 @@ def test_yaml_configs_build(name):
     assert s.weights.uses_targets == (name != "spread")
     assert s.w_s == 0.2
     assert len(time_grid(s.t_fin, s.dt)) == 180_001
+
+
+class _Quadratic:
+    """A hand case for _solve_start: f = a/2 |x|^2 - b'x under one row x_0 <= u, whose minimiser
+    is b/a with its first entry clipped to u (closed form)."""
+
+    def __init__(self, a, b, u, hessian_init):
+        self.a, self.b, self.u = a, np.asarray(b, float), u
+        self.dof, self.n_z = 1, len(b)
+        self.settings = type("S", (), {"hessian_init": hessian_init, "max_iter": 200,
+                                       "ftol": 1e-12, "max_exchange": 0})()
+
+    def fun(self, x):
+        return 0.5 * self.a * x @ x - self.b @ x, self.a * x - self.b
+
+    def constraint(self, scale=1.0):
+        G = np.zeros((1, self.n_z))
+        G[0, 0] = scale
+        return [{"type": "ineq", "fun": lambda y: self.u - G @ y, "jac": lambda y: -G}]
+
+    def add_rows(self, Z):
+        return 0
+
+
+@pytest.mark.parametrize("a", [0.01, 100.0])
+def test_solve_start_bfgs_begins_at_hessian_init(a):
+    """SLSQP's BFGS starts from hessian_init * I: with the true curvature a it takes the Newton
+    step at once; from SLSQP's own identity it needs more iterations. Both end at the closed form."""
+    b, u = np.array([3.0, -2.0, 1.0, 0.5]) * a, 1.0
+    expect = b / a
+    expect[0] = min(expect[0], u)
+    its = {}
+    for h0 in (a, 1.0):
+        Z, obj, its[h0], _, _ = _solve_start(_Quadratic(a, b, u, h0), np.zeros((1, 4)))
+        np.testing.assert_allclose(Z.ravel(), expect, atol=1e-6)
+    assert its[a] <= 3 < its[1.0]

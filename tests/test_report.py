@@ -340,6 +340,8 @@ def test_c_used_note():
     assert "inside its range [5, 40]" in inside and "boundary" not in inside
     with pytest.raises(BadInput, match="c_star"):
         c_used_note({"catalyst": [27]}, 50, False, (5, 40))
+    ls = c_used_note({"catalyst": [None, None]}, 27, False, (5, 40))   # train.model=ls
+    assert "CATALYST: no mixture components" in ls and "C* = 27" in ls
 
 
 # --- figures --------------------------------------------------------------------------------

@@ -209,7 +209,8 @@ def c_used_note(n_components: Mapping[str, Sequence[int]], c_star: int, on_bound
                 c_range: Sequence[int]) -> str:
     """One line: the C each trained model used (per seed) and where Stage 1's C* sat in its range.
 
-    n_components : dataset -> C of the trained model, one per seed (seed order).
+    n_components : dataset -> C of the trained model, one per seed (seed order); None for a
+        model without mixture components (train.model=ls).
     c_star : Stage 1's C*. on_boundary : Stage 1's flag (C* at the smallest or largest C swept).
     c_range : (c_min, c_max) of the Stage 1 sweep.
     """
@@ -224,6 +225,9 @@ def c_used_note(n_components: Mapping[str, Sequence[int]], c_star: int, on_bound
         d for d in n_components if d not in LABELS)
     parts = []
     for d in order:
+        if all(c is None for c in n_components[d]):   # train.model=ls: no mixture
+            parts.append(f"{LABELS.get(d, d)}: no mixture components (parametric model)")
+            continue
         cs = [int(c) for c in n_components[d]]
         if not cs or any(c < 1 for c in cs):
             raise BadInput(f"n_components[{d!r}] ({list(n_components[d])}) must be positive ints")

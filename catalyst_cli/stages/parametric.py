@@ -89,13 +89,14 @@ def build_fourier_optimal(ctx):
 
     # The OPCET's settings object carries the basis, limit and optimiser keys; its loss weights
     # are unused (the information objective replaces Eq. 8).
-    # (OpcetParams has no defaults: the OPCET-only ones are set to values it does not use here.)
+    # (OpcetParams has no defaults: the OPCET-only ones are set to values it does not use here.
+    # hessian_init stays SLSQP's own 1: the OPCETs' 0.01 was measured on Eq. 8, not on log det.)
     settings = OpcetParams(
         t_fin=t.t_fin, dt=t.dt, n_sinu=0, harmonic_first=1, harmonic_step=1, harmonics_extra=[],
         harmonics=list(t.harmonics), n_grid=t.n_grid, n_con=0, add_band=t.add_band,
         max_rows=t.max_rows, guard=t.guard, max_exchange=t.max_exchange,
         limit_margin=t.limit_margin, q_hard=True, n_starts=t.n_starts, n_starts_free=t.n_starts,
-        max_iter=t.max_iter, ftol=t.ftol, start="sines", start_fill=t.start_fill,
+        max_iter=t.max_iter, ftol=t.ftol, hessian_init=1.0, start="sines", start_fill=t.start_fill,
         tour_transit=0.5, min_reach_fraction=t.min_reach_fraction, lambda_mu=0.0,
         lambda_l2=0.0, lambda_nll=0.0, lambda_iso=0.0, lambda_decol=0.0, w_r=0.0, w_s=0.0,
         eps=1e-6, eps_iso=1e-6, seed_offset=t.tag)

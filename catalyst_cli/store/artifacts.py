@@ -207,8 +207,9 @@ class Store:
         replacing = final.exists()  # --force (a damaged copy was discarded before)
         # The host name in the folder name tells gc on another host to go by the lease instead.
         tmp = final.parent / f"{TMP_PREFIX}{key}-{HOST}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-        tmp.mkdir(parents=True)
         try:
+            # mkdir inside the try: a Ctrl-C just after it must not leave the folder behind
+            tmp.mkdir(parents=True)
             with _lease(tmp):
                 meta = make(tmp)
             meta["files"] = {p.name: sha256_file(p) for p in sorted(tmp.iterdir()) if p.is_file()}

@@ -28,6 +28,9 @@ n_starts: 3             # for the joints with targets
 n_starts_free: 1        # for each joint without targets (l_r + l_s only)
 max_iter: 500           # SLSQP iterations per round
 ftol: 1.0e-6
+# SLSQP's BFGS matrix starts each round from hessian_init * I in z; SLSQP's own start is 1, whose
+# first steps are far too short here (docs/performance.md, "Stage 2").
+hessian_init: 0.01
 start: tour             # tour: equal dwell at every target along a short tour; sines: 1/k sines
 tour_transit: 0.3       # tour start: fraction of the horizon spent moving between targets
 start_fill: 0.9         # starts are scaled to this fraction of the nearest limit

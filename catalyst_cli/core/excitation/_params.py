@@ -39,6 +39,9 @@ class OpcetParams:
         Whether q_min <= q <= q_max is a hard constraint too.
     n_starts, n_starts_free, max_iter, ftol : int, int, int, float
         SLSQP starts (blocks with and without targets), iterations per round, tolerance.
+    hessian_init : float
+        SLSQP's BFGS matrix starts each round from this multiple of the identity in z (SLSQP's
+        own start is 1).
     start_fill : float
         Starts are scaled to this fraction of the nearest limit.
     start : {"tour", "sines"}
@@ -76,6 +79,7 @@ class OpcetParams:
     n_starts_free: int
     max_iter: int
     ftol: float
+    hessian_init: float
     start_fill: float
     # Not in the paper: Eq. 8 is very non-convex, and from random sines the optimiser abandons some
     # operating points (fresh-EM alignment ~0.35 rad); from a tour with equal dwell at each it does
@@ -98,7 +102,7 @@ class OpcetParams:
     seed_offset: int
 
     def __post_init__(self):
-        for key in ("t_fin", "dt", "start_fill"):
+        for key in ("t_fin", "dt", "start_fill", "hessian_init"):
             self._require(getattr(self, key) > 0, key, "must be positive")
         self._require(self.start in ("tour", "sines"), "start", "must be 'tour' or 'sines'")
         self._require(0 < self.tour_transit < 1, "tour_transit", "must lie in (0, 1)")

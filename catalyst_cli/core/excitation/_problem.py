@@ -102,14 +102,16 @@ class GroupProblem:
     def n_rows(self) -> int:
         return sum(len(v) for v in self.rows.values())
 
-    def constraint(self):
-        """SLSQP 'ineq' dict for the current rows: G x <= h written as h - G x >= 0."""
+    def constraint(self, scale: float = 1.0):
+        """SLSQP 'ineq' dict for the current rows in y = x / scale: G x <= h written as
+        h - (scale G) y >= 0."""
         blocks, h = [], []
         for (o, j, side), ts in self.rows.items():
             if not ts:
                 continue
             R = np.zeros((len(ts), self.dof * self.n_z))
-            R[:, j * self.n_z:(j + 1) * self.n_z] = side * self.basis.design(np.array(sorted(ts)), o)
+            R[:, j * self.n_z:(j + 1) * self.n_z] = (side * scale) * self.basis.design(
+                np.array(sorted(ts)), o)
             blocks.append(R)
             h.append(np.full(len(ts), self.hi[o, j] if side > 0 else -self.lo[o, j]))
         if not blocks:

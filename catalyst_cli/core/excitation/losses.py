@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from catalyst_cli.core.mixture._gaussian import log_gaussian, precision_cholesky
+from catalyst_cli.core.mixture._gaussian import LOG_2PI, precision_cholesky
 
 
 @dataclass(frozen=True)
@@ -53,31 +53,52 @@ def gmm_losses(Q: np.ndarray, target: TargetMixture, eps: float):
 
     Q : (n, d) dependent-joint positions. Gates h_k(q_i; psi_opt) come from the fixed mixture.
     Returns dict name -> (value, grad (n, d)) for "l_mu", "l_l2", "l_nll".
+
+    Every (n, C) quantity is held as (C, n) and every contraction over k or i is a GEMM: the
+    log-densities are linear in the features [q_a q_b (a <= b), q, 1] (the expanded quadratic
+    form; with rad-scale q and these targets' precisions it loses nothing), and the
+    precision-weighted residuals sum_k h_k Sigma_k^-1 (q - mu_k) come from h' [Sigma_k^-1, mu'] in
+    two GEMMs, so no (n, C, d) array is formed.
     """
     n, d = Q.shape
-    w, mu = target.weights, target.means
+    w, mu, P = target.weights, target.means, target.precisions
     C = len(w)
-    log_joint = log_gaussian(Q, mu, target.prec_chol) + np.log(w)[None, :]
-    top = log_joint.max(axis=1, keepdims=True)
-    h = np.exp(log_joint - top)                                  # gates h_k (Eq. 3), (n, C)
-    s = h.sum(axis=1, keepdims=True)
+    ia, ib = np.triu_indices(d)
+    QT = Q.T
+    FT = np.vstack([QT[ia] * QT[ib], QT, np.ones((1, n))])        # (m, n) features
+    log_det = np.log(np.diagonal(target.prec_chol, axis1=1, axis2=2)).sum(axis=1)
+    A = np.hstack([np.where(ia == ib, -0.5, -1.0) * P[:, ia, ib], target.mu_prec,
+                   (np.log(w) + log_det - 0.5 * d * LOG_2PI
+                    - 0.5 * np.einsum("kd,kd->k", mu, target.mu_prec))[:, None]])
+    h = A @ FT                                                    # log pi_k N(q_i | k), (C, n)
+    top = h.max(axis=0)
+    h -= top
+    np.exp(h, out=h)                                              # gates h_k (Eq. 3)
+    s = h.sum(axis=0)
     h /= s
-    log_p = (top + np.log(s)).ravel()                            # log sum_k pi_k N(q_i; mu_k, S_k)
-    # PD[j] = (Sigma_k^-1 (q_i - mu_k))_j for all i, k: d arrays (n, C), one GEMM each.
-    PD = [Q @ target.precisions[:, :, j].T - target.mu_prec[:, j] for j in range(d)]
+    log_p = top + np.log(s)                                       # log sum_k pi_k N(q_i; mu_k, S_k)
+
+    # sum_k a_ki Sigma_k^-1 (q_i - mu_k), for a = h or c below: (n, d)
+    P_flat = np.hstack([P.reshape(C, d * d), target.mu_prec])     # (C, d^2 + d)
+
+    def weighted_pd(a):
+        M = a.T @ P_flat
+        return np.einsum("nab,nb->na", M[:, :d * d].reshape(n, d, d), Q) - M[:, d * d:]
 
     # Eq. 9: gate-weighted means; the gates depend on q too, so both paths enter the gradient
     # (d h_k / d q = h_k (g_k - sum_l h_l g_l) with g_k = -Sigma_k^-1 (q - mu_k)).
-    Nk = h.sum(axis=0) + eps
-    mu_hat = (h.T @ Q) / Nk[:, None]
+    Nk = h.sum(axis=1) + eps
+    mu_hat = (h @ Q) / Nk[:, None]
     r = mu_hat - mu
     l_mu = float(np.sum(r**2) / C)
     u = 2.0 * r / C
-    g_mu = h @ (u / Nk[:, None])
-    c = h * ((Q @ u.T) - np.sum(mu_hat * u, axis=1)[None, :]) / Nk[None, :]
-    hPD = np.stack([np.sum(h * PDj, axis=1) for PDj in PD], axis=1)      # (n, d)
-    cPD = np.stack([np.sum(c * PDj, axis=1) for PDj in PD], axis=1)
-    g_mu += -cPD + c.sum(axis=1)[:, None] * hPD
+    v = u / Nk[:, None]
+    c = v @ QT
+    c -= np.sum(mu_hat * v, axis=1)[:, None]
+    c *= h                                                        # (C, n)
+    g_mu = h.T @ v
+    hPD = weighted_pd(h)
+    g_mu += -weighted_pd(c) + c.sum(axis=0)[:, None] * hPD
 
     # Eq. 10: "the set of optimal means" read as the mixture mean sum_k pi_k mu_k, the mean that a
     # trajectory distributed like psi_opt would have.

@@ -108,18 +108,30 @@ def _start(problem: GroupProblem, rng: np.random.Generator) -> np.ndarray:
 
 
 def _solve_start(problem: GroupProblem, Z0: np.ndarray):
-    """SLSQP with constraint exchange from Z0; returns (Z, objective, n_iter, rounds)."""
+    """SLSQP with constraint exchange from Z0; returns (Z, objective, n_iter, rounds, Z0).
+
+    SLSQP starts its BFGS matrix from the identity in the variables it is given. It is given
+    y = x / c with c = hessian_init^(-1/2), so in x its BFGS matrix starts from hessian_init * I:
+    SLSQP's own start is hessian_init = 1. Not in the paper (it names no optimiser); see
+    conf/trajectory/catalyst.yaml for why the OPCETs use 0.01.
+    """
     s = problem.settings
-    x, n_iter = Z0.ravel(), 0
+    c = 1.0 / np.sqrt(s.hessian_init)
+
+    def fun(y):
+        f, g = problem.fun(c * y)
+        return f, c * g
+
+    y, n_iter = Z0.ravel() / c, 0
     rounds = 0
     while True:
-        con = problem.constraint()
-        res = minimize(problem.fun, x, jac=True, method="SLSQP", constraints=con,
+        res = minimize(fun, y, jac=True, method="SLSQP", constraints=problem.constraint(c),
                        options={"maxiter": s.max_iter, "ftol": s.ftol})
-        x, n_iter = res.x, n_iter + int(res.nit)
-        if rounds >= s.max_exchange or problem.add_rows(x.reshape(problem.dof, -1)) == 0:
+        y, n_iter = res.x, n_iter + int(res.nit)
+        if rounds >= s.max_exchange or problem.add_rows((c * y).reshape(problem.dof, -1)) == 0:
             break
         rounds += 1
+    x = c * y
     Z = x.reshape(problem.dof, problem.n_z)
     return Z, float(problem.fun(x)[0]), n_iter, rounds, Z0
 
