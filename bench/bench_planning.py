@@ -10,8 +10,8 @@ computed from a fresh Hydra composition, as before the cache), in the same run.
   (the first planning, which fills it) and with the filled cache.
 - Warm rerun: ``catalyst reproduce experiment=tiny 'seeds=[0,1]'`` over a store that holds every
   artifact (<outputs>/bench/planning-store; one untimed run first builds what it lacks). Tiny sizes give the
-  paper's graph shape; two seeds, not three, because tiny's seed 2 diverges in evaluation (the
-  CATALYST PPLM in Case 2), so its 3-seed table cannot be built.
+  paper's graph shape; two seeds, not three: tiny's seed 2 diverged in evaluation (the CATALYST
+  PPLM in Case 2) before commit 5bb6351, and the row stays comparable with the earlier runs.
 - The floor: ``import catalyst_cli.commands`` alone, which every command pays.
 """
 

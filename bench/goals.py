@@ -16,12 +16,13 @@ Rows, and the size each is measured at:
   paper's size (180,001 x 12 rows, C = 39, one BLAS thread, CPU time, median of 3 iterations
   from the same k-means start): the ratio depends on the size, so the size is the paper's;
 - one CATALYST OPCET with the real Stage 1 targets (paper size, seed 0, one thread, CPU time),
-  against the same OPCET with bench_stage2's 27 compact synthetic targets (the earlier
-  benchmark's problem), and against the goal of 20 CPU-s. The paper-size Stage 1 is built into
-  the store first (about a minute on 2 cores), or read when cached.
+  against the same OPCET from SLSQP's own BFGS start (``trajectory.hessian_init=1``) and the goal
+  of 20 CPU-s; the same OPCET with bench_stage2's 27 compact synthetic targets (the earlier
+  benchmark's problem) is printed beside them. The paper-size Stage 1 is built into the store
+  first (about a minute on 2 cores), or read when cached.
 
-It takes about 6-10 minutes on a loaded 2-core machine (the OPCET and the planning rows are most
-of it; the first run also builds the tiny 2-seed store).
+It takes about 5 minutes on an idle 2-core machine, 7-12 on a loaded one (the OPCETs and the
+planning rows are most of it; the first run also builds the tiny 2-seed store).
 """
 
 from __future__ import annotations
@@ -82,23 +83,34 @@ def em_rows() -> list[dict]:
 
 
 def opcet_rows() -> list[dict]:
+    import dataclasses
+
     from bench import bench_stage2
     from catalyst_cli.core.excitation.optimise import optimize_opcet
 
     lim, cat = bench_stage2._limits(), bench_stage2._settings("catalyst")
     real, t_stage1 = bench_stage2.stage1_targets()
+    own = dataclasses.replace(cat, hessian_init=1.0)   # SLSQP's own BFGS start
     with threadpool_limits(1):
         synth = optimize_opcet(cat, lim, bench_stage2.synthetic_targets(), seed=0)
-        r = optimize_opcet(cat, lim, real, seed=0)
+        r = optimize_opcet(cat, lim, real, seed=0)   # before its reference: no warm-up favours it
+        ref = optimize_opcet(own, lim, real, seed=0)
     goal = bench_stage2.GOAL_REAL_CPU_S
+
+    def what(res):
+        return (f"objective {res.losses['total']:.5f}, repair scale {res.repair_scale:.4f}, "
+                f"wall {res.wall_s:.1f} s, {res.n_iter} SLSQP iterations")
+
     return [_row("opcet_synthetic_targets_cpu", synth.cpu_s, "CPU s",
-                 note=f"trajectory=catalyst, seed 0, 27 synthetic targets, 1 thread; wall "
-                      f"{synth.wall_s:.1f} s, {synth.n_iter} SLSQP iterations"),
-            _row("opcet_real_targets_cpu", r.cpu_s, "CPU s", "opcet_synthetic_targets_cpu",
-                 r.cpu_s / synth.cpu_s,
-                 f"the same with Stage 1's {len(real[0])} targets; {r.cpu_s / goal:.2f}x the "
-                 f"goal of {goal:g} CPU s; wall {r.wall_s:.1f} s, {r.n_iter} SLSQP iterations; "
-                 "Stage 1 " + (f"built in {t_stage1:.0f} s" if t_stage1 else "cached"))]
+                 note=f"trajectory=catalyst, seed 0, 27 synthetic targets, 1 thread; {what(synth)}"),
+            _row("opcet_real_targets_slsqp_start_cpu", ref.cpu_s, "CPU s",
+                 note=f"Stage 1's {len(real[0])} targets, trajectory.hessian_init=1 (SLSQP's own "
+                      f"BFGS start), 1 thread; {what(ref)}"),
+            _row("opcet_real_targets_cpu", r.cpu_s, "CPU s", "opcet_real_targets_slsqp_start_cpu",
+                 r.cpu_s / ref.cpu_s,
+                 f"the same at hessian_init={cat.hessian_init:g}; {r.cpu_s / goal:.2f}x the goal of "
+                 f"{goal:g} CPU s; {what(r)}; Stage 1 "
+                 + (f"built in {t_stage1:.0f} s" if t_stage1 else "cached"))]
 
 
 def run() -> list[dict]:

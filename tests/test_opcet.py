@@ -61,12 +61,39 @@ def samples():
     return Q, QD, QDD
 
 
+def _correlated_targets(C=4, d=3, sd=(0.15, 0.3), seed=1):
+    """Full, correlated covariances (random rotations of random spreads) in d dimensions."""
+    rng = np.random.default_rng(seed)
+    covs = []
+    for _ in range(C):
+        R = np.linalg.qr(rng.standard_normal((d, d)))[0]
+        covs.append((R * rng.uniform(*sd, d) ** 2) @ R.T)
+    return np.full(C, 1.0 / C), rng.uniform(-0.9, 0.9, (C, d)), np.array(covs), np.arange(d)
+
+
 @pytest.mark.parametrize("term", ["l_mu", "l_l2", "l_nll"])
-def test_gmm_term_gradients(samples, term):
-    target = TargetMixture.build(*_targets(C=5))
-    Q = samples[0][:, 1:].copy()
+@pytest.mark.parametrize("targets", [_targets(C=5), _correlated_targets()], ids=["diag", "full3"])
+def test_gmm_term_gradients(samples, term, targets):
+    target = TargetMixture.build(*targets)
+    Q = samples[0][:, -target.means.shape[1]:].copy()
     grad = gmm_losses(Q, target, 1e-6)[term][1]
     _fd_check(lambda X: gmm_losses(X, target, 1e-6)[term][0], Q, grad)
+
+
+@pytest.mark.parametrize("sd", [(0.15, 0.3), (1e-3, 3e-3)], ids=["broad", "narrow"])
+def test_gmm_nll_against_scipy_with_full_covariances(sd):
+    """l_nll against SciPy's multivariate normal (full, correlated 3-D covariances; the narrow
+    case has 1e-3 rad spreads, where an expanded quadratic form loses the most)."""
+    from scipy.special import logsumexp
+    from scipy.stats import multivariate_normal
+
+    w, mu, cov, dep = _correlated_targets(sd=sd)
+    rng = np.random.default_rng(2)
+    Q = mu[rng.integers(0, len(w), 400)] + rng.normal(0.0, 2 * sd[1], (400, 3))
+    logp = logsumexp(np.column_stack([np.log(w[k]) + multivariate_normal(mu[k], cov[k]).logpdf(Q)
+                                      for k in range(len(w))]), axis=1)
+    got = gmm_losses(Q, TargetMixture.build(w, mu, cov, dep), 1e-6)["l_nll"][0]
+    assert got == pytest.approx(-np.mean(logp), rel=1e-9)
 
 
 def test_ls_and_lr_gradients(samples):
@@ -300,8 +327,8 @@ def test_infeasible_and_bad_inputs():
         OpcetSettings.from_mapping({"lambda_muu": 1.0})
     with pytest.raises(BadInput, match="trajectory.w_s"):
         _tiny(w_s=-1.0)
-    for bad in (0.0, -0.01):
-        with pytest.raises(BadInput, match="trajectory.hessian_init must be positive"):
+    for bad in (0.0, -0.01, float("inf")):
+        with pytest.raises(BadInput, match="trajectory.hessian_init must be positive and finite"):
             _tiny(hessian_init=bad)
     with pytest.raises(BadInput, match="lacks"):
         OpcetSettings.from_mapping({"w_s": 0.2})
@@ -357,13 +384,14 @@ def test_yaml_configs_build(name):
 
 class _Quadratic:
     """A hand case for _solve_start: f = a/2 |x|^2 - b'x under one row x_0 <= u, whose minimiser
-    is b/a with its first entry clipped to u (closed form)."""
+    is b/a with its first entry clipped to u (closed form). add_rows records what it is given."""
 
     def __init__(self, a, b, u, hessian_init):
         self.a, self.b, self.u = a, np.asarray(b, float), u
         self.dof, self.n_z = 1, len(b)
+        self.seen = []
         self.settings = type("S", (), {"hessian_init": hessian_init, "max_iter": 200,
-                                       "ftol": 1e-12, "max_exchange": 0})()
+                                       "ftol": 1e-12, "max_exchange": 1})()
 
     def fun(self, x):
         return 0.5 * self.a * x @ x - self.b @ x, self.a * x - self.b
@@ -374,6 +402,7 @@ class _Quadratic:
         return [{"type": "ineq", "fun": lambda y: self.u - G @ y, "jac": lambda y: -G}]
 
     def add_rows(self, Z):
+        self.seen.append(Z.copy())
         return 0
 
 
@@ -386,6 +415,9 @@ def test_solve_start_bfgs_begins_at_hessian_init(a):
     expect[0] = min(expect[0], u)
     its = {}
     for h0 in (a, 1.0):
-        Z, obj, its[h0], _, _ = _solve_start(_Quadratic(a, b, u, h0), np.zeros((1, 4)))
+        problem = _Quadratic(a, b, u, h0)
+        Z, obj, its[h0], _, _ = _solve_start(problem, np.zeros((1, 4)))
         np.testing.assert_allclose(Z.ravel(), expect, atol=1e-6)
+        np.testing.assert_allclose(problem.seen[0].ravel(), expect, atol=1e-6)  # x, not y
+        assert obj == pytest.approx(0.5 * a * expect @ expect - b @ expect, rel=1e-9)
     assert its[a] <= 3 < its[1.0]

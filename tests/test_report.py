@@ -342,6 +342,9 @@ def test_c_used_note():
         c_used_note({"catalyst": [27]}, 50, False, (5, 40))
     ls = c_used_note({"catalyst": [None, None]}, 27, False, (5, 40))   # train.model=ls
     assert "CATALYST: no mixture components" in ls and "C* = 27" in ls
+    for bad in ([], [None, 27]):
+        with pytest.raises(BadInput, match="n_components"):
+            c_used_note({"catalyst": bad}, 27, False, (5, 40))
 
 
 # --- figures --------------------------------------------------------------------------------

@@ -225,10 +225,13 @@ def c_used_note(n_components: Mapping[str, Sequence[int]], c_star: int, on_bound
         d for d in n_components if d not in LABELS)
     parts = []
     for d in order:
-        if all(c is None for c in n_components[d]):   # train.model=ls: no mixture
+        raw = list(n_components[d])
+        if raw and all(c is None for c in raw):   # train.model=ls: no mixture
             parts.append(f"{LABELS.get(d, d)}: no mixture components (parametric model)")
             continue
-        cs = [int(c) for c in n_components[d]]
+        if any(c is None for c in raw):
+            raise BadInput(f"n_components[{d!r}] ({raw}) mixes models with and without components")
+        cs = [int(c) for c in raw]
         if not cs or any(c < 1 for c in cs):
             raise BadInput(f"n_components[{d!r}] ({list(n_components[d])}) must be positive ints")
         used = (f"{cs[0]}" + (f" (all {len(cs)} seeds)" if len(cs) > 1 else "")

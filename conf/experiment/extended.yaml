@@ -14,7 +14,8 @@
 # plant=default are shared (same keys), so after `make reproduce-tables` less is left to build.
 # Measured since (with CATALYST+ and the ablation arms below): 56 min 47 s cold on the idle 2-core
 # machine, 6,473 s of builds (docs/performance.md), with the k-means EM start; with the coarse
-# start (train.coarse_stride) 38 min 52 s, 4,375 s of builds.
+# start (train.coarse_stride) 38 min 52 s, 4,375 s of builds; with SLSQP's BFGS from 0.01 I in the
+# OPCETs (trajectory.hessian_init) 38 min 53 s, 4,374 s of builds.
 report: extended
 seeds: [0, 1, 2, 3]
 # CATALYST+ (issue 20, beyond the paper; docs/catalyst_plus.md): the row trajectory=catalyst_plus,

@@ -102,8 +102,9 @@ class OpcetParams:
     seed_offset: int
 
     def __post_init__(self):
-        for key in ("t_fin", "dt", "start_fill", "hessian_init"):
+        for key in ("t_fin", "dt", "start_fill"):
             self._require(getattr(self, key) > 0, key, "must be positive")
+        self._require(0 < self.hessian_init < np.inf, "hessian_init", "must be positive and finite")
         self._require(self.start in ("tour", "sines"), "start", "must be 'tour' or 'sines'")
         self._require(0 < self.tour_transit < 1, "tour_transit", "must lie in (0, 1)")
         self._require(self.start_fill <= 1, "start_fill", "must not exceed 1")

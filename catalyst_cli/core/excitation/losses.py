@@ -56,7 +56,8 @@ def gmm_losses(Q: np.ndarray, target: TargetMixture, eps: float):
 
     Every (n, C) quantity is held as (C, n) and every contraction over k or i is a GEMM: the
     log-densities are linear in the features [q_a q_b (a <= b), q, 1] (the expanded quadratic
-    form; with rad-scale q and these targets' precisions it loses nothing), and the
+    form: its rounding grows with |Sigma^-1| |q|^2, about 1e-10 in log-density at 1e-3 rad
+    spreads and |q| ~ 2 rad, tested against SciPy there), and the
     precision-weighted residuals sum_k h_k Sigma_k^-1 (q - mu_k) come from h' [Sigma_k^-1, mu'] in
     two GEMMs, so no (n, C, d) array is formed.
     """
