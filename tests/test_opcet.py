@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -390,8 +391,8 @@ class _Quadratic:
         self.a, self.b, self.u = a, np.asarray(b, float), u
         self.dof, self.n_z = 1, len(b)
         self.seen = []
-        self.settings = type("S", (), {"hessian_init": hessian_init, "max_iter": 200,
-                                       "ftol": 1e-12, "max_exchange": 1})()
+        self.settings = SimpleNamespace(hessian_init=hessian_init, max_iter=200, ftol=1e-12,
+                                        max_exchange=1)
 
     def fun(self, x):
         return 0.5 * self.a * x @ x - self.b @ x, self.a * x - self.b

@@ -233,7 +233,7 @@ def c_used_note(n_components: Mapping[str, Sequence[int]], c_star: int, on_bound
             raise BadInput(f"n_components[{d!r}] ({raw}) mixes models with and without components")
         cs = [int(c) for c in raw]
         if not cs or any(c < 1 for c in cs):
-            raise BadInput(f"n_components[{d!r}] ({list(n_components[d])}) must be positive ints")
+            raise BadInput(f"n_components[{d!r}] ({raw}) must be positive ints")
         used = (f"{cs[0]}" + (f" (all {len(cs)} seeds)" if len(cs) > 1 else "")
                 if len(set(cs)) == 1 else "/".join(map(str, cs)) + " over seeds")
         parts.append(f"{LABELS.get(d, d)} C = {used}")
