@@ -119,7 +119,7 @@ def pool(seeds, n_restarts: int, size: str, out: Path) -> None:
                    "cases": {}, "eval_cpu_s": {}}
             for c, ccfg in case_cfgs.items():
                 e0 = time.process_time()
-                rows = metrics_from_series(track_references(ccfg, model))
+                rows = metrics_from_series(*track_references(ccfg, model))
                 rec["eval_cpu_s"][c] = time.process_time() - e0
                 rec["cases"][c] = _case_values(rows, targeted)
             with out.open("a") as f:

@@ -70,7 +70,7 @@ def main(argv=None) -> dict:
         run = {"random_state": state, "loglik": float(model.loglik_),
                "fit_s": round(time.perf_counter() - start, 1), "cases": {}}
         for case, case_cfg in case_cfgs.items():
-            rows = metrics_from_series(track_references(case_cfg, model))
+            rows = metrics_from_series(*track_references(case_cfg, model))
             by_joint = average_over_references(rows)
             run["cases"][case] = {m: float(by_joint[0][m]) for m in METRICS}
             run["cases"][case]["torque_nrmse_per_joint"] = [float(r["torque_nrmse"])

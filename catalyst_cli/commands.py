@@ -11,9 +11,8 @@ from catalyst_cli.launch.plancache import conf_snapshot
 from catalyst_cli.progress import SILENT, Reporter
 from catalyst_cli.stages import STAGES
 from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner, stage_code
+from catalyst_cli.stages.runner import Runner, key_libs, stage_code
 from catalyst_cli.store import Store, artifact_key
-from catalyst_cli.store.code import library_versions
 from catalyst_cli.sweep import Outcome, planning_runner, run_many
 
 
@@ -203,7 +202,10 @@ def _state(store: Store, runner: Runner, job: Job, recorded: dict[str, list[dict
         return "build"
     if any(m.get("code") != keys.code for m in same):
         return "rebuild (code changed)"
-    if any(m.get("libs") != library_versions() for m in same):
+    libs = key_libs(STAGES[job.stage])
+    if any(m.get("libs", {}).get("machine") != libs.get("machine") for m in same):
+        return "rebuild (built on another machine: BLAS kernel or SIMD)"
+    if any(m.get("libs") != libs for m in same):
         return "rebuild (library versions changed)"
     return "rebuild (upstream code changed)"
 
@@ -251,8 +253,9 @@ def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, st
         elif meta["code"] != code[meta["stage"]]:
             old.append((folder, f"built by other code: {meta['stage']} code {meta['code']}, "
                                 f"now {code[meta['stage']]}"))
-        elif meta.get("libs") != library_versions():
-            old.append((folder, f"built by other code: library versions {meta.get('libs')}"))
+        elif meta.get("libs") != key_libs(STAGES[meta["stage"]]):
+            old.append((folder, f"built by other code or machine: library versions and machine "
+                                f"{meta.get('libs')}"))
         elif any((_input_stage(name), key) not in present for name, key in meta["inputs"].items()
                  if _input_stage(name)):
             out.append((folder, "orphan: an input is gone"))

@@ -214,15 +214,28 @@ def test_debug_shows_the_traceback(tmp_path):
     assert err.strip().splitlines()[-1].startswith("error: invalid config stage1.c_min=0")
 
 
-def test_runtime_failure_exits_1_and_publishes_nothing(chain, tmp_path):
+def test_a_build_that_fails_exits_non_zero_and_publishes_nothing(chain, tmp_path):
+    root = tmp_path / "out"
+    shutil.copytree(chain[0], root)
+    # A valid config whose build fails: 100000 components on the tiny dataset's 4001 rows (a
+    # dataset that cannot carry the model: exit 2; test_launcher sees the same as a failed task).
+    code, out, err = in_process(["train", *CHEAP, "train.n_components=100000"], root)
+    assert code == 2 and error_lines(err) == err.strip().splitlines()
+    assert "cannot carry 100000 components" in err and "Traceback" not in err and out == ""
+    assert set(artifact_dirs(root)) == set(artifact_dirs(chain[0])) and temporaries(root) == []
+
+
+def test_a_diverging_collection_is_a_published_result_not_a_failure(chain, tmp_path):
     root = tmp_path / "out"
     shutil.copytree(chain[0], root)
     weak = ["collect.kp=0.01", "collect.kd=0.01", "plant.payload_mass=50"]  # it cannot track
     code, out, err = in_process(["collect", *CHEAP, *weak], root)
-    assert code == 1 and error_lines(err) == err.strip().splitlines()
-    assert "diverged" in err and "Traceback" not in err and out == ""
-    assert "collect trajectory=cubic, seed 0 (stage2/" in err  # which of many runs it was
-    assert set(artifact_dirs(root)) == set(artifact_dirs(chain[0])) and temporaries(root) == []
+    assert code == 0 and "Traceback" not in err, err
+    assert "diverged" in err and "collect trajectory=cubic, seed 0" in err  # which run it was
+    folder = Path(out.strip().splitlines()[-1].split()[-1])
+    summary = json.loads((folder / "meta.json").read_text())["summary"]
+    assert summary["status"] == "diverged" and summary["diverged_at_s"] > 0
+    assert summary["diverged_joint"] in ("joint1", "joint2", "joint3")
 
 
 def test_help_exits_0(tmp_path):

@@ -20,7 +20,7 @@ from reliability_tools import (LINE, TINY, artifact_dirs, copy_store, run_cli, s
 
 from catalyst_cli.config import compose
 from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.evaluate import SERIES, metrics_from_series
+from catalyst_cli.stages.evaluate import RUN_METRICS, SERIES, metrics_from_series
 from catalyst_cli.stages.runner import Runner
 from catalyst_cli.store import Store
 
@@ -139,11 +139,19 @@ def test_metrics_recomputed_from_stored_series_equal_stored_metrics(ref, waves):
         for name, part in frame.groupby("reference", sort=False):
             series[name] = {s: np.ascontiguousarray(part[[f"{s}{j}" for j in range(1, dof + 1)]])
                             for s in SERIES}
-        recomputed = pd.DataFrame(metrics_from_series(series))
-        stored = pd.read_parquet(folder / "metrics.parquet")
-        pd.testing.assert_frame_equal(recomputed.reset_index(drop=True),
-                                      stored.reset_index(drop=True), check_dtype=False,
-                                      check_exact=True)
+        recomputed = pd.DataFrame(metrics_from_series(series)).reset_index(drop=True)
+        stored = pd.read_parquet(folder / "metrics.parquet").reset_index(drop=True)
+        # A reference that diverged keeps its metrics up to the divergence in partial_* (the
+        # series stop there); which did is the run's outcome, recorded in the summary.
+        summary = json.loads((folder / "meta.json").read_text())["summary"]
+        diverged = stored["reference"].isin(summary["diverged_references"]).to_numpy()
+        assert set(stored.loc[diverged, "status"]) <= {"diverged"}
+        assert not set(stored.loc[~diverged, "status"]) & {"diverged"}
+        for m in RUN_METRICS:
+            expected = np.where(diverged, stored[f"partial_{m}"], stored[m])
+            np.testing.assert_array_equal(recomputed[m].to_numpy(), expected, err_msg=m)
+        pd.testing.assert_frame_equal(recomputed[["reference", "joint"]],
+                                      stored[["reference", "joint"]])
 
 
 def test_second_run_is_all_cache_hits(ref, tmp_path):

@@ -56,13 +56,25 @@ class _Wild:
         return np.full((len(X), self.dof), 5e3)
 
 
-def test_a_diverging_feedforward_names_the_reference_and_its_torque(setup):
-    from catalyst_cli.sim import SimulationDiverged
-    from catalyst_cli.stages.evaluate import track_references
+def test_a_diverging_feedforward_is_a_published_outcome(setup):
+    from catalyst_cli.stages.common import effort_limits
+    from catalyst_cli.stages.evaluate import metrics_from_series, track_references
 
     cfg = setup[0]
-    with pytest.raises(SimulationDiverged) as info:
-        track_references(cfg, _Wild(len(cfg.robot.q_min)))
-    message = str(info.value)
-    assert message.startswith("reference ") and "simulation diverged at t =" in message
-    assert "feedforward peaks at 5e+03" in message and "\n" not in message
+    series, runs = track_references(cfg, _Wild(len(cfg.robot.q_min)))
+    assert list(series) == list(runs) and len(runs) == cfg.evaluate.n_references
+    effort = np.array(list(effort_limits(str(resolve_path(cfg.robot.urdf))).values()))
+    for name, run in runs.items():
+        d = run["divergence"]
+        assert d is not None and "feedforward peaks at 5e+03" in run["why"]
+        assert d.message.startswith("simulation diverged at t =") and "\n" not in run["why"]
+        s = series[name]
+        # every signal is cut before the first bad state; the torque never passed the limit
+        assert len(s["q"]) == d.samples == len(s["tau_pred"]) < len(s["q_ref"]) + 1
+        assert np.all(run["clipped"])  # 5e3 N m is past every joint's 80 N m on every step
+    rows = metrics_from_series(series, runs)
+    assert {r["status"] for r in rows} == {"diverged"}
+    assert all(np.isnan(r["torque_nrmse"]) for r in rows)
+    assert all(np.isfinite(r["partial_tracking_nrmse"]) for r in rows)
+    assert all(r["saturation"] == 1.0 for r in rows)
+    assert effort.tolist() == [80.0, 80.0, 80.0]

@@ -95,17 +95,19 @@ def paper_like(**changes) -> dict:
 def test_main_table_columns_multi_and_single_seed():
     m = random_metrics(3)
     multi = main_table(summarise(m, TARGETED), "case1")
-    # The interface's columns first; then n, the 95 % intervals (several seeds only).
+    # The interface's columns first; then n, the run outcomes, the 95 % intervals (several
+    # seeds only).
+    outcomes = ["n_runs", "n_diverged", "n_not_collected", "saturated_pct"]
     assert list(multi.columns) == [
         "dataset", "torque_error", "tracking_error", "fb_torque_pct",
         "torque_error_std", "tracking_error_std", "fb_torque_pct_std",
         "torque_error_targeted", "torque_error_targeted_std",
-        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct", "n_seeds",
+        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct", "n_seeds", *outcomes,
         *[f"{c}_ci_{e}" for c in (*METRIC_COLS, "torque_error_targeted") for e in ("low", "high")]]
     single = main_table(summarise(m[m["seed"] == 1], TARGETED), "case2")
     assert list(single.columns) == [
         "dataset", "torque_error", "tracking_error", "fb_torque_pct", "torque_error_targeted",
-        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct", "n_seeds"]
+        "paper_torque_error", "paper_tracking_error", "paper_fb_torque_pct", "n_seeds", *outcomes]
     for t, case in ((multi, "case1"), (single, "case2")):
         assert list(t["dataset"]) == list(DATASETS)
         for i, c in enumerate(METRIC_COLS):
@@ -442,6 +444,14 @@ def test_tiny_reproduction_writes_pairs(tiny_reference):
             for metric in ("torque_error", "tracking_error", "fb_torque_pct",
                            "torque_error_targeted"):
                 row = pairs[(pairs.case == case) & (pairs.dataset == d) & (pairs.metric == metric)]
+                # A seed with a diverged run on either side pairs nothing (which runs diverge
+                # depends on the machine's rounding): the table still averages the usable runs.
+                failed = int(row.n_diverged_baseline.iloc[0] + row.n_diverged_dataset.iloc[0])
+                assert failed == int(table.at["catalyst", "n_diverged"] > 0) + int(
+                    table.at[d, "n_diverged"] > 0)
+                if failed:
+                    assert np.isnan(row.mean_diff.iloc[0]) and row.n_seeds.iloc[0] == 0
+                    continue
                 assert row.mean_diff.iloc[0] == pytest.approx(
                     table.at["catalyst", metric] - table.at[d, metric], rel=1e-9, abs=1e-12)
     # one seed: no interval, nothing separated

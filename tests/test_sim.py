@@ -200,8 +200,9 @@ def test_computed_torque_tracks_and_records_M_qdd(nominal):
     q_d, qd_d, qdd_d = smooth_reference(3001, 3)
     out = run_computed_torque(plant, nominal, q_d, qd_d, qdd_d, kp=400.0, kd=40.0,
                               rng=np.random.default_rng(0), range_margin=0.1)
-    assert set(out) == {"q", "qd", "qdd", "tau_applied", "tau"}
-    assert all(v.shape == (3001, 3) for v in out.values())
+    assert set(out) == {"q", "qd", "qdd", "tau_applied", "tau", "clipped", "divergence"}
+    assert out["divergence"] is None and not out["clipped"].any()
+    assert all(v.shape == (3001, 3) for k, v in out.items() if k != "divergence")
     assert_allclose(out["q"][0], q_d[0])       # sample 0: the initial state
     assert_allclose(out["qd"][0], qd_d[0])
     assert np.max(np.abs(out["q"] - q_d)) < 5e-4        # rad
@@ -222,7 +223,7 @@ def test_mismatch_shows_up_in_the_compensated_torque(nominal):
     a = run_computed_torque(plant, nominal, q_d, qd_d, qdd_d, rng=np.random.default_rng(5), **kw)
     b = run_computed_torque(plant, nominal, q_d, qd_d, qdd_d, rng=np.random.default_rng(5), **kw)
     c = run_computed_torque(plant, nominal, q_d, qd_d, qdd_d, rng=np.random.default_rng(6), **kw)
-    for key in a:
+    for key in ("q", "qd", "qdd", "tau", "tau_applied"):
         assert_allclose(a[key], b[key], rtol=0, atol=0)     # seeded: reproducible
     assert not np.allclose(a["q"], c["q"])                   # and the seed matters
     resid = a["tau"] - np.einsum("nij,nj->ni", nominal.mass_matrix(a["q"]), a["qdd"])
@@ -235,7 +236,7 @@ def test_feedforward_with_exact_model_needs_no_feedback(nominal):
     tau_ff = np.einsum("nij,nj->ni", nominal.mass_matrix(q_r), qdd_r)
     out = run_feedforward_tracking(plant, nominal, q_r, qd_r, qdd_r, tau_ff, kp=50.0, kd=5.0,
                                    dt=DT, rng=np.random.default_rng(0), range_margin=0.1)
-    assert set(out) == {"q", "qd", "qdd", "tau_fb", "tau_applied", "tau"}
+    assert set(out) == {"q", "qd", "qdd", "tau_fb", "tau_applied", "tau", "clipped", "divergence"}
     assert np.max(np.abs(out["q"] - q_r)) < 1e-3
     c_fb = np.sum(out["tau_fb"] ** 2) / (np.sum(out["tau_fb"] ** 2) + np.sum(tau_ff**2))
     assert c_fb < 1e-3
@@ -304,3 +305,78 @@ def test_computed_torque_with_a_nominal_that_has_armature():
     assert np.max(np.abs(out["q"] - q_d)) < 5e-4
     resid = out["tau"] - np.einsum("nij,nj->ni", nominal.mass_matrix(out["q"]), out["qdd"])
     assert np.max(np.abs(resid)) < 5e-3 * np.max(np.abs(out["tau"]))
+
+
+def test_urdf_effort_limits_read_and_refused(tmp_path):
+    from catalyst_cli.errors import BadInput
+    from catalyst_cli.sim import urdf_effort_limits
+
+    assert urdf_effort_limits(ARM / "robot.urdf") == {"joint1": 80.0, "joint2": 80.0,
+                                                       "joint3": 80.0}
+    hand = tmp_path / "hand.urdf"
+    hand.write_text("""<robot name="r"><link name="a"/><link name="b"/><link name="c"/>
+      <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+        <limit lower="-1" upper="1" effort="12.5" velocity="1"/></joint>
+      <joint name="j2" type="revolute"><parent link="b"/><child link="c"/>
+        <limit lower="-1" upper="1" effort="0" velocity="1"/></joint>
+      <joint name="j3" type="continuous"><parent link="b"/><child link="c"/></joint>
+      <joint name="fix" type="fixed"><parent link="a"/><child link="c"/></joint></robot>""")
+    assert urdf_effort_limits(hand) == {"j1": 12.5, "j2": np.inf, "j3": np.inf}
+    hand.write_text(hand.read_text().replace('effort="12.5"', 'effort="-3"'))
+    with pytest.raises(BadInput, match="joint j1 effort"):
+        urdf_effort_limits(hand)
+
+
+def test_the_plant_clips_the_motor_torque_at_its_effort(nominal):
+    # tau_ff far past a 2 N m limit on joint 2 only: the applied torque sits at the limit
+    # there, and the compensated torque is what was applied less the CAD bias (RNE at the
+    # measured state, an independent read-out), not the commanded tau_ff + tau_fb.
+    plant = Plant(ARM / "robot.xml", plant_spec("exact"), effort={"joint2": 2.0})
+    assert plant.effort.tolist() == [np.inf, 2.0, np.inf]
+    q_r, qd_r, qdd_r = smooth_reference(400, 3, amp=0.05)
+    tau_ff = np.zeros_like(q_r)
+    tau_ff[100:150, 1] = 50.0
+    out = run_feedforward_tracking(plant, nominal, q_r, qd_r, qdd_r, tau_ff, kp=50.0, kd=5.0,
+                                   rng=np.random.default_rng(0), range_margin=0.5)
+    applied = out["tau_applied"]
+    assert np.max(np.abs(applied[:, 1])) <= 2.0 + 1e-12
+    assert out["clipped"][100:150, 1].all() and not out["clipped"][:, [0, 2]].any()
+    assert_allclose(out["tau"], applied - nominal.bias(out["q"], out["qd"]), atol=1e-9)
+    commanded = tau_ff + out["tau_fb"]
+    assert np.max(np.abs(out["tau"][100:150, 1] - commanded[100:150, 1])) > 40.0
+    free = ~out["clipped"].any(axis=1)
+    assert np.array_equal(out["tau"][free], commanded[free])  # bit for bit where unclipped
+
+
+def test_computed_torque_is_clipped_too(nominal):
+    plant = Plant(ARM / "robot.xml", plant_spec("exact"), effort={"joint1": 1e-3,
+                                                                   "joint2": 1e-3,
+                                                                   "joint3": 1e-3})
+    q_d, qd_d, qdd_d = smooth_reference(200, 3, amp=0.01)
+    out = run_computed_torque(plant, nominal, q_d, qd_d, qdd_d, kp=400.0, kd=40.0,
+                              rng=np.random.default_rng(0), range_margin=10.0,
+                              on_divergence="stop")
+    assert np.max(np.abs(out["tau_applied"])) <= 1e-3 + 1e-15
+    assert out["clipped"].mean() > 0.5  # gravity alone needs far more than 1 mN m
+    with pytest.raises(BadInput, match="joint2 effort limit"):
+        Plant(ARM / "robot.xml", plant_spec("exact"), effort={"joint2": 0.0})
+
+
+def test_a_divergence_can_stop_the_run_instead_of_raising(nominal):
+    plant = Plant(ARM / "robot.xml", plant_spec("exact"))
+    q_d, qd_d, qdd_d = smooth_reference(3001, 3, amp=0.4)
+    t = np.arange(3001) * DT
+    q_d[:, 2] = 0.8 * t**2          # as test_reference_leaving_the_range_diverges
+    qd_d[:, 2], qdd_d[:, 2] = 1.6 * t, 1.6
+    out = run_computed_torque(plant, nominal, q_d, qd_d, qdd_d, kp=400.0, kd=40.0,
+                              rng=np.random.default_rng(0), range_margin=0.1,
+                              on_divergence="stop")
+    d = out["divergence"]
+    assert d.joint == "joint3" and abs(d.t - np.sqrt(1.6 / 0.8)) < 0.01
+    assert d.samples == round(d.t / DT) - 1
+    assert all(len(out[k]) == d.samples for k in ("q", "qd", "qdd", "tau", "tau_applied",
+                                                  "clipped"))
+    assert np.all(np.isfinite(out["q"])) and np.max(out["q"][:, 2]) <= 1.6
+    with pytest.raises(ValueError, match="on_divergence"):
+        run_computed_torque(plant, nominal, q_d, qd_d, qdd_d, kp=1.0, kd=1.0,
+                            rng=np.random.default_rng(0), range_margin=0.1, on_divergence="x")

@@ -3,11 +3,13 @@ dynamics, and the recorded data against inverse dynamics (dm_control lqr_test st
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from catalyst_cli.sim import Plant, RobotModel, SimulationDiverged, run_computed_torque
+from catalyst_cli.sim import Plant, RobotModel, run_computed_torque
 from catalyst_cli.sim.control import _check_divergence
 from test_sim import ARM, C2, DT, L1, M2, PLANAR, plant_spec, smooth_reference
 
@@ -77,5 +79,6 @@ def test_collected_torque_equals_inverse_dynamics_at_the_period_midpoint(nominal
 def test_a_warning_stamped_past_the_chunk_end_still_reports_divergence(planar_path):
     plant = Plant(planar_path, plant_spec("exact"))
     S = np.zeros((11, 3 * plant.dof))          # every sample finite and inside the range
-    with pytest.raises(SimulationDiverged, match=r"t = 0\.012 s .*MuJoCo warning: Nan"):
-        _check_divergence(plant, S, 0, 11, DT, 0.1, [(0.012, "Nan, Inf or huge value in QACC")])
+    found = _check_divergence(plant, S, 0, 11, DT, 0.1, [(0.012, "Nan, Inf or huge value in QACC")])
+    assert found is not None
+    assert re.search(r"t = 0\.012 s .*MuJoCo warning: Nan", found.message)

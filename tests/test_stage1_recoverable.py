@@ -99,19 +99,28 @@ def test_marginal_recovery_agrees_with_the_sklearn_oracle(synthetic):
     assert geo["gate_ratio_max"] <= KAPPA * (1 + 1e-6) and geo["centre_spacing_median"] > 0.3
 
 
-# Digests of (weights, means, covariances, e, e_em) of two small fits, recorded with the code of
-# commit b598c69 (before gate_ratio existed), and the library versions they were recorded with.
-PAPER_DIGESTS = {"lm": "e97b5624c39bbda0", "lbfgs": "a9c5ae9292e9eb44"}
+# Digests of (weights, means, covariances, e, e_em) of two small fits, computed with the code of
+# commit b598c69 (before gate_ratio existed), the library versions they were computed with, and
+# per OpenBLAS kernel: the kernel changes these bits (and enters Stage 1's key), the SIMD
+# dispatch and the thread count did not. Haswell and Sandybridge: a 2-core AMD EPYC, both
+# kernels forced with OPENBLAS_CORETYPE.
+PAPER_DIGESTS = {"Haswell": {"lm": "420956ed1e579d6d", "lbfgs": "0267fbcfd9bd2f06"},
+                 "Sandybridge": {"lm": "ca5aefcb415925c8", "lbfgs": "05968383a608d2d2"}}
 RECORDED_LIBS = {"numpy": "2.4", "scipy": "1.17", "scikit-learn": "1.9"}
 
 
 @pytest.mark.parametrize("method", ["lm", "lbfgs"])
 def test_paper_path_is_bit_identical_to_the_code_before_the_switch(method):
     from catalyst_cli.store.code import library_versions
+    from catalyst_cli.store.machine import blas_kernels
 
     libs = library_versions()
     if any(libs[k] != v for k, v in RECORDED_LIBS.items()):
         pytest.skip(f"digests recorded with {RECORDED_LIBS}, running {libs}")
+    kernels = set(blas_kernels())
+    if len(kernels) != 1 or not kernels <= set(PAPER_DIGESTS):
+        pytest.skip(f"digests recorded under the OpenBLAS kernels {sorted(PAPER_DIGESTS)}, "
+                    f"running {sorted(kernels)}")
     q = s1.sample_configurations(LO, HI, 64, 0)
     Y = np.stack([np.abs(q[:, 0]) + q[:, 1], np.maximum(q[:, 0] * q[:, 1], 0.0) + 0.5 * q[:, 0]],
                  axis=1)
@@ -119,7 +128,7 @@ def test_paper_path_is_bit_identical_to_the_code_before_the_switch(method):
     h = hashlib.sha256()
     for a in (fit.weights, fit.means, fit.covariances, np.array([fit.e, fit.e_em])):
         h.update(np.ascontiguousarray(a).tobytes())
-    assert h.hexdigest()[:16] == PAPER_DIGESTS[method]
+    assert h.hexdigest()[:16] == PAPER_DIGESTS[kernels.pop()][method]
 
 
 def test_projection_with_the_switch_on_caps_widths_by_the_nearest_centre_hand_case():

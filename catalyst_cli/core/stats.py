@@ -21,6 +21,7 @@ __all__ = [
     "bootstrap_paired",
     "t_interval",
     "variance_components",
+    "rank_verdict",
     "verdict",
 ]
 
@@ -133,6 +134,55 @@ def verdict(low: float, high: float, baseline: str = "CATALYST") -> str:
     if np.isfinite(low) and low > 0:
         return f"{baseline} higher"
     return NOT_SEPARATED
+
+
+def rank_verdict(differences: Sequence[float], baseline: str = "CATALYST",
+                 level: float = 0.95) -> tuple[float, str]:
+    """A paired rank test over every seed, where a seed may be worst by failure.
+
+    The Wilcoxon signed-rank test of the per-seed differences (baseline - dataset; lower is
+    better). +inf marks a seed where only the baseline failed (diverged or was never trained):
+    it ranks as the largest difference against the baseline; -inf one where only the dataset
+    failed; NaN (both failed) is a tie and is dropped with the zero differences. Exact p-values
+    (SciPy) where there are no ties.
+
+    Parameters
+    ----------
+    differences : sequence of float
+        One per seed: baseline minus dataset, ±inf for a one-sided failure, NaN for both.
+    baseline : str
+        The name the verdict gives the baseline.
+    level : float
+        Confidence level: the verdict separates when p < 1 - level.
+
+    Returns
+    -------
+    (p, verdict) : the two-sided p-value (NaN with no non-zero difference) and "<baseline>
+    lower" / "<baseline> higher" when p < 1 - level (by the sign of the signed-rank sum), else
+    "not separated at 95%".
+
+    Raises
+    ------
+    ValueError
+        If differences is not 1-D.
+    """
+    d = np.asarray(differences, dtype=float)
+    if d.ndim != 1:
+        raise ValueError(f"differences must be 1-D, got shape {d.shape}")
+    d = d[~np.isnan(d) & (d != 0)]
+    if d.size == 0:
+        return float("nan"), NOT_SEPARATED
+    finite = np.abs(d[np.isfinite(d)])
+    worst = 2.0 * (finite.max() if finite.size else 1.0) + 1.0
+    d = np.where(np.isinf(d), np.sign(d) * worst, d)
+    p = float(_st.wilcoxon(d, zero_method="wilcox").pvalue)
+    ranks = _st.rankdata(np.abs(d))
+    signed = float(np.sum(np.sign(d) * ranks))
+    if p < 1 - level and signed < 0:
+        return p, f"{baseline} lower"
+    if p < 1 - level and signed > 0:
+        return p, f"{baseline} higher"
+    return p, NOT_SEPARATED
 
 
 def variance_components(values: np.ndarray) -> dict[str, float]:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import catalyst_cli
 from catalyst_cli.stages.runner import versions
+from catalyst_cli.store import machine
 
 PACKAGE_DIR = Path(catalyst_cli.__file__).resolve().parent
 
@@ -27,8 +28,11 @@ def source_hash() -> str:
 
 
 def fingerprint() -> dict:
-    """The package versions the artifacts record, and the package's source hash."""
-    return {**versions(), "catalyst_cli source": source_hash()}
+    """The package versions the artifacts record, the package's source hash, and the machine
+    factors that enter keys (a worker on another BLAS kernel would build other numbers)."""
+    factors = machine.key_factors(machine.FACTORS)
+    return {**versions(), "catalyst_cli source": source_hash(),
+            **{f"machine {k}": " ".join(v) for k, v in factors.items()}}
 
 
 def mismatch(expected: dict) -> str | None:

@@ -15,9 +15,8 @@ from catalyst_cli.errors import RuntimeFailure
 from catalyst_cli.launch.environment import mismatch
 from catalyst_cli.launch.graph import Node
 from catalyst_cli.progress import Reporter
-from catalyst_cli.stages.runner import Runner, stage_code
+from catalyst_cli.stages.runner import Runner, key_libs, stage_code
 from catalyst_cli.store import Built, Store, artifact_key
-from catalyst_cli.store.code import library_versions
 
 VISIBILITY_WAIT_S = 2.0  # how long a worker looks for an upstream artifact before failing
 
@@ -90,7 +89,7 @@ def run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
         # would make this build something else, so the key is checked here, without composing.
         key = artifact_key(spec.name, spec.version, spec.config(node.cfg),
                            {n: k for n, (_, k) in node.inputs.items()}, code=stage_code(spec),
-                           libs=library_versions())
+                           libs=key_libs(spec))
         if key != node.key:
             raise RuntimeFailure(f"a robot file changed while the run was in progress: "
                                  f"{node.stage} now has key {key}, planned {node.key}; rerun")

@@ -28,13 +28,14 @@ from catalyst_cli.report.tables import (
     summarise,
     variance_table,
 )
-from catalyst_cli.report.verdicts import c_used_note, render_verdicts, verdicts
+from catalyst_cli.report.verdicts import NOT_TRAINED, c_used_note, render_verdicts, verdicts
 
 __all__ = [
     "CASES",
     "DATASETS",
     "LABELS",
     "METRICS",
+    "NOT_TRAINED",
     "PAPER",
     "PAPER_FIGURES",
     "c_used_note",

@@ -18,11 +18,17 @@ def _num(x: float, d: int) -> str:
     return "nan" if not np.isfinite(x) else f"{x:+.{d}f}"
 
 
+def _p(p: float) -> str:
+    return "nan" if not np.isfinite(p) else f"{p:.3g}"
+
+
 def pairs_markdown(pairs: pd.DataFrame, case: str, decimals: int = 4) -> str:
     """One case's paired comparisons: baseline minus each dataset, per metric.
 
-    Rows: dataset x metric. Columns: mean difference, 95 % Student t interval over seeds, its
-    half-width, the bootstrap interval over seeds x references, the verdict.
+    Rows: dataset x metric. Columns: mean difference, 95 % Student t interval over the seeds where
+    neither side diverged, its half-width, the bootstrap interval over seeds x references, the
+    verdict, then the seeds where each side diverged and the signed-rank verdict over all seeds (a
+    diverged seed ranked worst).
     """
     if not isinstance(pairs, pd.DataFrame) or "verdict" not in pairs.columns:
         raise BadInput("pairs must be the DataFrame that paired_comparisons() returns")
@@ -35,19 +41,24 @@ def pairs_markdown(pairs: pd.DataFrame, case: str, decimals: int = 4) -> str:
     lines = [f"Paired comparisons beside {name}: {LABELS.get(base, base)} minus each dataset, per "
              f"seed on the same references (n = {n} seeds)", "",
              "| Dataset | Metric | Mean difference | 95 % t CI | ± half-width | "
-             "Bootstrap CI (seeds × references) | Verdict |",
-             "|---|---|---:|---:|---:|---:|---|"]
+             "Bootstrap CI (seeds × references) | Verdict | n | Diverged (base / dataset) | "
+             "Signed-rank verdict (all seeds) |",
+             "|---|---|---:|---:|---:|---:|---|---:|---:|---|"]
     for r in rows.itertuples():
         d = 2 if r.metric == "fb_torque_pct" else decimals
         lines.append(f"| {LABELS.get(r.dataset, r.dataset)} | "
                      f"{_METRIC_NAMES.get(r.metric, r.metric)} | {_num(r.mean_diff, d)} | "
                      f"[{_num(r.ci_low, d)}, {_num(r.ci_high, d)}] | "
                      f"{_num(r.half_width, d).lstrip('+')} | "
-                     f"[{_num(r.boot_low, d)}, {_num(r.boot_high, d)}] | {r.verdict} |")
+                     f"[{_num(r.boot_low, d)}, {_num(r.boot_high, d)}] | {r.verdict} | "
+                     f"{r.n_seeds} | {r.n_diverged_baseline} / {r.n_diverged_dataset} | "
+                     f"{r.verdict_rank} (p = {_p(r.rank_p)}) |")
     lines += ["", "Negative: CATALYST's error is lower. The verdict reads the Student t interval "
               "over seeds (the paired seeds are the independent units); the bootstrap resamples "
               "seeds, then references within them, as a check. The half-width is what this "
-              "design can resolve."]
+              "design can resolve. n counts the seeds where neither side diverged; the "
+              "signed-rank verdict (Wilcoxon, two-sided) uses every seed and ranks a diverged one "
+              "worst, so a model that fails on its hardest seeds cannot read lower."]
     return "\n".join(lines) + "\n"
 
 

@@ -60,6 +60,8 @@ def _columns(table: pd.DataFrame) -> list[tuple[str, str, bool]]:
         if f"paper_{m}" in table.columns:
             cols.append((f"paper_{m}", f"{_HEADERS[m]} (paper)", True))
     cols += [(c, h, False) for c, h in _ABSOLUTE if c in table.columns]
+    if "saturated_pct" in table.columns and (table["saturated_pct"] > 0).any():
+        cols.append(("saturated_pct", "Runs with a clipped torque [%]", False))
     return cols
 
 
@@ -74,7 +76,12 @@ def _number(value: float, d: int) -> str:
 
 
 def _cell(table, mk, i, col, d, *, pm: str) -> tuple[str, str]:
-    """(text, mark) of one cell; text is 'mean ± std' when the table has the std column."""
+    """(text, mark) of one cell; text is 'mean ± std' when the table has the std column, then
+    '(k of n diverged)' when k of its n runs diverged, and 'diverged (n of n)' (or 'not collected
+    (n of n)': the training run diverged) when no run is left to average."""
+    failed = None if col.startswith("paper_") or col == "saturated_pct" else _failed_note(table, i)
+    if failed and failed[0]:
+        return failed[1], ""
     mean = float(table[col].iloc[i])
     text = _number(mean, d)
     std_col = f"{col}_std"
@@ -83,7 +90,26 @@ def _cell(table, mk, i, col, d, *, pm: str) -> tuple[str, str]:
     if f"{col}_ci_low" in table.columns:  # the 95 % t interval of the mean over seeds
         text += (f" [{_number(float(table[f'{col}_ci_low'].iloc[i]), d)}, "
                  f"{_number(float(table[f'{col}_ci_high'].iloc[i]), d)}]")
+    if failed:
+        text += f" ({failed[1]})"
     return text, mk[col].iloc[i] if col in mk.columns else ""
+
+
+def _failed_note(table, i) -> tuple[bool, str] | None:
+    """(every run failed, text) for row i when some of its runs diverged or were never trained."""
+    if "n_runs" not in table.columns:
+        return None
+    n = int(table["n_runs"].iloc[i])
+    k = int(table["n_diverged"].iloc[i])
+    u = int(table["n_not_collected"].iloc[i]) if "n_not_collected" in table.columns else 0
+    if k + u == 0:
+        return None
+    if k + u == n:
+        return True, (f"not collected ({n} of {n})" if u == n else
+                      f"diverged ({n} of {n})" if k == n else
+                      f"diverged ({k} of {n}), not collected ({u} of {n})")
+    parts = ([f"{k} of {n} diverged"] if k else []) + ([f"{u} of {n} not collected"] if u else [])
+    return False, ", ".join(parts)
 
 
 def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=None) -> str:
@@ -133,7 +159,7 @@ def to_markdown(table: pd.DataFrame, case: str, decimals: int = 4, *, pct_decima
         d_name = table["dataset"].iloc[i]
         row = [_md_escape(LABELS.get(d_name, d_name))]
         for col, _, _ in cols + ([("torque_error_targeted", "", False)] if has_tgt else []):
-            d = pct_decimals if col.endswith("fb_torque_pct") else decimals
+            d = pct_decimals if col.endswith("_pct") else decimals
             text, mark = _cell(table, mk, i, col, d, pm="±")
             row.append(f"**{text}**" if mark == "best" else f"{text} ≈" if mark == "close" else text)
         lines.append("| " + " | ".join(row) + " |")
@@ -160,7 +186,7 @@ def to_latex(table: pd.DataFrame, case: str, decimals: int = 4, *, pct_decimals:
         d_name = table["dataset"].iloc[i]
         row = [latex_escape(LABELS.get(d_name, d_name))]
         for col, _, _ in cols + ([("torque_error_targeted", "", False)] if has_tgt else []):
-            d = pct_decimals if col.endswith("fb_torque_pct") else decimals
+            d = pct_decimals if col.endswith("_pct") else decimals
             text, mark = _cell(table, mk, i, col, d, pm=r"$\pm$")
             row.append(rf"\textbf{{{text}}}" if mark == "best"
                        else rf"{text}$\,\approx$" if mark == "close" else text)

@@ -18,8 +18,8 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.core.stats import (bootstrap_paired, t_interval, variance_components,
-                                     verdict)
+from catalyst_cli.core.stats import (bootstrap_paired, rank_verdict, t_interval,
+                                     variance_components, verdict)
 from catalyst_cli.errors import BadInput
 
 __all__ = [
@@ -70,8 +70,15 @@ PAIR_METRICS = ("torque_error", "torque_error_targeted", "tracking_error", "fb_t
 
 PAIR_COLUMNS = ("case", "baseline", "dataset", "model", "plant", "metric", "mean_diff", "ci_low",
                 "ci_high", "n_seeds", "verdict", "half_width", "boot_low", "boot_high",
-                "n_references")
-"""pairs.csv: the interface's eleven columns, then the half-width and the bootstrap check."""
+                "n_references", "n_diverged_baseline", "n_diverged_dataset", "rank_p",
+                "verdict_rank")
+"""pairs.csv: the interface's eleven columns, then the half-width, the bootstrap check, and the
+rank test over every seed (a seed where a side diverged or was never trained ranked worst)."""
+
+OUTCOMES = ("n_runs", "n_diverged", "n_not_collected", "n_saturated")
+"""Run counts of a cell (a run: one seed x fit x reference): all, diverged, never trained (their
+collect diverged) and saturated (a step clipped at an effort limit, diverged or not). The
+metrics of a cell are over its usable runs, those neither diverged nor untrained."""
 
 _SOURCE = {"torque_error": "torque_nrmse", "tracking_error": "tracking_nrmse",
            "fb_torque_pct": "c_fb_pct"}
@@ -113,6 +120,8 @@ def _check_metrics(metrics) -> pd.DataFrame:
         raise BadInput("metrics is empty")
     optional = [c for c in (*ABSOLUTE, "fit") if c in metrics.columns]
     m = metrics.loc[:, [*_REQUIRED, *optional]].copy()
+    for c, v in outcome_counts(metrics).items():
+        m[c] = v
     joints = pd.to_numeric(m["joint"], errors="coerce")
     if joints.isna().any() or (joints % 1 != 0).any() or (joints < 0).any():
         bad = sorted(set(m["joint"][joints.isna() | (joints % 1 != 0) | (joints < 0)]))
@@ -146,13 +155,40 @@ def _check_metrics(metrics) -> pd.DataFrame:
 
 def average_fits(m: pd.DataFrame) -> pd.DataFrame:
     """The cell of several EM fits: per (case, dataset, seed, reference, joint), the mean over
-    fits (NaN propagates). Every cell must have the same number of fits."""
+    the usable fits (NaN propagates among them) and the run counts summed (OUTCOMES). Every cell
+    must have the same number of fits."""
     n = m.groupby(["case", "dataset", "seed"])["fit"].nunique()
     if n.nunique() > 1:
         raise BadInput(f"(case, dataset, seed) cells have different numbers of fits: "
                        f"{sorted(set(n))}")
-    values = [c for c in m.columns if c not in (*_KEY, "fit")]
-    return m.groupby(_KEY, sort=False)[values].agg(_mean).reset_index()
+    m = m.assign(**outcome_counts(m)).drop(columns=[c for c in ("status", "saturation")
+                                                     if c in m.columns])
+    values = [c for c in m.columns if c not in (*_KEY, "fit", *OUTCOMES)
+              and not c.startswith("partial_")]
+    return usable_mean(m, _KEY, values).reset_index()
+
+
+def outcome_counts(metrics: pd.DataFrame) -> dict[str, pd.Series]:
+    """OUTCOMES per row: carried over when the frame already counts them (averaged fits), else
+    from metrics.parquet's ``status`` and ``saturation`` (absent: one ok run)."""
+    if "n_runs" in metrics.columns:
+        return {c: metrics[c].astype(int) for c in OUTCOMES}
+    status = metrics["status"] if "status" in metrics.columns else pd.Series("ok", metrics.index)
+    sat = metrics["saturation"] if "saturation" in metrics.columns else 0.0
+    return {"n_runs": pd.Series(1, metrics.index),
+            "n_diverged": (status == "diverged").astype(int),
+            "n_not_collected": (status == "not_collected").astype(int),
+            "n_saturated": (pd.Series(sat, metrics.index).fillna(0) > 0).astype(int)}
+
+
+def usable_mean(frame: pd.DataFrame, groups: list[str], values: Sequence[str]) -> pd.DataFrame:
+    """Per group: the mean of ``values`` over its usable rows (more runs than diverged or
+    untrained ones; NaN propagates among them, NaN with none) and the OUTCOMES counts summed
+    over all its rows. Indexed by ``groups`` in the frame's order."""
+    counts = frame.groupby(groups, sort=False)[list(OUTCOMES)].sum()
+    ok = frame[frame["n_runs"] > frame["n_diverged"] + frame["n_not_collected"]]
+    means = ok.groupby(groups, sort=False)[list(values)].agg(_mean)
+    return counts.join(means)
 
 
 def _check_targeted(targeted_joints, joints_present) -> list[int]:
@@ -172,7 +208,8 @@ def _check_targeted(targeted_joints, joints_present) -> list[int]:
 
 
 def _mean(values) -> float:
-    # NaN propagates on purpose: a failed run must show as nan, not vanish from the mean.
+    # NaN propagates on purpose among usable runs; diverged and untrained runs are left out
+    # before (usable_mean) and counted instead (OUTCOMES), so they show without poisoning a cell.
     return float(np.mean(np.asarray(values, dtype=float)))
 
 
@@ -205,18 +242,20 @@ def _per_seed(metrics, targeted_joints, groups: list[str]) -> pd.DataFrame:
     tj = _check_targeted(targeted_joints, set(m["joint"]) - {0})
     j0 = m[m["joint"] == 0].rename(columns={v: k for k, v in _SOURCE.items()})
     cols = list(METRICS) + [c for c in ABSOLUTE if c in m.columns]
-    out = j0.groupby(groups, sort=False)[cols].agg(_mean)
+    out = usable_mean(j0, groups, cols)
     tgt = m[m["joint"].isin(tj)]
-    per_ref = tgt.groupby(list(dict.fromkeys([*groups, "reference"])), sort=False)
-    counts = per_ref["joint"].nunique()
+    ref_groups = list(dict.fromkeys([*groups, "reference"]))
+    counts = tgt.groupby(ref_groups, sort=False)["joint"].nunique()
     if (counts < len(tj)).any():
         where = counts[counts < len(tj)].index[0]
         raise BadInput(f"(case, dataset, seed, reference) {where} lacks rows for some of the "
                        f"targeted joints {tj}")
-    ref_means = per_ref["torque_nrmse"].agg(_mean)
+    ok = tgt[tgt["n_runs"] > tgt["n_diverged"] + tgt["n_not_collected"]]
+    ref_means = ok.groupby(ref_groups, sort=False)["torque_nrmse"].agg(_mean)
     out["torque_error_targeted"] = ref_means.groupby(level=groups, sort=False).agg(_mean)
     out = out.reset_index()
-    if out["torque_error_targeted"].isna().any() and not tgt["torque_nrmse"].isna().any():
+    if out["torque_error_targeted"].isna().any() and not ok["torque_nrmse"].isna().any() \
+            and len(ok) and out["torque_error"].notna().all():
         raise BadInput(f"some (case, dataset, seed) have no rows for the targeted joints {tj}")
     return _sorted(out, groups)
 
@@ -230,17 +269,29 @@ def _sorted(frame: pd.DataFrame, by: list[str]) -> pd.DataFrame:
 
 def _across_seeds(frame: pd.DataFrame, groups: list[str], columns: Sequence[str],
                   ci: bool = False) -> pd.DataFrame:
-    g = frame.groupby(groups, sort=False)
-    out = g[list(columns)].agg(_mean)
+    """Mean, std (and t interval) over the seeds with a usable run; OUTCOMES summed over all
+    seeds, with saturated_pct, the percentage of runs with a clipped step."""
+    if "n_runs" not in frame.columns:
+        frame = frame.assign(n_runs=1, n_diverged=0, n_not_collected=0, n_saturated=0)
+    everything = frame.groupby(groups, sort=False)
+    usable = frame[frame["n_runs"] > frame["n_diverged"] + frame["n_not_collected"]]
+    g = usable.groupby(groups, sort=False)
+    out = everything[list(OUTCOMES)].sum().join(g[list(columns)].agg(_mean))
     for c in columns:
         out[f"{c}_std"] = g[c].agg(_std)
     if ci:  # the 95 % Student t interval of the mean over seeds (NaN with one seed)
         for c in columns:
-            bounds = g[c].agg(lambda v: t_interval(v.to_numpy(dtype=float))[1:])
-            out[f"{c}_ci_low"] = [b[0] for b in bounds]
-            out[f"{c}_ci_high"] = [b[1] for b in bounds]
-    out.insert(0, "n_seeds", g["seed"].nunique())
+            bounds = g[c].agg(lambda v: _interval(v.to_numpy(dtype=float)))
+            out[f"{c}_ci_low"] = bounds.map(lambda b: b[0])
+            out[f"{c}_ci_high"] = bounds.map(lambda b: b[1])
+    out["saturated_pct"] = 100.0 * out["n_saturated"] / out["n_runs"]
+    out.insert(0, "n_seeds", everything["seed"].nunique())
     return _sorted(out.reset_index(), groups)
+
+
+def _interval(values: np.ndarray) -> tuple[float, float]:
+    """The 95 % t interval of the mean; NaN with fewer than two values."""
+    return t_interval(values)[1:] if values.size >= 2 else (np.nan, np.nan)
 
 
 def summarise(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataFrame:
@@ -295,8 +346,9 @@ def main_table(summary: pd.DataFrame, case: str) -> pd.DataFrame:
     paper = PAPER[case]
     for i, c in enumerate(METRICS):
         out[f"paper_{c}"] = [paper[d][i] if d in paper else np.nan for d in out["dataset"]]
-    # Appended after the interface's columns: n, the 95 % intervals, the absolute figures.
-    extra = ["n_seeds"]
+    # Appended after the interface's columns: n, the run outcomes, the 95 % intervals, the
+    # absolute figures.
+    extra = ["n_seeds", "n_runs", "n_diverged", "n_not_collected", "saturated_pct"]
     absolute = [c for c in ABSOLUTE if c in rows.columns]
     for c in [*METRICS, "torque_error_targeted", *absolute]:
         if f"{c}_ci_low" in rows.columns and several:
@@ -342,7 +394,8 @@ def marks(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def per_joint_table(metrics: pd.DataFrame) -> pd.DataFrame:
-    """Per-joint torque nRMSE and C_FB: mean over references, then mean (and std) over seeds.
+    """Per-joint torque nRMSE and C_FB: mean over the references that did not diverge, then mean
+    (and std) over seeds.
 
     Columns: case, dataset, joint (1..dof), torque_nrmse, c_fb_pct, then torque_nrmse_std,
     c_fb_pct_std only when several seeds ran (sample std, 0 for a single seed), like main_table.
@@ -354,7 +407,7 @@ def per_joint_table(metrics: pd.DataFrame) -> pd.DataFrame:
     if joints.empty:
         raise BadInput("metrics holds no per-joint rows (joint >= 1)")
     cols = ["torque_nrmse", "c_fb_pct"]
-    ps = joints.groupby(["case", "dataset", "seed", "joint"], sort=False)[cols].agg(_mean)
+    ps = usable_mean(joints, ["case", "dataset", "seed", "joint"], cols)
     out = _across_seeds(ps.reset_index(), ["case", "dataset", "joint"], cols)
     several = bool(out["n_seeds"].max() > 1)
     keep = ["case", "dataset", "joint", *cols] + ([f"{c}_std" for c in cols] if several else [])
@@ -398,18 +451,39 @@ def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
                                f"({sorted(base.index)} vs {sorted(other.index)})")
             other_r = refs_c[refs_c["dataset"] == d].set_index(["seed", "reference"])
             refs = sorted(set(base_r.index.get_level_values("reference")))
+            # A seed where either side had a diverged or untrained run has no paired value: the
+            # t interval uses the others, and the rank test ranks that side worst there.
+            fail_b = _failed(base.loc[seeds])
+            fail_d = _failed(other.loc[seeds])
+            clean = [s for s in seeds if not (fail_b[s] or fail_d[s])]
             for metric in metrics_paired:
-                diff = (base.loc[seeds, metric] - other.loc[seeds, metric]).to_numpy(dtype=float)
-                mean, lo, hi = t_interval(diff)
+                diff = (base.loc[clean, metric] - other.loc[clean, metric]).to_numpy(dtype=float)
+                mean, lo, hi = t_interval(diff) if len(clean) else (np.nan,) * 3
                 grid = np.array([[base_r.at[(s, r), metric] - other_r.at[(s, r), metric]
-                                  for r in refs] for s in seeds], dtype=float)
-                b_lo, b_hi = bootstrap_paired(grid, rng, n_boot=n_boot)
+                                  for r in refs] for s in clean], dtype=float).reshape(-1,
+                                                                                       len(refs))
+                b_lo, b_hi = bootstrap_paired(grid, rng, n_boot=n_boot) if len(clean) else (
+                    np.nan, np.nan)
+                every = [np.nan if fail_b[s] and fail_d[s] else np.inf if fail_b[s] else
+                         -np.inf if fail_d[s] else float(base.at[s, metric] - other.at[s, metric])
+                         for s in seeds]
+                rank_p, rank_v = rank_verdict(every, label)
                 rows.append({"case": case, "baseline": baseline, "dataset": d, "model": model,
                              "plant": plant, "metric": metric, "mean_diff": mean, "ci_low": lo,
-                             "ci_high": hi, "n_seeds": len(seeds),
+                             "ci_high": hi, "n_seeds": len(clean),
                              "verdict": verdict(lo, hi, label), "half_width": (hi - lo) / 2,
-                             "boot_low": b_lo, "boot_high": b_hi, "n_references": len(refs)})
+                             "boot_low": b_lo, "boot_high": b_hi, "n_references": len(refs),
+                             "n_diverged_baseline": int(fail_b.sum()),
+                             "n_diverged_dataset": int(fail_d.sum()), "rank_p": rank_p,
+                             "verdict_rank": rank_v})
     return pd.DataFrame(rows, columns=list(PAIR_COLUMNS))
+
+
+def _failed(per_seed_rows: pd.DataFrame) -> pd.Series:
+    """seed -> whether any run of the seed diverged or was never trained."""
+    if "n_diverged" not in per_seed_rows.columns:
+        return pd.Series(False, per_seed_rows.index)
+    return (per_seed_rows["n_diverged"] + per_seed_rows["n_not_collected"]) > 0
 
 
 def variance_table(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataFrame:
@@ -430,7 +504,10 @@ def variance_table(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.
         for metric in ("torque_error", "torque_error_targeted", "tracking_error",
                        "fb_torque_pct"):
             grid = g.pivot(index="seed", columns="fit", values=metric).to_numpy(dtype=float)
-            vc = variance_components(grid)
+            grid = grid[np.isfinite(grid).all(axis=1)]  # seeds with a diverged run drop out
+            vc = variance_components(grid) if len(grid) else {
+                "n_seeds": 0, "n_fits": g["fit"].nunique(), "between_seeds": np.nan,
+                "within_seed": np.nan}
             rows.append({"case": case, "dataset": d, "metric": metric, "n_seeds": vc["n_seeds"],
                          "n_fits": vc["n_fits"], "between_seeds_var": vc["between_seeds"],
                          "within_seed_var": vc["within_seed"],

@@ -205,12 +205,16 @@ def render_verdicts(items: Sequence[Mapping]) -> str:
     return "\n".join(lines) + ("\n" if lines else "")
 
 
+NOT_TRAINED = "not collected"  # an n_components entry of a cell whose training run diverged
+
+
 def c_used_note(n_components: Mapping[str, Sequence[int]], c_star: int, on_boundary: bool,
                 c_range: Sequence[int]) -> str:
     """One line: the C each trained model used (per seed) and where Stage 1's C* sat in its range.
 
     n_components : dataset -> C of the trained model, one per seed (seed order); None for a
-        model without mixture components (train.model=ls).
+        model without mixture components (train.model=ls); NOT_TRAINED for a seed whose
+        training run diverged (no model was trained).
     c_star : Stage 1's C*. on_boundary : Stage 1's flag (C* at the smallest or largest C swept).
     c_range : (c_min, c_max) of the Stage 1 sweep.
     """
@@ -225,9 +229,14 @@ def c_used_note(n_components: Mapping[str, Sequence[int]], c_star: int, on_bound
         d for d in n_components if d not in LABELS)
     parts = []
     for d in order:
-        raw = list(n_components[d])
+        raw = [c for c in n_components[d] if c != NOT_TRAINED]
+        missing = len(n_components[d]) - len(raw)
+        if missing and not raw:
+            parts.append(f"{LABELS.get(d, d)}: not collected (no model)")
+            continue
+        gone = f" ({missing} seed{'s' if missing > 1 else ''} not collected)" if missing else ""
         if raw and all(c is None for c in raw):   # train.model=ls: no mixture
-            parts.append(f"{LABELS.get(d, d)}: no mixture components (parametric model)")
+            parts.append(f"{LABELS.get(d, d)}: no mixture components (parametric model){gone}")
             continue
         if any(c is None for c in raw):
             raise BadInput(f"n_components[{d!r}] ({raw}) mixes models with and without components")
@@ -236,7 +245,7 @@ def c_used_note(n_components: Mapping[str, Sequence[int]], c_star: int, on_bound
             raise BadInput(f"n_components[{d!r}] ({raw}) must be positive ints")
         used = (f"{cs[0]}" + (f" (all {len(cs)} seeds)" if len(cs) > 1 else "")
                 if len(set(cs)) == 1 else "/".join(map(str, cs)) + " over seeds")
-        parts.append(f"{LABELS.get(d, d)} C = {used}")
+        parts.append(f"{LABELS.get(d, d)} C = {used}{gone}")
     if on_boundary:
         end = "C_min" if int(c_star) == c_min else "C_max" if int(c_star) == c_max else "an end"
         where = (f"sat on the boundary ({end}) of its range [{c_min}, {c_max}], so the AIC "

@@ -13,6 +13,7 @@ back (noise on q̈ and τ, the compensated torque, τ_FB) is computed in batch a
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import mujoco
@@ -30,6 +31,21 @@ _SIG_NOMINAL = int(mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL)
 
 class SimulationDiverged(RuntimeFailure):
     """The plant left its range of motion, produced NaN/inf, or MuJoCo raised a warning."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Divergence:
+    """Where a run diverged: the time, the joint, why, and ``samples``, how many leading
+    samples of the run are valid (every signal of the run is cut to them)."""
+
+    t: float
+    joint: str
+    why: str
+    samples: int
+
+    @property
+    def message(self) -> str:
+        return f"simulation diverged at t = {self.t:.3f} s on joint {self.joint}: {self.why}"
 
 
 def _gains(name: str, value, dof: int) -> np.ndarray:
@@ -70,9 +86,13 @@ def _check_inputs(plant, nominal, arrays: dict, dt, rng, range_margin):
 
 def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: bool, dt,
               range_margin):
-    """The control loop. Returns S (n + 1, 3 dof) = [q, q̇, ctrl of the previous step] of the plant
-    (true values) and b_hat (n, dof), the nominal bias torque Ĉ(q, q̇)q̇ + ĝ(q) at the measured state
-    (CTC only).
+    """The control loop. Returns (S, b_hat, U, divergence):
+
+    - S (m + 1, 3 dof) = [q, q̇, ctrl of the previous step] of the plant (true values; ctrl is
+      the motor torque after clipping at ``plant.effort``);
+    - b_hat (m, dof), the nominal bias torque Ĉ(q, q̇)q̇ + ĝ(q) at the measured state (CTC only);
+    - U (m, dof), the commanded torque before clipping;
+    - divergence, None, or the Divergence that stopped the run after m of its n samples.
 
     ctc=True:  q̈_cmd = A[k] + G s_meas,  τ = M̂ q̈_cmd + b̂  (one RNE call at q̈_cmd).
     ctc=False: τ = A[k] + G s_meas + b̂.
@@ -92,6 +112,14 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
     armature = np.array(mn.dof_armature)
     # RNE leaves out rotor armature; add armature * q̈_cmd where the nominal model has any.
     has_armature = bool(np.any(armature))
+    # A real motor cannot give more than its effort limit: the plant clips the commanded torque
+    # (the paper gives no limits; docs/choices.md). Unlimited motors skip the clip, so their
+    # arithmetic is the same as without limits.
+    hi = plant.effort
+    lo = -hi
+    limited = bool(np.any(np.isfinite(hi)))
+    U = np.empty((n, dof)) if limited else None
+    clip = np.clip
     get, put, step = mujoco.mj_getState, mujoco.mj_setState, mujoco.mj_step
     kin, com, vel, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_rne
     add, mul, dot = np.add, np.multiply, np.dot
@@ -104,6 +132,7 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
     # MuJoCo's own handler prints and writes a log file; collect the warnings instead and
     # report the first one (with the physics time at which it fired) as divergence.
     mujoco.set_mju_user_warning(lambda msg: warnings.append((float(d.time), str(msg))))
+    divergence = None
     try:
         for start in range(0, n, _CHUNK):
             stop = min(start + _CHUNK, n)
@@ -127,19 +156,29 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
                     rne(mn, dn, 0, bias)
                     add(pd, A[k], out=ctrl)
                     add(ctrl, bias, out=ctrl)
+                if limited:
+                    U[k] = ctrl
+                    clip(ctrl, lo, hi, out=ctrl)
                 if effects:  # plant=realistic: held over the control period like the torque
                     d.qfrc_applied[:] = -plant.spec.effect_torque(row[:dof], row[dof:n2], ctrl)
                 step(m, d, sub)
             if stop == n:
                 get(m, d, S[n], _SIG_PLANT)
-            _check_divergence(plant, S, start, stop + (stop == n), dt, range_margin, warnings)
+            divergence = _check_divergence(plant, S, start, stop + (stop == n), dt,
+                                           range_margin, warnings)
+            if divergence is not None:
+                break
     finally:
         mujoco.set_mju_user_warning(previous)
-    return S, b_hat
+    n_ok = n if divergence is None else divergence.samples
+    S = S[:n_ok + 1]
+    if U is None:
+        U = S[1:, n2:]
+    return S, b_hat[:n_ok], U[:n_ok], divergence
 
 
-def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings):
-    """Raise SimulationDiverged for the first bad sample in S[start:stop] or MuJoCo warning."""
+def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings) -> Divergence | None:
+    """The first bad sample in S[start:stop] or MuJoCo warning, as a Divergence (None: none)."""
     dof = plant.dof
     q = S[start:stop, :dof]
     lo, hi = plant.q_range[:, 0] - margin, plant.q_range[:, 1] + margin
@@ -153,7 +192,7 @@ def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings):
                 warnings.append((stop * dt, mujoco.mju_warningText(w, int(stat.lastinfo))))
                 break
     if not np.any(bad) and not warnings:
-        return
+        return None
     k = start + int(np.argmax(bad)) if np.any(bad) else stop
     names = plant.joint_names
     # With no bad sample, a warning reports the divergence wherever its time falls (a warning
@@ -162,6 +201,7 @@ def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings):
         t, msg = warnings[0]
         j = _warning_joint(plant, msg)
         why = f"MuJoCo warning: {msg.split(' The simulation')[0].rstrip('.')}"
+        k = min(k, int(t / dt))
     elif bad_state[k - start]:
         t, j = k * dt, int(np.argmax(~np.isfinite(S[k, : 2 * dof])) % dof)
         why = "its state is NaN or inf"
@@ -169,7 +209,8 @@ def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings):
         t, j = k * dt, int(np.argmax((q[k - start] < lo) | (q[k - start] > hi)))
         why = (f"q = {q[k - start, j]:.3f} rad is past its range [{plant.q_range[j, 0]:g}, "
                f"{plant.q_range[j, 1]:g}] by more than range_margin = {margin:g} rad")
-    raise SimulationDiverged(f"simulation diverged at t = {t:.3f} s on joint {names[j]}: {why}")
+    # Sample k - 1's q̈ and torque come from state k, the first bad one: keep the samples before.
+    return Divergence(float(t), names[j], why, max(k - 1, 0))
 
 
 def _warning_joint(plant: Plant, msg: str) -> int:
@@ -185,16 +226,29 @@ def _warning_joint(plant: Plant, msg: str) -> int:
     return 0
 
 
+_ON_DIVERGENCE = ("raise", "stop")
+
+
+def _check_on_divergence(value: str) -> None:
+    if value not in _ON_DIVERGENCE:
+        raise ValueError(f"on_divergence ({value!r}) must be one of {list(_ON_DIVERGENCE)}")
+
+
 def run_computed_torque(plant: Plant, nominal: RobotModel, q_d, qd_d, qdd_d, *, kp, kd,
-                        dt: float = 1e-3, rng: np.random.Generator, range_margin: float) -> dict:
+                        dt: float = 1e-3, rng: np.random.Generator, range_margin: float,
+                        on_divergence: str = "raise") -> dict:
     """Collect training data under computed-torque control (paper Sec. IV-B.2, Fig. 4).
 
     τ_applied = M̂(q)(q̈_d + Kp e + Kd ė) + Ĉ(q, q̇)q̇ + ĝ(q), e = q_d − q, with the nominal model at
-    the measured state. q_d, qd_d, qdd_d : arrays (n, dof); kp (1/s²), kd (1/s) : scalar or (dof,).
-    Returns a dict of arrays (n, dof): q, qd, qdd (measured), tau_applied and
-    tau = τ_applied − Ĉ(q, q̇)q̇ − ĝ(q), the compensated torque M(q)q̈ + N of Eq. (6).
-    Raises SimulationDiverged (nothing is written).
+    the measured state, clipped at the plant's effort limits. q_d, qd_d, qdd_d : arrays
+    (n, dof); kp (1/s²), kd (1/s) : scalar or (dof,).
+    Returns a dict of arrays (n, dof): q, qd, qdd (measured), tau_applied (the clipped torque),
+    tau = τ_applied − Ĉ(q, q̇)q̇ − ĝ(q), the compensated torque M(q)q̈ + N of Eq. (6), and
+    clipped (bool: the step's torque was clipped on that joint); and ``divergence``: None.
+    A divergence raises SimulationDiverged (``on_divergence="raise"``), or (``"stop"``) ends the
+    run: every array then holds the samples before it and ``divergence`` says where.
     """
+    _check_on_divergence(on_divergence)
     refs = _check_inputs(plant, nominal, {"q_d": q_d, "qd_d": qd_d, "qdd_d": qdd_d}, dt, rng,
                          range_margin)
     q_d, qd_d, qdd_d = refs["q_d"], refs["qd_d"], refs["qdd_d"]
@@ -204,24 +258,30 @@ def run_computed_torque(plant: Plant, nominal: RobotModel, q_d, qd_d, qdd_d, *, 
     A = qdd_d + kp * q_d + kd * qd_d
     G = np.hstack([np.diag(-kp), np.diag(-kd)])
     noise = plant.sample_noise(len(q_d), rng)
-    S, b_hat = _simulate(plant, nominal, A, G, q_d[0], qd_d[0], noise, ctc=True, dt=dt,
-                         range_margin=range_margin)
+    S, b_hat, U, divergence = _simulate(plant, nominal, A, G, q_d[0], qd_d[0], noise, ctc=True,
+                                        dt=dt, range_margin=range_margin)
+    _raise_if(divergence, on_divergence)
     out = _measured(S, noise, dof, dt)
     out["tau"] = out["tau_applied"] - b_hat
+    out["clipped"] = U != S[1:, 2 * dof:]
+    out["divergence"] = divergence
     return out
 
 
 def run_feedforward_tracking(plant: Plant, nominal: RobotModel, q_ref, qd_ref, qdd_ref, tau_ff,
                              *, kp, kd, dt: float = 1e-3, rng: np.random.Generator,
-                             range_margin: float) -> dict:
+                             range_margin: float, on_divergence: str = "raise") -> dict:
     """Track a reference with a learned feedforward torque (paper Sec. IV-C, Fig. 4).
 
-    τ_applied = τ_FF + τ_FB + Ĉ(q, q̇)q̇ + ĝ(q), τ_FB = Kp e + Kd ė, e = q_ref − q (measured).
+    τ_applied = τ_FF + τ_FB + Ĉ(q, q̇)q̇ + ĝ(q), τ_FB = Kp e + Kd ė, e = q_ref − q (measured),
+    clipped at the plant's effort limits.
     q_ref, qd_ref, qdd_ref, tau_ff : arrays (n, dof) (tau_ff precomputed by the caller, e.g. the
     PPLM at the reference); kp (N·m/rad), kd (N·m·s/rad) : scalar or (dof,).
-    Returns a dict of arrays (n, dof): q, qd, qdd (measured), tau_fb, tau_applied and
-    tau = τ_applied − Ĉq̇ − ĝ = τ_FF + τ_FB. Raises SimulationDiverged.
+    Returns a dict of arrays (n, dof): q, qd, qdd (measured), tau_fb (the commanded feedback),
+    tau_applied, tau = τ_applied − Ĉq̇ − ĝ (τ_FF + τ_FB where nothing was clipped), clipped; and
+    ``divergence`` as in :func:`run_computed_torque`.
     """
+    _check_on_divergence(on_divergence)
     refs = _check_inputs(plant, nominal, {"q_ref": q_ref, "qd_ref": qd_ref, "qdd_ref": qdd_ref,
                                           "tau_ff": tau_ff}, dt, rng, range_margin)
     q_ref, qd_ref, tau_ff = refs["q_ref"], refs["qd_ref"], refs["tau_ff"]
@@ -230,25 +290,39 @@ def run_feedforward_tracking(plant: Plant, nominal: RobotModel, q_ref, qd_ref, q
     A = tau_ff + kp * q_ref + kd * qd_ref
     G = np.hstack([np.diag(-kp), np.diag(-kd)])
     noise = plant.sample_noise(len(q_ref), rng)
-    S, _ = _simulate(plant, nominal, A, G, q_ref[0], qd_ref[0], noise, ctc=False, dt=dt,
-                     range_margin=range_margin)
+    S, _, U, divergence = _simulate(plant, nominal, A, G, q_ref[0], qd_ref[0], noise, ctc=False,
+                                    dt=dt, range_margin=range_margin)
+    _raise_if(divergence, on_divergence)
+    n = len(U)
     out = _measured(S, noise, dof, dt)
-    out["tau_fb"] = kp * (q_ref - out["q"]) + kd * (qd_ref - out["qd"])
-    out["tau"] = tau_ff + out["tau_fb"] + noise["tau"]
+    applied = S[1:, 2 * dof:]
+    out["tau_fb"] = kp * (q_ref[:n] - out["q"]) + kd * (qd_ref[:n] - out["qd"])
+    # The compensated torque is what the motors gave beyond the CAD terms: τ_FF + τ_FB, less
+    # what the clip took (zero on every unclipped step, so those steps keep exact τ_FF + τ_FB).
+    out["tau"] = tau_ff[:n] + out["tau_fb"] + (applied - U) + noise["tau"][:n]
+    out["clipped"] = U != applied
+    out["divergence"] = divergence
     return out
 
 
+def _raise_if(divergence: Divergence | None, on_divergence: str) -> None:
+    if divergence is not None and on_divergence == "raise":
+        raise SimulationDiverged(divergence.message)
+
+
 def _measured(S, noise, dof, dt) -> dict:
-    """Measured signals from the recorded true states S (n + 1, 3 dof), in batch.
+    """Measured signals from the recorded true states S (m + 1, 3 dof), in batch (the first m
+    rows of each noise block).
 
     q̈ is the mean acceleration over each control period, (q̇[k+1] − q̇[k]) / dt: the acceleration
     that the held torque produced, which is what M(q)q̈ = τ − b refers to at 1 kHz.
     """
+    n = len(S) - 1
     q, qd = S[:-1, :dof], S[:-1, dof:2 * dof]
     qdd = (S[1:, dof:2 * dof] - qd) / dt
     return {
-        "q": q + noise["q"],
-        "qd": qd + noise["qd"],
-        "qdd": qdd + noise["qdd"],
-        "tau_applied": S[1:, 2 * dof:] + noise["tau"],
+        "q": q + noise["q"][:n],
+        "qd": qd + noise["qd"][:n],
+        "qdd": qdd + noise["qdd"][:n],
+        "tau_applied": S[1:, 2 * dof:] + noise["tau"][:n],
     }

@@ -209,8 +209,11 @@ class Plant:
     (a mechanical stop would inject impact torques into the training data instead).
     """
 
-    def __init__(self, mjcf_path, spec: PlantSpec, locked=None):
-        """``locked``: joint number (1-based) -> held angle, fixed in the model (``lock_joints``)."""
+    def __init__(self, mjcf_path, spec: PlantSpec, locked=None, effort=None):
+        """``locked``: joint number (1-based) -> held angle, fixed in the model (``lock_joints``).
+        ``effort``: joint name -> the motor's torque limit (N·m; inf or absent: unlimited), e.g.
+        ``robot.urdf_effort_limits`` of the robot's URDF; None: every motor unlimited. The
+        controllers clip the motor torque to ±effort (``self.effort``, shape (dof,))."""
         if not isinstance(spec, PlantSpec):
             raise TypeError(f"spec must be a PlantSpec; got {type(spec).__name__}")
         self.path = os.fspath(mjcf_path)
@@ -224,6 +227,7 @@ class Plant:
         self.dof = int(model.nv)
         self.joint_names = [model.joint(j).name for j in range(model.njnt)]
         self.q_range = np.array(model.jnt_range, dtype=float).copy()
+        self.effort = self._effort_limits(effort)
         self._apply_effects(model)
         model.opt.integrator = int(_INTEGRATORS[str(spec.integrator).lower()])
         model.opt.disableflags |= int(
@@ -238,6 +242,18 @@ class Plant:
 
     def __repr__(self) -> str:
         return f"Plant({self.path!r}, dof={self.dof})"
+
+    def _effort_limits(self, effort) -> np.ndarray:
+        out = np.full(self.dof, np.inf)
+        if effort is None:
+            return out
+        for j, name in enumerate(self.joint_names):
+            value = float(effort.get(name, np.inf))
+            if not value > 0:  # NaN, zero or negative: a limit of no torque at all
+                raise BadInput(f"robot file {self.path}: joint {name} effort limit ({value:g}) "
+                               "must be positive")
+            out[j] = value
+        return out
 
     def _add_payload(self, mspec: mujoco.MjSpec) -> None:
         site = mspec.site(EE_SITE)

@@ -51,6 +51,35 @@ def load_mujoco_spec(path) -> mujoco.MjSpec:
         raise BadInput(f"robot file {path}: {_one_line(exc)}") from exc
 
 
+def urdf_effort_limits(path) -> dict[str, float]:
+    """Joint name -> the actuator's effort limit (N·m, or N for a slide joint) that the URDF's
+    ``<limit effort="...">`` states; inf where a joint gives none or ``effort="0"`` (URDF's
+    "not given"). The MJCF carries no ``forcerange`` (robots/README.md): the limit lives in the
+    URDF alone, and the plant applies it in code.
+    """
+    path = os.fspath(path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise BadInput(f"robot file {path}: malformed XML ({_one_line(exc)})") from exc
+    out = {}
+    for joint in root.iter("joint"):
+        if joint.get("type") in (None, "fixed", "floating", "planar"):
+            continue
+        limit = joint.find("limit")
+        text = None if limit is None else limit.get("effort")
+        try:
+            value = float(text) if text is not None else 0.0
+        except ValueError as exc:
+            raise BadInput(f"robot file {path}: joint {joint.get('name')} effort {text!r} is "
+                           "not a number") from exc
+        if not (np.isfinite(value) and value >= 0):
+            raise BadInput(f"robot file {path}: joint {joint.get('name')} effort ({text}) must "
+                           "be a non-negative number")
+        out[joint.get("name")] = value if value > 0 else np.inf
+    return out
+
+
 def lock_joints(spec: mujoco.MjSpec, locked, path) -> None:
     """Fix joints of a parsed model at given angles, in place: each becomes part of its link.
 

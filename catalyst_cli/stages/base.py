@@ -77,6 +77,9 @@ class Stage:
     # (measured: a small EM ran 10x slower with two threads on a busy 2-core machine).
     blas_threads: int | None = 1
     printed: str | None = None  # a payload file the stage command prints before its last line
+    # Machine factors (store.machine.FACTORS) that move this stage's payload given the same
+    # inputs; they enter its key (runner.key_libs). Measured per stage: docs/machines.md.
+    machine_factors: tuple[str, ...] = ()
 
     def config(self, cfg: DictConfig) -> dict[str, Any]:
         """The part of the resolved config this stage reads."""

@@ -7,15 +7,16 @@ import numpy as np
 from catalyst_cli.stages import imported
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import (cad_model, check_plant, check_within_limits, make_plant,
-                                        plain, read_states, robot_section, state_frame)
+                                        plain, read_states, robot_section, run_outcome,
+                                        state_frame)
 from catalyst_cli.store import catalog
 
 
 class Collect(Stage):
     name = "collect"
-    version = 1
+    version = 2  # 2: torques clipped at the URDF's effort; a diverged run is published
     reads = ("robot", "plant", "collect", "seed")
-    summary_fields = ("rows", "tracking_rms_max", "tau_range")
+    summary_fields = ("status", "rows", "tracking_rms_max", "tau_range")
 
     # `dataset=<id>` selects logged data registered by import-dataset (stages/imported.py)
     # instead of a simulated run: no trajectory, plant or seed then enters the key.
@@ -39,7 +40,7 @@ class Collect(Stage):
     def build(self, ctx: BuildContext) -> dict:
         if ctx.cfg.dataset is not None:
             return imported.build(ctx)
-        from catalyst_cli.sim import SimulationDiverged, run_computed_torque
+        from catalyst_cli.sim import run_computed_torque
 
         cfg, p = ctx.cfg, plain(ctx.cfg.collect)
         nominal = cad_model(cfg)
@@ -50,28 +51,29 @@ class Collect(Stage):
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, p["tag"]]))
         dt = float(t[1] - t[0])
         with ctx.reporter.task(f"collect: {len(t)} steps at {1 / dt:.0f} Hz", None):
-            try:
-                out = run_computed_torque(plant, nominal, ref["q"], ref["qd"], ref["qdd"],
-                                          kp=p["kp"], kd=p["kd"], dt=dt, rng=rng,
-                                          range_margin=p["range_margin"])
-            except SimulationDiverged as exc:  # name the trajectory: a reproduction runs many
-                raise SimulationDiverged(
-                    f"collect trajectory={cfg.trajectory.name}, seed {cfg.seed} (stage2/"
-                    f"{ctx.inputs['stage2'].meta['key']}): {exc}") from exc
-        frame = state_frame(t, q=out["q"], qd=out["qd"], qdd=out["qdd"], tau=out["tau"],
+            out = run_computed_torque(plant, nominal, ref["q"], ref["qd"], ref["qdd"],
+                                      kp=p["kp"], kd=p["kd"], dt=dt, rng=rng,
+                                      range_margin=p["range_margin"], on_divergence="stop")
+        n = len(out["q"])
+        frame = state_frame(t[:n], q=out["q"], qd=out["qd"], qdd=out["qdd"], tau=out["tau"],
                             tau_applied=out["tau_applied"])
         catalog.save(ctx.out, "collect.dataset", frame)
-        err = ref["q"] - out["q"]
-        rms = np.sqrt(np.mean(err ** 2, axis=0))
+        outcome = run_outcome([out], plant.joint_names)
+        if out["divergence"] is not None:  # a result: the models it would train read "not collected"
+            ctx.reporter.warn(f"collect trajectory={cfg.trajectory.name}, seed {cfg.seed}: "
+                              f"{out['divergence'].message}; its models are not trained")
+        err = ref["q"][:n] - out["q"]
+        rms = np.sqrt(np.mean(err ** 2, axis=0)) if n else np.full(nominal.dof, np.nan)
+        tau = out["tau"] if n else np.full((1, nominal.dof), np.nan)
         return {
-            "rows": int(len(t)),
+            "rows": int(n),
+            **outcome,
             "tracking_rms": rms.tolist(),
             "tracking_rms_max": float(rms.max()),
-            "tracking_max_abs": np.abs(err).max(axis=0).tolist(),
-            "tau_min": out["tau"].min(axis=0).tolist(),
-            "tau_max": out["tau"].max(axis=0).tolist(),
-            "tau_range": float(np.ptp(out["tau"], axis=0).max()),
+            "tracking_max_abs": np.abs(err).max(axis=0).tolist() if n else rms.tolist(),
+            "tau_min": tau.min(axis=0).tolist(),
+            "tau_max": tau.max(axis=0).tolist(),
+            "tau_range": float(np.ptp(tau, axis=0).max()),
         }
-
 
 STAGE = Collect()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import re
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -103,11 +104,57 @@ def locked_joints(cfg: DictConfig) -> tuple[tuple[int, float], ...]:
 
 def make_plant(cfg: DictConfig):
     """The simulated plant: the robot's MJCF with conf/plant's effects and the locked joints
-    fixed."""
+    fixed, its motors limited to the URDF's effort."""
     from catalyst_cli.sim import Plant, PlantSpec
 
     return Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)),
-                 dict(locked_joints(cfg)))
+                 dict(locked_joints(cfg)), effort=effort_limits(str(resolve_path(cfg.robot.urdf))))
+
+
+@functools.lru_cache(maxsize=8)
+def effort_limits(urdf: str) -> dict[str, float]:
+    """The URDF's effort limit per joint (inf: none given, named once on stderr per file)."""
+    from catalyst_cli.sim import urdf_effort_limits
+
+    limits = urdf_effort_limits(urdf)
+    free = sorted(name for name, v in limits.items() if not np.isfinite(v))
+    if free:
+        print(f"warning: {urdf}: joint(s) {', '.join(free)} state no effort limit; their "
+              "motors are unlimited", file=sys.stderr)
+    return limits
+
+
+def run_outcome(runs: list[dict], joint_names: list[str], names: list[str] | None = None
+                ) -> dict:
+    """The summary fields of a stage's control runs (``run_*`` outputs): ``status``
+    (``diverged`` if any run diverged, else ``saturated`` if any step was clipped, else ``ok``)
+    and ``saturation``, per joint the fraction of control steps clipped at the effort limit.
+
+    ``diverged_at_s`` and ``diverged_joint`` say where a run diverged: scalars (None when it
+    did not) for one unnamed run (collect), lists beside ``diverged_references`` (empty when
+    none did) when the runs are named (evaluate).
+    """
+    dof = len(joint_names)
+    steps = sum(len(r["clipped"]) for r in runs)
+    clipped = sum((r["clipped"].sum(axis=0) for r in runs), np.zeros(dof))
+    out = {"status": "ok", "saturation": (clipped / max(steps, 1)).tolist()}
+    if clipped.any():
+        out["status"] = "saturated"
+    if names is None:
+        out.update(diverged_at_s=None, diverged_joint=None)
+    else:
+        out.update(diverged_references=[], diverged_at_s=[], diverged_joint=[])
+    diverged = [(i, r["divergence"]) for i, r in enumerate(runs) if r["divergence"] is not None]
+    if diverged:
+        out["status"] = "diverged"
+        if names is None:
+            out["diverged_at_s"] = round(diverged[0][1].t, 6)
+            out["diverged_joint"] = diverged[0][1].joint
+        else:
+            out["diverged_references"] = [names[i] for i, _ in diverged]
+            out["diverged_at_s"] = [round(d.t, 6) for _, d in diverged]
+            out["diverged_joint"] = [d.joint for _, d in diverged]
+    return out
 
 
 def cad_model(cfg: DictConfig):

@@ -48,6 +48,13 @@ class Diagnose(Stage):
 
         p = plain(ctx.cfg.diagnose)
         dof = len(ctx.cfg.robot.q_min)
+        if ctx.inputs["train"].meta["summary"].get("status") == "not_collected":
+            catalog.save(ctx.out, "diagnose.diagnostics", pd.DataFrame(
+                columns=list(COLUMNS)))
+            catalog.save(ctx.out, "diagnose.along", pd.DataFrame(columns=["reference", "t"]))
+            return {"case": ctx.inputs["evaluate"].meta["summary"]["case"],
+                    "status": "not_collected", "oos_fraction": None, "oos_fraction_9d": None,
+                    "std_rms": None, "slow_train": []}
         _, train = read_states(catalog.path(ctx.inputs["collect"].path, "collect.dataset"), dof,
                                ("q", "qd", "qdd"))
         with core_errors("train", CorruptArtifact):
@@ -93,7 +100,11 @@ def diagnose_case(train: dict, series: pd.DataFrame, metrics: pd.DataFrame, lim:
                                    2 * dof + j]], **kw) for j in range(dof)]
     full = support_reference(X_train, scale, **kw)
     slow_train = slow_fraction(train["qd"], train["qdd"], p["slow_qd"], p["slow_qdd"])
-    nrmse = metrics.set_index(["reference", "joint"]).torque_nrmse
+    # A diverged reference's series stop at the divergence: its error is the one up to there.
+    indexed = metrics.set_index(["reference", "joint"])
+    nrmse = indexed.torque_nrmse
+    if "partial_torque_nrmse" in indexed.columns:
+        nrmse = nrmse.fillna(indexed.partial_torque_nrmse)
     rows, along = [], []
     for ref, frame in series.groupby("reference", sort=False):
         blk = {n: frame[joint_columns(n, dof)].to_numpy() for n in ("q", "qd", "qdd", "tau",
@@ -148,7 +159,8 @@ def report_section(ctx: BuildContext) -> tuple[str, list[tuple[str, str]]]:
                       .assign(dataset=dataset, seed=int(seed)))
         if int(seed) == first and ctx.cfg.table.figures:  # the error overlay is a figure
             a = catalog.load(built.path, "diagnose.along")
-            along.setdefault(case, {})[dataset] = a[a.reference == a.reference.iloc[0]]
+            if len(a):  # a model that was never trained has no overlay
+                along.setdefault(case, {})[dataset] = a[a.reference == a.reference.iloc[0]]
     if not frames:
         return "", []
     dof = len(ctx.cfg.robot.q_min)

@@ -12,7 +12,8 @@ import pandas as pd
 
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages.common import (cad_model, centred_limits, check_plant, core_errors,
-                                        make_plant, plain, rest_pose, robot_section, state_frame)
+                                        make_plant, plain, rest_pose, robot_section, run_outcome,
+                                        state_frame)
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -20,11 +21,18 @@ SERIES = ("q_ref", "qd_ref", "qdd_ref", "q", "qd", "qdd", "tau_ff", "tau_fb", "t
 NOISE_TAG = 401  # seed space of the plant noise during evaluation: [seed, NOISE_TAG, case tag, r]
 
 
+# The metrics of a run, and their partial_* twins: a diverged run's values up to the divergence,
+# kept for the reader and never averaged into a table cell.
+RUN_METRICS = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "fb_rms_nm")
+NOT_COLLECTED = "not_collected"
+
+
 class Evaluate(Stage):
     name = "evaluate"
-    version = 2  # 2: metrics.parquet gains torque_rmse_nm and fb_rms_nm
+    version = 3  # 3: clipped torques, diverged references published (status, partial_*)
     reads = ("robot", "plant", "collect", "evaluate", "seed")
-    summary_fields = ("case", "torque_nrmse", "tracking_nrmse", "c_fb_pct", "n_components")
+    summary_fields = ("case", "status", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
+                      "n_components")
 
     def config(self, cfg):
         return {**super().config(cfg), "robot": robot_section(cfg)}
@@ -39,78 +47,112 @@ class Evaluate(Stage):
         from catalyst_cli.stages.parametric import load_feedforward
 
         case = plain(ctx.cfg.evaluate)
+        if ctx.inputs["train"].meta["summary"].get("status") == NOT_COLLECTED:
+            return _not_collected(ctx, case)
         with core_errors("train", CorruptArtifact):  # PPLM, LS, CAD or oracle (issue 19)
             model = load_feedforward(catalog.path(ctx.inputs["train"].path, "train.model"),
                                      ctx.cfg)
-        from catalyst_cli.sim import SimulationDiverged
-
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
-            try:
-                series = track_references(ctx.cfg, model, advance)
-            except SimulationDiverged as exc:  # name the model: a reproduction runs many
-                raise SimulationDiverged(
-                    f"evaluate {case['name']}, trajectory={ctx.cfg.trajectory.name}, seed "
-                    f"{ctx.cfg.seed}: the {ctx.cfg.train.model} model of "
-                    f"train/{ctx.inputs['train'].meta['key']} as feedforward: {exc}") from exc
+            series, runs = track_references(ctx.cfg, model, advance)
+        outcome = run_outcome(list(runs.values()), cad_model(ctx.cfg).joint_names,
+                              names=list(runs))
+        if outcome["status"] == "diverged":  # a result, published like any other
+            ctx.reporter.warn(
+                f"evaluate {case['name']}, trajectory={ctx.cfg.trajectory.name}, seed "
+                f"{ctx.cfg.seed}: the {ctx.cfg.train.model} model of train/"
+                f"{ctx.inputs['train'].meta['key']} as feedforward diverged on "
+                + "; ".join(f"{n} ({runs[n]['why']})" for n in outcome["diverged_references"]))
         frames = []
         for name, arrays in series.items():
             frame = state_frame(arrays["t"], **{k: arrays[k] for k in SERIES})
             frame.insert(0, "reference", name)
             frames.append(frame)
         catalog.save(ctx.out, "evaluate.series", pd.concat(frames, ignore_index=True))
-        rows = pd.DataFrame(metrics_from_series(series))
+        rows = pd.DataFrame(metrics_from_series(series, runs))
         catalog.save(ctx.out, "evaluate.metrics", rows)
-        combined = rows[rows.joint == 0].mean(numeric_only=True)
+        combined = rows[rows.joint == 0].mean(numeric_only=True)  # NaN (diverged) skipped
         return {
             "case": case["name"],
             "split": case.get("split", "test"),
             "references": list(series),
-            "torque_nrmse": float(combined.torque_nrmse),
-            "tracking_nrmse": float(combined.tracking_nrmse),
-            "c_fb_pct": float(combined.c_fb_pct),
+            **outcome,
+            **{k: _finite(combined[k]) for k in ("torque_nrmse", "tracking_nrmse", "c_fb_pct")},
             "n_components": int(model.weights_.shape[0]) if hasattr(model, "weights_") else None,
         }
 
 
-def track_references(cfg, model, advance=lambda n: None) -> dict[str, dict[str, np.ndarray]]:
-    """Track each of the case's references with ``model`` as feedforward: name -> arrays.
+def _finite(x) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
 
-    The same true plant as `collect` (its unmodeled effects and noise, seeded per reference).
+
+def _not_collected(ctx: BuildContext, case: dict) -> dict:
+    """The cell of a model whose training run diverged: every reference's metrics are NaN with
+    status ``not_collected``, and no series is simulated."""
+    from catalyst_cli.core.trajectories import references
+
+    dof = len(ctx.cfg.robot.q_min)
+    with core_errors(f"evaluate={case['name']}", keys="evaluate"):
+        names = [r[0] for r in references(case, centred_limits(ctx.cfg), ctx.cfg.seed)]
+    empty = np.empty((0, dof))
+    frame = state_frame(np.empty(0), **{k: empty for k in SERIES})
+    frame.insert(0, "reference", pd.Series(dtype=str))
+    catalog.save(ctx.out, "evaluate.series", frame)
+    rows = [{"reference": n, "joint": j, **{m: np.nan for m in RUN_METRICS},
+             **{f"partial_{m}": np.nan for m in RUN_METRICS}, "status": NOT_COLLECTED,
+             "saturation": np.nan} for n in names for j in range(dof + 1)]
+    catalog.save(ctx.out, "evaluate.metrics", pd.DataFrame(rows))
+    return {"case": case["name"], "split": case.get("split", "test"), "references": names,
+            "status": NOT_COLLECTED, "saturation": [None] * dof, "diverged_references": [],
+            "diverged_at_s": [], "diverged_joint": [], "torque_nrmse": None,
+            "tracking_nrmse": None, "c_fb_pct": None, "n_components": None}
+
+
+def track_references(cfg, model, advance=lambda n: None):
+    """Track each of the case's references with ``model`` as feedforward.
+
+    Returns (series, runs): name -> arrays (cut at a divergence), and name -> the run's outcome
+    {clipped (n, dof) bool, divergence (None or sim.Divergence), why}. The same true plant as
+    `collect` (its unmodeled effects and noise, seeded per reference, its effort limits).
     """
     from catalyst_cli.core.trajectories import reference_tag, references
-    from catalyst_cli.sim import SimulationDiverged, run_feedforward_tracking
+    from catalyst_cli.sim import run_feedforward_tracking
 
     case = plain(cfg.evaluate)
     nominal = cad_model(cfg)
     plant = make_plant(cfg)
     tag = reference_tag(case)  # validation references get plant noise of their own seed space too
-    series = {}
+    series, runs = {}, {}
     with core_errors(f"evaluate={case['name']}", keys="evaluate"):
         refs = [(name, t, q + rest_pose(cfg), qd, qdd)  # rest at the range's centre (common)
                 for name, t, q, qd, qdd in references(case, centred_limits(cfg), cfg.seed)]
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, tag, r]))
-        try:
-            out = run_feedforward_tracking(
-                plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
-                dt=float(t[1] - t[0]), rng=rng, range_margin=cfg.collect.range_margin)
-        except SimulationDiverged as exc:
+        out = run_feedforward_tracking(
+            plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
+            dt=float(t[1] - t[0]), rng=rng, range_margin=cfg.collect.range_margin,
+            on_divergence="stop")
+        n, d = len(out["q"]), out["divergence"]
+        why = None
+        if d is not None:
             peak = np.abs(tau_ff).max(axis=0)
-            raise SimulationDiverged(
-                f"reference {name}: {exc} (feedforward peaks at "
-                f"{', '.join(f'{v:.3g}' for v in peak)} N m per joint)") from exc
+            why = (f"{d.message}; feedforward peaks at "
+                   f"{', '.join(f'{v:.3g}' for v in peak)} N m per joint")
         # Torque error: the model at the measured states against the measured compensated
         # torque tau_applied - C^ qd - g^ (Eq. 15).
-        tau_pred = model.predict(np.hstack([out["q"], out["qd"], out["qdd"]]))
-        series[name] = dict(t=t, q_ref=q_ref, qd_ref=qd_ref, qdd_ref=qdd_ref, q=out["q"],
-                            qd=out["qd"], qdd=out["qdd"], tau_ff=tau_ff, tau_fb=out["tau_fb"],
-                            tau=out["tau"], tau_pred=tau_pred)
+        X = np.hstack([out["q"], out["qd"], out["qdd"]])
+        tau_pred = model.predict(X) if n else np.empty((0, plant.dof))
+        series[name] = dict(t=t[:n], q_ref=q_ref[:n], qd_ref=qd_ref[:n], qdd_ref=qdd_ref[:n],
+                            q=out["q"], qd=out["qd"], qdd=out["qdd"], tau_ff=tau_ff[:n],
+                            tau_fb=out["tau_fb"], tau=out["tau"], tau_pred=tau_pred)
+        runs[name] = {"clipped": out["clipped"], "divergence": d, "why": why}
         advance(1)
-    return series
+    return series, runs
 
 
-def metrics_from_series(series: dict[str, dict[str, np.ndarray]]) -> list[dict]:
+def metrics_from_series(series: dict[str, dict[str, np.ndarray]],
+                        runs: dict[str, dict] | None = None) -> list[dict]:
     """metrics.parquet rows from the stored series: what `evaluate` writes, and how a reader
     recomputes it.
 
@@ -118,22 +160,50 @@ def metrics_from_series(series: dict[str, dict[str, np.ndarray]]) -> list[dict]:
     mislead (a badly wrong feedforward forces an equally large feedback and reads about 50 %):
     torque_rmse_nm = RMS(tau - tau_pred) and fb_rms_nm = RMS(tau_fb), per joint, and for joint 0
     pooled over every joint and sample.
+
+    ``runs`` (name -> {clipped, divergence}, as `track_references` returns) adds per row the
+    ``status`` and the ``saturation`` (fraction of control steps clipped on that joint; joint 0:
+    on any joint). A diverged reference's metrics are NaN; its values up to the divergence
+    (NaN below two samples) go in the ``partial_*`` columns, which are NaN for every other run.
     """
     from catalyst_cli.core.metrics import metrics_rows
 
     keys = ("q_ref", "q", "tau", "tau_pred", "tau_ff", "tau_fb")
-    rows = metrics_rows({name: {k: s[k] for k in keys} for name, s in series.items()})
-    absolute = {}
+    runs = runs or {}
+    rows = []
     for name, s in series.items():
-        err2 = (np.asarray(s["tau"]) - np.asarray(s["tau_pred"])) ** 2
-        fb2 = np.asarray(s["tau_fb"]) ** 2
-        absolute[(name, 0)] = (np.sqrt(err2.mean()), np.sqrt(fb2.mean()))
-        for j in range(err2.shape[1]):
-            absolute[(name, j + 1)] = (np.sqrt(err2[:, j].mean()), np.sqrt(fb2[:, j].mean()))
-    for row in rows:
-        rmse, fb = absolute[(row["reference"], int(row["joint"]))]
-        row["torque_rmse_nm"], row["fb_rms_nm"] = float(rmse), float(fb)
+        run = runs.get(name, {})
+        diverged = run.get("divergence") is not None
+        if len(s["q"]) >= 2:
+            own = metrics_rows({name: {k: s[k] for k in keys}})
+            _add_absolute(own, s)
+        else:
+            own = [{"reference": name, "joint": j, **{m: np.nan for m in RUN_METRICS}}
+                   for j in range(s["q"].shape[1] + 1)]
+        clipped = run.get("clipped")
+        for row in own:
+            for m in RUN_METRICS:
+                row[f"partial_{m}"] = row[m] if diverged else np.nan
+                if diverged:
+                    row[m] = np.nan
+            if runs:
+                j = int(row["joint"])
+                hit = (clipped.any(axis=1) if j == 0 else clipped[:, j - 1]) if len(clipped) \
+                    else np.zeros(0, bool)
+                row["status"] = ("diverged" if diverged else
+                                 "saturated" if clipped.any() else "ok")
+                row["saturation"] = float(hit.mean()) if hit.size else 0.0
+        rows.extend(own)
     return rows
+
+
+def _add_absolute(rows: list[dict], s: dict[str, np.ndarray]) -> None:
+    err2 = (np.asarray(s["tau"]) - np.asarray(s["tau_pred"])) ** 2
+    fb2 = np.asarray(s["tau_fb"]) ** 2
+    for row in rows:
+        j = int(row["joint"])
+        e, f = (err2, fb2) if j == 0 else (err2[:, j - 1], fb2[:, j - 1])
+        row["torque_rmse_nm"], row["fb_rms_nm"] = float(np.sqrt(e.mean())), float(np.sqrt(f.mean()))
 
 
 STAGE = Evaluate()

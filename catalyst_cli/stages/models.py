@@ -14,6 +14,7 @@ import pandas as pd
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages import diagnose
 from catalyst_cli.stages.table import (BOOT_TAG, METRIC_COLUMNS, _artifacts, _provenance, _report,
+                                       machines_markdown,
                                        diagnose_inputs)
 from catalyst_cli.store import catalog
 
@@ -94,8 +95,10 @@ class Models(Stage):
         text = "\n".join(p for p in parts if p)
         catalog.save(out, "models.tables", text)
         diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17
-        catalog.save(out, "models.report", _report(_provenance(ctx), "\n\n".join(
-            p for p in (text, diag_text) if p), diag_captions, _artifacts(ctx),
+        artifacts = _artifacts(ctx)
+        catalog.save(out, "models.report", _report(
+            _provenance(ctx) + machines_markdown(artifacts), "\n\n".join(
+                p for p in (text, diag_text) if p), diag_captions, artifacts,
             title="CATALYST extended report: the models table (beyond the paper)"))
         return {"n_rows": int(len(summary)), "n_pairs": int(len(pairs)),
                 "n_seeds": len(cfg.seeds), "n_fits": int(cfg.train.n_fits)}

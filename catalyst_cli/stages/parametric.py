@@ -99,7 +99,7 @@ def build_fourier_optimal(ctx):
         max_iter=t.max_iter, ftol=t.ftol, hessian_init=1.0, start="sines", start_fill=t.start_fill,
         tour_transit=0.5, min_reach_fraction=t.min_reach_fraction, lambda_mu=0.0,
         lambda_l2=0.0, lambda_nll=0.0, lambda_iso=0.0, lambda_decol=0.0, w_r=0.0, w_s=0.0,
-        eps=1e-6, eps_iso=1e-6, seed_offset=t.tag)
+        eps=1e-6, eps_iso=1e-6, seed_offset=t.tag, start_jitter=0.0, jitter_draw=0)
     start = time.perf_counter()
     with ctx.reporter.task(f"stage2 {t.name}: log det over {bm.rank} base parameters", None):
         with core_errors("trajectory"):

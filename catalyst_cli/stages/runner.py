@@ -15,7 +15,7 @@ from threadpoolctl import threadpool_limits
 
 from catalyst_cli.progress import SILENT, Reporter, describe
 from catalyst_cli.stages.base import BuildContext, Job, Stage, git_state
-from catalyst_cli.store import Built, Store, artifact_key
+from catalyst_cli.store import Built, Store, artifact_key, machine
 from catalyst_cli.store.code import code_hash, library_versions
 
 # The modules that load the native thread pools a build can use: NumPy's BLAS, SciPy's own BLAS
@@ -89,7 +89,7 @@ class Runner:
             self._keys[job] = Keys(
                 key=artifact_key(stage.name, stage.version, config,
                                  {n: k.key for n, k in ups.items()}, code=code,
-                                 libs=library_versions()),
+                                 libs=key_libs(stage)),
                 config_key=artifact_key(stage.name, stage.version, config,
                                         {n: k.config_key for n, k in ups.items()}),
                 code=code)
@@ -145,17 +145,19 @@ class Runner:
         def make(tmp):
             start = time.perf_counter()
             ctx = BuildContext(job, cfg, tmp, inputs, self.store, self.reporter)
-            with pinned_threads(build_threads(stage.blas_threads, self.max_threads)):
+            threads = build_threads(stage.blas_threads, self.max_threads)
+            with pinned_threads(threads):
                 summary = stage.build(ctx)
+                host = machine.record(threads)  # inside: the BLAS threads this build ran
             return {
                 "inputs": {n: b.meta["key"] for n, b in inputs.items()},
                 "config": stage.config(cfg),
                 "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                 "wall_s": round(time.perf_counter() - start, 3),
-                "versions": versions(),
+                "versions": {**versions(), "machine": host},
                 "git": git_state(),
                 "code": keys.code,
-                "libs": library_versions(),
+                "libs": key_libs(stage),
                 "config_key": keys.config_key,
                 "seed": stage.seed(cfg),
                 "summary": summary,
@@ -181,6 +183,18 @@ def versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             out[name] = None
     return out
+
+
+def key_libs(stage: Stage) -> dict:
+    """The library part of ``stage``'s keys: the versions of KEY_LIBRARIES, and under
+    ``machine`` the machine factors the stage declares (``Stage.machine_factors``), because
+    they move its payload: an artifact built under another BLAS kernel gets another key, so a
+    store shared by a mixed cluster never serves one machine's result as the other's."""
+    libs = dict(library_versions())
+    factors = machine.key_factors(tuple(stage.machine_factors))
+    if factors:
+        libs["machine"] = factors
+    return libs
 
 
 def stage_code(stage: Stage) -> str:

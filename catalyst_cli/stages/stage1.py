@@ -14,6 +14,7 @@ class Stage1(Stage):
     name = "stage1"
     version = 1
     reads = ("robot", "stage1")
+    machine_factors = ("blas",)  # the OpenBLAS kernel moves its optimiser's path (docs/machines.md)
     summary_fields = ("c_star", "c_star_on_boundary", "rmse", "aic_criterion", "gate_ratio",
                       "marginal_recovery_rmse")
 

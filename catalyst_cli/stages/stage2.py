@@ -19,6 +19,7 @@ class Stage2(Stage):
     name = "stage2"
     version = 1
     reads = ("robot", "trajectory", "seed")
+    machine_factors = ("blas",)  # the OpenBLAS kernel moves its optimiser's path (docs/machines.md)
     summary_fields = ("family", "w_s", "align_rmse", "align_rmse_target_init", "align_rmse_density",
                       "paper_align_rmse")
 

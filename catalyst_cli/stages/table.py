@@ -90,7 +90,10 @@ class Table(Stage):
             frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed),
                                        fit=int(fit[0]) if fit else 0))
             if case == cfg.table.cases[0] and int(fit[0] if fit else 0) == 0:
-                n_components.setdefault(dataset, []).append(built.meta["summary"]["n_components"])
+                s = built.meta["summary"]
+                n_components.setdefault(dataset, []).append(
+                    report.NOT_TRAINED if s.get("status") == "not_collected"
+                    else s["n_components"])
         metrics = pd.concat(frames, ignore_index=True)
         catalog.save(out, "table.metrics_all", metrics)
         paper_arm = cfg.robot.name == PAPER_ROBOT
@@ -132,8 +135,11 @@ class Table(Stage):
                             "Verdicts:\n\n" + verdict_md])
         catalog.save(out, "table.tables", text + "\n")  # what `catalyst table` prints
         diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17; "" unless on
-        catalog.save(out, "table.report", _report(_provenance(ctx), "\n\n".join(
-            p for p in (text, diag_text) if p), captions + diag_captions, _artifacts(ctx)))
+        artifacts = _artifacts(ctx)
+        catalog.save(out, "table.report", _report(
+            _provenance(ctx) + machines_markdown(artifacts),
+            "\n\n".join(p for p in (text, diag_text) if p), captions + diag_captions,
+            artifacts))
         return {**headline, "c_star": s1["c_star"], "n_seeds": n_seeds,
                 "n_fits": int(cfg.train.n_fits), "split": cfg.evaluate.split,
                 "verdicts": {v["claim"]: v["ours"] for v in items}}
@@ -225,12 +231,34 @@ def _artifacts(ctx: BuildContext) -> list[dict]:
             continue
         seen.add((meta["stage"], meta["key"]))
         rows.append({"stage": meta["stage"], "key": meta["key"], "wall_s": meta["wall_s"],
-                     "seed": meta["seed"], "created": meta["created"]})
+                     "seed": meta["seed"], "created": meta["created"],
+                     "machine": machine_line(meta.get("versions", {}).get("machine"))})
         for name, key in meta["inputs"].items():
             todo.append(ctx.store.verify(name.split(":")[0], key))
     order = {s: i for i, s in enumerate(("stage1", "stage2", "collect", "train", "evaluate",
                                          "diagnose"))}
     return sorted(rows, key=lambda r: (order.get(r["stage"], 9), r["key"]))
+
+
+def machine_line(record: dict | None) -> str:
+    """One line naming what made an artifact's numbers: CPU, each BLAS with its kernel, NumPy's
+    dispatched SIMD and the build's threads (meta.json ``versions.machine``)."""
+    if not record:
+        return "unrecorded (built before machines were recorded)"
+    blas = ", ".join(f"{b['vendor']} {b['version']} {b['kernel']}" for b in record["blas"])
+    simd = " ".join(record["numpy_simd"]["dispatched"]) or "baseline only"
+    return (f"{record['cpu']}; BLAS {blas}; NumPy SIMD {simd}; {record['threads']} "
+            "thread(s)")
+
+
+def machines_markdown(artifacts: list[dict]) -> list[str]:
+    """REPORT.md's provenance lines on the machines: one per distinct machine line, with how
+    many of the report's artifacts it built."""
+    counts: dict[str, int] = {}
+    for a in artifacts:
+        counts[a["machine"]] = counts.get(a["machine"], 0) + 1
+    return [f"- Machine ({n} of {len(artifacts)} artifacts): {line}"
+            for line, n in sorted(counts.items(), key=lambda kv: -kv[1])]
 
 
 def _provenance(ctx: BuildContext) -> list[str]:

@@ -23,7 +23,7 @@ RESTART_TAG = 502  # select=validation, restart r: SeedSequence([fit's state, RE
 
 class Train(Stage):
     name = "train"
-    version = 2  # 2: model.npz carries robot, joint_names, units and output
+    version = 3  # 3: a diverged training run gives a model-less artifact, status not_collected
     reads = ("train", "seed")
     summary_fields = ("n_components", "train_nrmse", "loglik", "fit_s")
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
@@ -74,6 +74,14 @@ class Train(Stage):
         from catalyst_cli.core.metrics import nrmse
 
         p = ctx.cfg.train
+        collected = ctx.inputs.get("collect")
+        if collected is not None and collected.meta["summary"].get("status") == "diverged":
+            # The training run diverged: a result, not a failure. No model is fitted, and the
+            # cells it would fill read "not collected".
+            s = collected.meta["summary"]
+            return {"status": "not_collected", "n_components": None,
+                    "why": f"collect/{collected.meta['key']} diverged at t = "
+                           f"{s.get('diverged_at_s')} s on joint {s.get('diverged_joint')}"}
         if p.model == "ls":
             from catalyst_cli.stages.parametric import build_ls
 

@@ -33,9 +33,15 @@ class Dataset:
     format: str  # parquet | npz | csv | text
     schema: str
     required: tuple[str, ...] = ()
+    nan_ok: tuple[str, ...] = ()  # columns where NaN records an outcome (a diverged run)
+    empty_ok: bool = False  # no rows records an outcome (a model that was never trained)
 
 
 METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct")
+# A diverged or never-trained run's metrics are NaN, and every partial_* twin of a run that did
+# not diverge (or the joint-0 C_FB of a run with no torque at all).
+OUTCOME_NAN = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "fb_rms_nm",
+               "saturation")
 
 CATALOG: dict[str, Dataset] = {
     "stage1.psi": Dataset("stage1", "psi.npz", "npz",
@@ -53,31 +59,38 @@ CATALOG: dict[str, Dataset] = {
                                 "targets, fitted, fitted_target_init, dep_joints (OPCETs with "
                                 "targets only)", ("targets", "fitted", "fitted_target_init")),
     "collect.dataset": Dataset("collect", "dataset.parquet", "parquet",
-                               "t, q*, qd*, qdd*, tau* (Eq. 6), tau_applied*", ("t",)),
+                               "t, q*, qd*, qdd*, tau* (Eq. 6), tau_applied* (clipped at the URDF effort)",
+                               ("t",)),
     "train.model": Dataset("train", "model.npz", "npz",
                            "weights (C,), means (C, D), covariances (C, D, D), n_inputs",
                            ("weights", "means", "covariances", "n_inputs")),
     "evaluate.series": Dataset("evaluate", "series.parquet", "parquet",
                                "reference, t, q_ref*, qd_ref*, qdd_ref*, q*, qd*, qdd*, tau_ff*, "
-                               "tau_fb*, tau*, tau_pred*", ("reference", "t")),
+                               "tau_fb*, tau*, tau_pred*", ("reference", "t"),
+                               empty_ok=True),
     "evaluate.metrics": Dataset("evaluate", "metrics.parquet", "parquet",
-                                ", ".join(METRIC_COLUMNS) + " (joint 0 = all joints combined)",
-                                METRIC_COLUMNS),
+                                ", ".join(METRIC_COLUMNS) + " (joint 0 = all joints combined), "
+                                "torque_rmse_nm, fb_rms_nm, status, saturation, partial_*",
+                                METRIC_COLUMNS, nan_ok=OUTCOME_NAN),
     "diagnose.diagnostics": Dataset("diagnose", "diagnostics.parquet", "parquet",
                                     "reference, joint (0 = all 9-D), oos_fraction, oos_fraction_9d, "
                                     "slow_test, slow_train, std_rms, torque_rmse, torque_nrmse, ...",
-                                    ("reference", "joint")),
+                                    ("reference", "joint"), nan_ok=("torque_nrmse",),
+                                    empty_ok=True),
     "diagnose.along": Dataset("diagnose", "along.parquet", "parquet",
                               "reference, t, per joint: tau, tau_pred, std, distance",
-                              ("reference", "t")),
+                              ("reference", "t"), empty_ok=True),
     "table.metrics_all": Dataset("table", "metrics_all.parquet", "parquet",
                                  ", ".join(METRIC_COLUMNS) + ", dataset, case, seed",
-                                 METRIC_COLUMNS + ("dataset", "case", "seed")),
+                                 METRIC_COLUMNS + ("dataset", "case", "seed"),
+                                 nan_ok=OUTCOME_NAN),
     "table.table_csv": Dataset("table", "table{n}.csv", "csv",
                                "dataset, torque_error, tracking_error, fb_torque_pct, then _std "
                                "columns when several seeds ran, torque_error_targeted (+ _std), "
                                "then paper_torque_error, paper_tracking_error, "
-                               "paper_fb_torque_pct (the paper's arm only)",
+                               "paper_fb_torque_pct (the paper's arm only), then n_seeds, n_runs, "
+                               "n_diverged, n_not_collected, saturated_pct, the 95 % intervals, "
+                               "the N·m figures",
                                ("dataset", "torque_error", "tracking_error", "fb_torque_pct")),
     "table.table_md": Dataset("table", "table{n}.md", "text", "Table n as Markdown"),
     "table.table_tex": Dataset("table", "table{n}.tex", "text", "Table n as a LaTeX tabular"),
@@ -97,7 +110,8 @@ CATALOG: dict[str, Dataset] = {
     "table.pairs": Dataset("table", "pairs.csv", "csv",
                            "case, baseline, dataset, model, plant, metric, mean_diff, ci_low, "
                            "ci_high, n_seeds, verdict, then half_width, boot_low, boot_high, "
-                           "n_references", ("case", "baseline", "dataset", "model", "plant",
+                           "n_references, n_diverged_baseline, n_diverged_dataset, rank_p, "
+                           "verdict_rank", ("case", "baseline", "dataset", "model", "plant",
                                             "metric", "mean_diff", "ci_low", "ci_high",
                                             "n_seeds", "verdict")),
     "table.variance": Dataset("table", "variance.csv", "csv",
@@ -108,7 +122,8 @@ CATALOG: dict[str, Dataset] = {
     "models.metrics_all": Dataset("models", "metrics_all.parquet", "parquet",
                                   ", ".join(METRIC_COLUMNS) + ", dataset, case, seed, fit, model, "
                                   "plant", METRIC_COLUMNS + ("dataset", "case", "seed", "fit",
-                                                             "model", "plant")),
+                                                             "model", "plant"),
+                                  nan_ok=OUTCOME_NAN),
     "models.table": Dataset("models", "models.csv", "csv",
                             "plant, case, model, dataset (- for cad/oracle), n_seeds, "
                             "torque_error, torque_rmse_nm, fb_torque_pct, tracking_error, each "
@@ -166,7 +181,7 @@ def load(folder: Path, name: str, *, extra: tuple[str, ...] = (), **fields: Any)
     ds, source = entry(name), path(folder, name, **fields)
     need = ds.required + tuple(extra)
     if ds.format == "parquet":
-        return read_parquet(source, need)
+        return read_parquet(source, need, nan_ok=ds.nan_ok, empty_ok=ds.empty_ok)
     if ds.format == "npz":
         return read_npz(source, need)
     if ds.format == "csv":

@@ -36,8 +36,11 @@ def write_csv(frame: pd.DataFrame, path: Path) -> None:
     fsync_file(path)
 
 
-def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True) -> pd.DataFrame:
-    """Read a Parquet table, checking that `columns` are present and numeric columns are finite."""
+def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True,
+                 nan_ok: Iterable[str] = (), empty_ok: bool = False) -> pd.DataFrame:
+    """Read a Parquet table, checking that `columns` are present and numeric columns are finite
+    (but for the columns named by `nan_ok`, or any ending `_<name>` of them, where NaN is a
+    recorded outcome); `empty_ok`: a table without rows is an outcome, not damage."""
     try:
         frame = pd.read_parquet(path, engine="pyarrow")
     except Exception as exc:  # pyarrow raises several types for a damaged file
@@ -45,11 +48,14 @@ def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         raise CorruptArtifact(f"{path}: missing columns {', '.join(missing)}")
-    if frame.empty:  # no stage writes an empty table; reading one would fail far from here
+    if frame.empty and not empty_ok:  # reading one would fail far from here
         raise CorruptArtifact(f"{path}: the table has no rows")
     if finite:
         numeric = frame.select_dtypes("number")
-        bad = [c for c in numeric.columns if not np.isfinite(numeric[c].to_numpy()).all()]
+        nan_ok = tuple(nan_ok)
+        bad = [c for c in numeric.columns if not np.isfinite(numeric[c].to_numpy()).all()
+               and not (c in nan_ok or c.endswith(tuple(f"_{n}" for n in nan_ok)))]
+        bad += [c for c in numeric.columns if c in nan_ok and np.isinf(numeric[c].to_numpy()).any()]
         if bad:
             raise CorruptArtifact(f"{path}: non-finite values in columns {', '.join(bad)}")
     return frame

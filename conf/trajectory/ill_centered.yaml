@@ -57,3 +57,7 @@ ill_joints: []          # 1-based joints that carry the targets; [] = the joints
 align_n_init: 5
 align_max_samples: 20000
 seed_offset: 2          # seed space: SeedSequence([seed, seed_offset])
+# Measurement only (not a setting): every start is multiplied by 1 + start_jitter * N(0, 1)
+# from its own seed stream, one per jitter_draw (bench/within_seed.py).
+start_jitter: 0.0
+jitter_draw: 0

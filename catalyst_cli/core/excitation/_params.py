@@ -54,6 +54,12 @@ class OpcetParams:
         The weights and regularisers of Eq. 8 (see `LossWeights`).
     seed_offset : int
         The starts draw from ``SeedSequence([seed, seed_offset])``.
+    start_jitter : float
+        Relative perturbation of every start: z <- z (1 + start_jitter * e), e ~ N(0, 1) drawn
+        from ``SeedSequence([seed, seed_offset, JITTER_TAG, jitter_draw])``. 0 (the default) leaves
+        the starts untouched. A measurement of how far rounding-sized changes carry, not a setting.
+    jitter_draw : int
+        Which perturbation: OPCETs that differ only here differ only by start_jitter-sized noise.
     """
 
     t_fin: float
@@ -100,6 +106,8 @@ class OpcetParams:
     eps: float
     eps_iso: float
     seed_offset: int
+    start_jitter: float
+    jitter_draw: int
 
     def __post_init__(self):
         for key in ("t_fin", "dt", "start_fill"):
@@ -108,6 +116,8 @@ class OpcetParams:
         self._require(self.start in ("tour", "sines"), "start", "must be 'tour' or 'sines'")
         self._require(0 < self.tour_transit < 1, "tour_transit", "must lie in (0, 1)")
         self._require(self.start_fill <= 1, "start_fill", "must not exceed 1")
+        self._require(0 <= self.start_jitter < 0.1, "start_jitter", "must lie in [0, 0.1)")
+        self._require(int(self.jitter_draw) >= 0, "jitter_draw", "must not be negative")
         for key in ("n_grid", "n_starts", "n_starts_free", "max_iter", "max_rows"):
             self._require(int(getattr(self, key)) >= 1, key, "must be at least 1")
         self._require(self.n_grid >= 16, "n_grid", "must be at least 16")

@@ -93,9 +93,15 @@ class OpcetResult:
     start_losses: dict
 
 
-def _start(problem: GroupProblem, rng: np.random.Generator) -> np.ndarray:
+JITTER_TAG = 7301  # seed space of start_jitter: [seed, seed_offset, JITTER_TAG, jitter_draw]
+
+
+def _start(problem: GroupProblem, rng: np.random.Generator,
+           jitter: np.random.Generator | None = None) -> np.ndarray:
     """Feasible start: a tour of the targets (``start: tour``, groups with targets) or random-phase
-    sines with amplitudes 1/k, scaled to start_fill of the nearest limit on the full grid."""
+    sines with amplitudes 1/k, scaled to start_fill of the nearest limit on the full grid, then
+    (when ``jitter`` is given) perturbed by start_jitter relative noise from its own stream, so
+    that the draws of the start itself do not change."""
     basis, target, s = problem.basis, problem.target, problem.settings
     if target is not None and s.start == "tour":
         Z = tour_start(basis, target.means, problem.loss_grid.t, rng, s.tour_transit)
@@ -103,6 +109,8 @@ def _start(problem: GroupProblem, rng: np.random.Generator) -> np.ndarray:
         centre = None if target is None else target.weights @ target.means
         Z = sines_start(basis, problem.dof, rng, centre)
     Z = Z * min(1.0, s.start_fill * feasible_scale(problem.grid, basis, Z, problem.lim))
+    if jitter is not None:
+        Z = Z * (1.0 + s.start_jitter * jitter.standard_normal(Z.shape))
     problem.add_rows(Z, band=0.5)
     return Z
 
@@ -186,6 +194,11 @@ def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> Opcet
         seq = np.random.SeedSequence(int(seed.integers(2**63 - 1)))
     else:
         seq = np.random.SeedSequence([int(seed), int(settings.seed_offset)])
+    jitter = None
+    if settings.start_jitter > 0:
+        entropy = seq.entropy if isinstance(seq.entropy, (list, tuple)) else [seq.entropy]
+        jitter = np.random.default_rng(np.random.SeedSequence(
+            [*entropy, JITTER_TAG, int(settings.jitter_draw)]))
     dof = len(lim.q_min)
     Z, Z0 = np.zeros((dof, basis.n_z)), np.zeros((dof, basis.n_z))
     info = {"n_iter": 0, "objectives": [], "rows": 0, "rounds": 0}
@@ -194,7 +207,8 @@ def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> Opcet
     groups = _groups(dof, target)
     for (joints, tgt), g_seq in zip(groups, seq.spawn(len(groups))):
         lim_g = JointLimits(*(a[joints] for a in lim))
-        Z_g, Z0[joints] = _optimise_group(settings, basis, grid, lim_g, tgt, g_seq, info, fixed)
+        Z_g, Z0[joints] = _optimise_group(settings, basis, grid, lim_g, tgt, g_seq, info, fixed,
+                                          jitter)
         # Repair: scale down (the end conditions stay homogeneous) until every output sample keeps
         # half the margin; after a converged exchange this is a no-op.
         s_g = feasible_scale(grid, basis, Z_g, lim_g, settings.q_hard, 0.5 * settings.limit_margin)
@@ -239,14 +253,16 @@ def _groups(dof: int, target: TargetMixture | None):
     return [(dep, local)] + [(np.array([j]), None) for j in rest]
 
 
-def _optimise_group(settings, basis, grid, lim: JointLimits, target, seq, info, fixed):
+def _optimise_group(settings, basis, grid, lim: JointLimits, target, seq, info, fixed,
+                    jitter=None):
     """Best of n_starts SLSQP runs for one block; returns (Z, Z at its start), each (n_joints, n_z),
     and updates info."""
     best = None
     n_starts = settings.n_starts if target is not None else settings.n_starts_free
     for child in seq.spawn(n_starts):
         problem = GroupProblem(basis, settings, lim, target, grid, fixed)
-        Z, obj, it, rounds, Z0 = _solve_start(problem, _start(problem, np.random.default_rng(child)))
+        Z, obj, it, rounds, Z0 = _solve_start(problem, _start(problem, np.random.default_rng(child),
+                                                           jitter))
         info["objectives"].append(obj)
         info["n_iter"] += it
         if best is None or obj < best[1]:
