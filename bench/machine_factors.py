@@ -28,7 +28,8 @@ and ``stage2`` for ill_centered and spread at seed 0; in base and sandybridge al
 ``stage2`` for catalyst_s1 and catalyst_plus at seed 0 (the kappa check: align_rmse and
 align_rmse_target_init). Every command builds its upstream artifacts.
 
-Artifacts are matched across variants by (stage, key): keys hold no machine factor. For each
+Artifacts are matched across variants by (stage, config key): the key of a stage that declares
+machine factors differs between machines by design, its config key does not. For each
 artifact of a variant: whether each payload file's sha256 equals base's, whether its inputs did
 (a difference with identical inputs arose in that stage), the summary numbers that differ, and for
 differing files the largest absolute difference (parquet: the q columns, and tau for datasets; npz:
@@ -230,28 +231,36 @@ def index(store: Path) -> dict:
             for stage in STAGES for p in sorted((store / stage).glob("*/meta.json"))}
 
 
+def by_config(metas: dict) -> dict:
+    """(stage, config key) -> meta.json of every artifact."""
+    return {(m["stage"], m.get("config_key", k)): m for k, m in metas.items()}
+
+
 def label(record: dict, metas: dict) -> dict:
-    """(stage, key) -> {size, trajectory, seed, kappa}: what the variant's commands built."""
+    """(stage, config key) -> {size, trajectory, seed, kappa}: what the variant's commands
+    built."""
     tags: dict = {}
 
     def walk(key, run):
         meta = metas.get(key)
         if meta is None:
             return
-        tags.setdefault((meta["stage"], key), []).append(run)
+        tags.setdefault((meta["stage"], meta.get("config_key", key)), []).append(run)
         for upstream in meta.get("inputs", {}).values():
             walk(upstream, run)
 
     for run in record["runs"]:
         if run["key"]:
             walk(run["key"], run)
+    found = by_config(metas)
     out = {}
-    for (stage, key), runs in tags.items():
+    for (stage, ck), runs in tags.items():
         trajs = sorted({r["trajectory"] for r in runs})
-        out[(stage, key)] = {
-            "stage": stage, "key": key, "size": "/".join(sorted({r["size"] for r in runs})),
+        out[(stage, ck)] = {
+            "stage": stage, "key": found[(stage, ck)]["key"], "config_key": ck,
+            "size": "/".join(sorted({r["size"] for r in runs})),
             "trajectory": trajs[0] if len(trajs) == 1 else "-",
-            "seed": None if stage == "stage1" else metas[key].get("seed"),
+            "seed": None if stage == "stage1" else found[(stage, ck)].get("seed"),
             "kappa": all(r.get("kappa") for r in runs)}
     return out
 
@@ -307,17 +316,24 @@ def compare_store(rec: dict, base: dict | None, stages=STAGES) -> list[dict]:
     """Every artifact the commands of ``rec`` reached (and, against ``base``, every one base's
     reached) of ``stages``, against base's artifact of the same key."""
     store = Path(rec["store"])
-    metas = index(store)
-    labels = label(rec, metas)
+    by_key = index(store)
+    metas = by_config(by_key)
+    labels = label(rec, by_key)
     if base is not None:
-        base_store, base_metas, base_labels = base["store"], base["metas"], base["labels"]
+        base_store, base_labels = base["store"], base["labels"]
+        base_metas = by_config(base["metas"])
     keys = set(labels) | (set(base_labels) if base is not None else set())
     same: dict = {}
     artifacts = []
-    for stage, key in sorted(keys, key=lambda sk: (STAGES.index(sk[0]), sk[1])):
-        entry = {**(labels.get((stage, key)) or base_labels[(stage, key)])}
-        meta = metas.get(key)
-        bmeta = base_metas.get(key) if base is not None else meta
+
+    def config_key(key):
+        m = by_key.get(key)
+        return None if m is None else (m["stage"], m.get("config_key", key))
+
+    for stage, ck in sorted(keys, key=lambda sk: (STAGES.index(sk[0]), sk[1])):
+        entry = {**(labels.get((stage, ck)) or base_labels[(stage, ck)])}
+        meta = metas.get((stage, ck))
+        bmeta = base_metas.get((stage, ck)) if base is not None else meta
         if meta is None or bmeta is None:
             entry["status"] = "missing in variant" if meta is None else "not in base"
             if stage in stages:
@@ -330,9 +346,10 @@ def compare_store(rec: dict, base: dict | None, stages=STAGES) -> list[dict]:
                                     for f, h in bmeta["files"].items()}
             entry["identical"] = (all(entry["files_equal"].values())
                                   and set(meta["files"]) == set(bmeta["files"]))
-            entry["inputs_identical"] = all(same.get(k, False)
+            entry["inputs_identical"] = all(same.get(config_key(k), False)
                                             for k in meta.get("inputs", {}).values())
-            same[key] = entry["identical"]
+            entry["key_differs"] = meta["key"] != bmeta["key"]
+            same[(stage, ck)] = entry["identical"]
             if not entry["identical"]:
                 bsumm = flatten(bmeta.get("summary", {}))
                 entry["summary_diff"] = {
@@ -341,7 +358,8 @@ def compare_store(rec: dict, base: dict | None, stages=STAGES) -> list[dict]:
                     and not (_num(v) and _num(bsumm.get(k))
                              and math.isnan(v) and math.isnan(bsumm.get(k)))}
                 entry["file_diff"] = {
-                    f: file_diff(base_store / stage / key / f, store / stage / key / f)
+                    f: file_diff(base_store / stage / bmeta["key"] / f,
+                                 store / stage / meta["key"] / f)
                     for f, eq in entry["files_equal"].items() if not eq}
             entry["status"] = "identical" if entry["identical"] else "differs"
         if stage in stages:

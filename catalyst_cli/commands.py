@@ -204,7 +204,7 @@ def _state(store: Store, runner: Runner, job: Job, recorded: dict[str, list[dict
         return "rebuild (code changed)"
     libs = key_libs(STAGES[job.stage])
     if any(m.get("libs", {}).get("machine") != libs.get("machine") for m in same):
-        return "rebuild (built on another machine: BLAS kernel or SIMD)"
+        return "rebuild (built on another machine: its BLAS differs)"
     if any(m.get("libs") != libs for m in same):
         return "rebuild (library versions changed)"
     return "rebuild (upstream code changed)"

@@ -14,6 +14,7 @@ class BadInput(CatalystError, ValueError):
 
 
 class RuntimeFailure(CatalystError, RuntimeError):
-    """A run that started from valid input but failed (divergence, a stage not yet built)."""
+    """A run that started from valid input but failed (a dead worker, a lock held too long, a
+    stage not yet built). A diverging simulation is not one: it is a published result."""
 
     exit_code = 1

@@ -78,3 +78,33 @@ def test_a_diverging_feedforward_is_a_published_outcome(setup):
     assert all(np.isfinite(r["partial_tracking_nrmse"]) for r in rows)
     assert all(r["saturation"] == 1.0 for r in rows)
     assert effort.tolist() == [80.0, 80.0, 80.0]
+
+
+class _NanAfter:
+    """Zero feedforward that turns NaN on joint 2 from row ``k`` on: a model with no torque to
+    give beyond there."""
+
+    def __init__(self, k):
+        self.k = k
+
+    def predict(self, X):
+        out = np.zeros((len(X), X.shape[1] // 3))
+        out[self.k:, 1] = np.nan
+        return out
+
+
+@pytest.mark.parametrize("k", [0, 500])
+def test_a_non_finite_feedforward_is_a_diverged_run_not_a_crash(setup, k):
+    from catalyst_cli.stages.evaluate import metrics_from_series, track_references
+
+    cfg = setup[0]
+    series, runs = track_references(cfg, _NanAfter(k))
+    for name, run in runs.items():
+        d = run["divergence"]
+        assert d is not None and d.joint == "joint2" and "NaN or inf" in run["why"]
+        assert d.t == pytest.approx(k * 1e-3) and d.samples == k == len(series[name]["q"])
+    rows = metrics_from_series(series, runs)
+    assert {r["status"] for r in rows} == {"diverged"}
+    assert all(np.isnan(r["torque_nrmse"]) for r in rows)
+    # the run up to the bad sample is kept: with 500 samples its partial metrics are finite
+    assert all(np.isfinite(r["partial_tracking_nrmse"]) == (k > 0) for r in rows)

@@ -12,9 +12,11 @@ import pytest
 from scipy import stats
 
 from catalyst_cli.core.stats import rank_verdict
-from catalyst_cli.report import main_table, paired_comparisons, summarise, to_markdown
+from catalyst_cli.report import (main_table, marks, paired_comparisons, summarise, to_markdown,
+                                 verdicts)
 
 DATASETS = ("catalyst", "chirp")
+NO_CLAIM = "not separated"  # what a claim reads when the t interval and the rank test disagree
 
 
 def _metrics(values: dict, status: dict | None = None, n_refs: int = 2) -> pd.DataFrame:
@@ -68,6 +70,16 @@ def test_a_model_that_diverges_on_its_three_worst_seeds_is_not_lower():
     clean = paired_comparisons(_metrics(values), [1, 2], np.random.default_rng(0), n_boot=200,
                                metrics_paired=("torque_error",)).iloc[0]
     assert clean.verdict == clean.verdict_rank == "CATALYST lower" and clean.n_seeds == 10
+    # The paper's claim and the table's marks follow: no "yes", no bold, for the failing model.
+    for frame, claim, bold in ((m, NO_CLAIM, False), (_metrics(values), "yes", True)):
+        summary = summarise(frame, [1, 2])
+        pairs = paired_comparisons(frame, [1, 2], np.random.default_rng(0), n_boot=200)
+        lowest = next(v for v in verdicts(summary, [1, 2], pairs, frame)
+                      if v["claim"] == "CATALYST has the lowest torque error in Case 1")
+        assert lowest["ours"] == claim, lowest["detail"]
+        table = main_table(summary, "case1")
+        cat = table.index[table.dataset == "catalyst"][0]
+        assert (marks(table).at[cat, "torque_error"] == "best") is bold
 
 
 def test_the_table_counts_runs_and_averages_the_usable_ones():

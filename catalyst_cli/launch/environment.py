@@ -29,8 +29,12 @@ def source_hash() -> str:
 
 def fingerprint() -> dict:
     """The package versions the artifacts record, the package's source hash, and the machine
-    factors that enter keys (a worker on another BLAS kernel would build other numbers)."""
-    factors = machine.key_factors(machine.FACTORS)
+    factors some stage puts in its keys (a worker on another BLAS kernel would build other
+    numbers under the driver's keys)."""
+    from catalyst_cli.stages import STAGES
+
+    factors = machine.key_factors(tuple(sorted({f for stage in STAGES.values()
+                                                 for f in stage.machine_factors})))
     return {**versions(), "catalyst_cli source": source_hash(),
             **{f"machine {k}": " ".join(v) for k, v in factors.items()}}
 

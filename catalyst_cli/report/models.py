@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from catalyst_cli.report.render import _failed_note
 from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, average_fits,
                                         paired_comparisons, summarise)
 
@@ -25,6 +26,9 @@ DATASET_LABELS = {**LABELS, "fourier_optimal": "Fourier, log det optimal",
                   "catalyst_s3": "CATALYST + S3 (Stage 1 EM start)"}
 PLUS = "catalyst_plus"  # issue 20: pairs.csv holds it minus every other row of its plant
 COLUMNS = ("torque_error", "torque_rmse_nm", "fb_torque_pct", "tracking_error")
+# The run outcomes of each row (report.tables.OUTCOMES and saturated_pct): means are over the runs
+# that did not diverge, and these say how many did.
+OUTCOME_COLUMNS = ("n_runs", "n_diverged", "n_not_collected", "saturated_pct")
 _HEAD = {"torque_error": "torque nRMSE", "torque_rmse_nm": "torque RMSE [N·m]",
          "fb_torque_pct": "C_FB [%]", "tracking_error": "tracking nRMSE"}
 
@@ -53,7 +57,8 @@ def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
     for plant, g in cells.groupby("plant", sort=False):
         s = summarise(g.drop(columns=["plant", "model", "source"]), targeted_joints)
         label = s["dataset"].str.partition(":")
-        keep = ["case", "n_seeds", *(c for c in COLUMNS), *(f"{c}_std" for c in COLUMNS)]
+        keep = ["case", "n_seeds", *(c for c in COLUMNS), *(f"{c}_std" for c in COLUMNS),
+                *OUTCOME_COLUMNS]
         frames.append(s[keep].assign(plant=plant, model=label[0], dataset=label[2]))
     out = pd.concat(frames, ignore_index=True)
     # Row order: plants, cases, datasets and models as the metrics first list them, each dataset
@@ -68,7 +73,7 @@ def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
 
     out = out.iloc[sorted(range(len(out)), key=rank)]
     return out[["plant", "case", "model", "dataset", "n_seeds", *(c for c in COLUMNS),
-                *(f"{c}_std" for c in COLUMNS)]].reset_index(drop=True)
+                *(f"{c}_std" for c in COLUMNS), *OUTCOME_COLUMNS]].reset_index(drop=True)
 
 
 def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generator, *,
@@ -138,9 +143,12 @@ def _label(dataset: str, beyond: set) -> str:
 
 def _cell(row, col: str, d: int) -> str:
     mean, std = row[col], row[f"{col}_std"]
-    if not np.isfinite(mean):
-        return "nan"
-    return f"{mean:.{d}f}" + (f" ± {std:.{d}f}" if row["n_seeds"] > 1 else "")
+    failed = _failed_note(pd.DataFrame([row]), 0)
+    if failed and failed[0]:
+        return failed[1]
+    text = "nan" if not np.isfinite(mean) else (
+        f"{mean:.{d}f}" + (f" ± {std:.{d}f}" if row["n_seeds"] > 1 else ""))
+    return text + (f" ({failed[1]})" if failed else "")
 
 
 def models_markdown(summary: pd.DataFrame, plant: str, cases, beyond_paper, decimals: int) -> str:
@@ -172,8 +180,9 @@ def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
     rows = pairs[pairs["metric"] == "torque_error"]
     lines = ["Paired torque-error differences (95 % Student t interval over seeds; full rows with "
              "every metric and the bootstrap check in pairs.csv):", "",
-             "| Plant | Model | Case | Comparison | Mean difference | 95 % t CI | Verdict |",
-             "|---|---|---|---|---:|---:|---|"]
+             "| Plant | Model | Case | Comparison | Mean difference | 95 % t CI | Verdict | n | "
+             "Failed seeds | Signed-rank verdict (all seeds) |",
+             "|---|---|---|---|---:|---:|---|---:|---:|---|"]
     for r in rows.itertuples():
         name = DATASET_LABELS.get
         mine, _, theirs = str(r.model).partition("-")
@@ -187,7 +196,12 @@ def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
             what = f"{name(r.baseline, r.baseline)} − {name(r.dataset, r.dataset)}"
         model = "both" if theirs else MODEL_LABELS.get(r.model, r.model)
         lines.append(f"| {r.plant} | {model} | {_case(r.case)} | {what} | {r.mean_diff:+.{decimals}f} | "
-                     f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}] | {r.verdict} |")
+                     f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}] | {r.verdict} | "
+                     f"{r.n_seeds} | {r.n_diverged_baseline} / {r.n_diverged_dataset} | "
+                     f"{r.verdict_rank} |")
+    lines += ["", "n: the seeds where neither side had a diverged or untrained run (the t "
+              "interval's); failed seeds: the baseline's / the other's; the signed-rank verdict "
+              "uses every seed and ranks a failed one worst."]
     return "\n".join(lines) + "\n"
 
 

@@ -38,8 +38,12 @@ def pairs_markdown(pairs: pd.DataFrame, case: str, decimals: int = 4) -> str:
     base = rows["baseline"].iloc[0]
     n = int(rows["n_seeds"].max())
     name = CASES[case][0] if case in CASES else case
+    failed = ("n_diverged_baseline" in rows.columns
+              and bool((rows["n_diverged_baseline"] + rows["n_diverged_dataset"]).any()))
+    count = (f"n = at most {n} seeds without a failed run; each row's n below" if failed
+             else f"n = {n} seeds")
     lines = [f"Paired comparisons beside {name}: {LABELS.get(base, base)} minus each dataset, per "
-             f"seed on the same references (n = {n} seeds)", "",
+             f"seed on the same references ({count})", "",
              "| Dataset | Metric | Mean difference | 95 % t CI | ± half-width | "
              "Bootstrap CI (seeds × references) | Verdict | n | Diverged (base / dataset) | "
              "Signed-rank verdict (all seeds) |",

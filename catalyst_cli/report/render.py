@@ -131,6 +131,10 @@ def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=N
     # the paper's columns appear only for the paper's arm (the table stage drops them otherwise)
     paper = (" Paper columns: the paper's table (no spread given), bold = lowest."
              if any(str(c).startswith("paper_") for c in table.columns) else "")
+    if "n_runs" in table.columns and bool((table["n_diverged"] + table["n_not_collected"]).any()):
+        rule += (" A run is one reference of one seed and fit; '(k of n diverged)': the mean "
+                 "covers the runs that did not diverge, and such a row is never marked; "
+                 "'not collected': the training run diverged, so no model was trained.")
     return (f"{what} Lower is better in every column. {rule}{paper} Torque error, targeted "
             f"joints: per-joint torque nRMSE averaged over the joints Stage 1 targets{tj}; the "
             "other columns are the all-joint values (Eq. 15, Eq. 16)." + (

@@ -277,8 +277,11 @@ def _across_seeds(frame: pd.DataFrame, groups: list[str], columns: Sequence[str]
     usable = frame[frame["n_runs"] > frame["n_diverged"] + frame["n_not_collected"]]
     g = usable.groupby(groups, sort=False)
     out = everything[list(OUTCOMES)].sum().join(g[list(columns)].agg(_mean))
+    # One usable seed out of several has no spread to report (0 is for a single-seed run).
+    lone = (g.size().reindex(out.index).fillna(0) < 2) & (everything["seed"].nunique() > 1)
     for c in columns:
         out[f"{c}_std"] = g[c].agg(_std)
+        out.loc[lone, f"{c}_std"] = np.nan
     if ci:  # the 95 % Student t interval of the mean over seeds (NaN with one seed)
         for c in columns:
             bounds = g[c].agg(lambda v: _interval(v.to_numpy(dtype=float)))
@@ -372,13 +375,20 @@ def marks(table: pd.DataFrame) -> pd.DataFrame:
     each holding "best", "close" or "". Lower is better in every column. "best": the lowest mean
     (all rows tied at it). "close": |mean - best mean| < sqrt(std_row^2 + std_best^2), i.e. the
     difference is smaller than the combined seed spread. Without std columns (one seed, or the
-    paper's values) the spread is 0 and only the best is marked. NaN cells are never marked.
+    paper's values) the spread is 0 and only the best is marked. NaN cells are never marked, nor
+    are our cells of a row with a diverged or untrained run: its mean covers the runs that
+    survived, which is no basis for "best".
     """
     columns = [c for c in [*METRICS, "torque_error_targeted", *(f"paper_{m}" for m in METRICS)]
                if c in table.columns]
     out = pd.DataFrame("", index=table.index, columns=columns)
+    failed = np.zeros(len(table), bool)
+    if "n_diverged" in table.columns:
+        failed = (table["n_diverged"] + table["n_not_collected"]).to_numpy() > 0
     for c in columns:
         mean = table[c].to_numpy(dtype=float)
+        if not c.startswith("paper_"):
+            mean = np.where(failed, np.nan, mean)
         std_col = f"{c}_std"
         std = table[std_col].to_numpy(dtype=float) if std_col in table.columns else np.zeros_like(mean)
         if not np.isfinite(mean).any():

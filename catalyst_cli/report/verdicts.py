@@ -89,12 +89,36 @@ def _paired_below(pairs, case, metric, than, what: str):
         rows = rows[rows["dataset"].isin(than)]
     if rows.empty or (than is not None and len(rows) < len(than)):
         return None, f"{what}: not computable"
-    lower = rows["ci_high"] < 0
-    higher = rows["ci_low"] > 0
+    # The t interval covers the seeds where neither side failed; where some did, the rank test
+    # over every seed (a failure ranked worst) must agree, or a model that fails on its hardest
+    # seeds would read lower.
+    failed = _failures(rows)
+    lower = (rows["ci_high"] < 0) & (~failed | (_rank(rows) == "CATALYST lower"))
+    higher = (rows["ci_low"] > 0) & (~failed | (_rank(rows) == "CATALYST higher"))
     ours = YES if lower.all() else NO if higher.any() else OPEN
     parts = ", ".join(f"vs {LABELS.get(r.dataset, r.dataset)} {_fmt(r.mean_diff)} "
-                      f"[{_fmt(r.ci_low)}, {_fmt(r.ci_high)}]" for r in rows.itertuples())
+                      f"[{_fmt(r.ci_low)}, {_fmt(r.ci_high)}]" + _failed_seeds(r)
+                      for r in rows.itertuples())
     return ours, f"{what} paired CATALYST − dataset (95 % t CI over seeds): {parts}"
+
+
+def _failures(rows: pd.DataFrame) -> pd.Series:
+    """Per pairs row: whether a seed of either side diverged or was never trained."""
+    if "n_diverged_baseline" not in rows.columns:
+        return pd.Series(False, rows.index)
+    return (rows["n_diverged_baseline"] + rows["n_diverged_dataset"]) > 0
+
+
+def _rank(rows: pd.DataFrame) -> pd.Series:
+    return rows["verdict_rank"] if "verdict_rank" in rows.columns else pd.Series("", rows.index)
+
+
+def _failed_seeds(r) -> str:
+    b, d = getattr(r, "n_diverged_baseline", 0), getattr(r, "n_diverged_dataset", 0)
+    if not (b or d):
+        return ""
+    return (f" over {r.n_seeds} clean seeds (failed seeds: CATALYST {b}, the other {d}; "
+            f"signed rank over all: {r.verdict_rank})")
 
 
 def _paired_above(pairs, case, metric, other: str, what: str):
@@ -109,6 +133,10 @@ def _paired_margin(metrics, targeted, summary, case):
     if metrics is None or len(rows) < 2:
         return None, "ours: not computable"
     w, r = rows["dataset"].iloc[0], rows["dataset"].iloc[1]
+    if (rows[["n_diverged", "n_not_collected"]].iloc[:2].to_numpy().sum()
+            if "n_diverged" in rows.columns else 0):
+        return OPEN, (f"ours: winner {LABELS.get(w, w)} or runner-up {LABELS.get(r, r)} has "
+                      "failed runs, so the margin between their usable runs is not a finding")
     ps = per_seed(metrics, targeted)
     ps = ps[ps["case"] == case].pivot(index="seed", columns="dataset", values="torque_error")
     mean, lo, hi = t_interval((ps[w] - ps[r]).to_numpy(dtype=float))

@@ -23,6 +23,7 @@ NOISE_TAG = 401  # seed space of the plant noise during evaluation: [seed, NOISE
 
 # The metrics of a run, and their partial_* twins: a diverged run's values up to the divergence,
 # kept for the reader and never averaged into a table cell.
+NON_FINITE_FF = "the model's feedforward is NaN or inf"
 RUN_METRICS = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "fb_rms_nm")
 NOT_COLLECTED = "not_collected"
 
@@ -116,7 +117,7 @@ def track_references(cfg, model, advance=lambda n: None):
     `collect` (its unmodeled effects and noise, seeded per reference, its effort limits).
     """
     from catalyst_cli.core.trajectories import reference_tag, references
-    from catalyst_cli.sim import run_feedforward_tracking
+    from catalyst_cli.sim import Divergence, run_feedforward_tracking
 
     case = plain(cfg.evaluate)
     nominal = cad_model(cfg)
@@ -129,14 +130,28 @@ def track_references(cfg, model, advance=lambda n: None):
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
         rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, tag, r]))
-        out = run_feedforward_tracking(
-            plant, nominal, q_ref, qd_ref, qdd_ref, tau_ff, kp=case["kp"], kd=case["kd"],
-            dt=float(t[1] - t[0]), rng=rng, range_margin=cfg.collect.range_margin,
-            on_divergence="stop")
+        # A model whose feedforward is NaN or inf somewhere has no torque to apply from there:
+        # the run is tracked up to that sample and counts as diverged (a result of the model).
+        bad = ~np.isfinite(tau_ff).all(axis=1)
+        stop = int(np.argmax(bad)) if bad.any() else len(t)
+        if stop:
+            out = run_feedforward_tracking(
+                plant, nominal, q_ref[:stop], qd_ref[:stop], qdd_ref[:stop], tau_ff[:stop],
+                kp=case["kp"], kd=case["kd"], dt=float(t[1] - t[0]), rng=rng,
+                range_margin=cfg.collect.range_margin, on_divergence="stop")
+        else:
+            empty = np.empty((0, plant.dof))
+            out = {"q": empty, "qd": empty, "qdd": empty, "tau_fb": empty, "tau": empty,
+                   "clipped": np.zeros((0, plant.dof), bool), "divergence": None}
+        if bad.any() and out["divergence"] is None:
+            joint = plant.joint_names[int(np.argmax(~np.isfinite(tau_ff[stop])))]
+            out["divergence"] = Divergence(float(t[stop]), joint, NON_FINITE_FF, len(out["q"]))
         n, d = len(out["q"]), out["divergence"]
         why = None
-        if d is not None:
-            peak = np.abs(tau_ff).max(axis=0)
+        if d is not None and d.why == NON_FINITE_FF:
+            why = d.message
+        elif d is not None:
+            peak = np.abs(tau_ff[:stop]).max(axis=0)
             why = (f"{d.message}; feedforward peaks at "
                    f"{', '.join(f'{v:.3g}' for v in peak)} N m per joint")
         # Torque error: the model at the measured states against the measured compensated

@@ -69,6 +69,8 @@ class Models(Stage):
                                        model=model, plant=plant))
             if model == "ls" and case == m.cases[0]:
                 train = ctx.store.verify("train", built.meta["inputs"]["train"])["summary"]
+                if train.get("status") == "not_collected":  # nothing was identified
+                    continue
                 ident += [{"plant": plant, "dataset": dataset, "seed": int(seed),
                            "parameter": k, "rel_std_pct": v, "condition": train["condition"],
                            "n_base": train["n_base"]} for k, v in train["rel_std_pct"].items()]

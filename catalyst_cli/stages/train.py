@@ -25,7 +25,7 @@ class Train(Stage):
     name = "train"
     version = 3  # 3: a diverged training run gives a model-less artifact, status not_collected
     reads = ("train", "seed")
-    summary_fields = ("n_components", "train_nrmse", "loglik", "fit_s")
+    summary_fields = ("status", "n_components", "train_nrmse", "loglik", "fit_s")
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
 
     def config(self, cfg):
@@ -85,11 +85,11 @@ class Train(Stage):
         if p.model == "ls":
             from catalyst_cli.stages.parametric import build_ls
 
-            return build_ls(ctx)
+            return {"status": "ok", **build_ls(ctx)}
         if p.model in FIXED:
             from catalyst_cli.stages.fixed_models import build_fixed
 
-            return build_fixed(ctx)
+            return {"status": "ok", **build_fixed(ctx)}
         dof = len(ctx.cfg.robot.q_min)
         dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
         t, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
@@ -118,6 +118,8 @@ class Train(Stage):
         for k in getattr(model, "floored_components_", []) or []:
             ctx.reporter.warn(f"train: covariance of component {k} was floored (near-singular)")
         return {
+            # EM that stops at max_iter still gives a model; it is evaluated like any other
+            "status": "ok" if model.converged_ else "not_converged",
             "n_components": int(C),
             "n_components_from": "config" if p.n_components is not None else "stage1",
             "loglik": float(model.loglik_),
