@@ -173,8 +173,9 @@ def test_a_reproduction_whose_every_training_run_diverges_writes_its_report(tmp_
 @pytest.mark.slow
 @pytest.mark.parametrize("kernel", ["Sandybridge", "Haswell"])
 def test_the_tiny_reproduction_writes_its_report_under_two_openblas_kernels(tmp_path, kernel):
-    """The kernel changes Stage 1's and Stage 2's bits (docs/machines.md), so each kernel gets
-    keys of its own, the report names it, and either way the run ends in a report."""
+    """The kernel changes the bits of Stage 1, Stage 2, train and evaluate (docs/machines.md), so
+    each kernel gets keys of its own, the report names it, and either way the run ends in a
+    report."""
     env = {**os.environ, "OPENBLAS_CORETYPE": kernel,
            "CATALYST_OUTPUTS": str(tmp_path / "outputs")}
     res = subprocess.run([sys.executable, "-m", "catalyst_cli", "reproduce", "experiment=tiny"],

@@ -97,7 +97,7 @@ def test_main_table_columns_multi_and_single_seed():
     multi = main_table(summarise(m, TARGETED), "case1")
     # The interface's columns first; then n, the run outcomes, the 95 % intervals (several
     # seeds only).
-    outcomes = ["n_runs", "n_diverged", "n_not_collected", "saturated_pct"]
+    outcomes = ["n_runs", "n_diverged", "n_not_collected", "saturated_pct", "n_not_converged"]
     assert list(multi.columns) == [
         "dataset", "torque_error", "tracking_error", "fb_torque_pct",
         "torque_error_std", "tracking_error_std", "fb_torque_pct_std",

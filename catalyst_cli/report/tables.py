@@ -75,10 +75,11 @@ PAIR_COLUMNS = ("case", "baseline", "dataset", "model", "plant", "metric", "mean
 """pairs.csv: the interface's eleven columns, then the half-width, the bootstrap check, and the
 rank test over every seed (a seed where a side diverged or was never trained ranked worst)."""
 
-OUTCOMES = ("n_runs", "n_diverged", "n_not_collected", "n_saturated")
+OUTCOMES = ("n_runs", "n_diverged", "n_not_collected", "n_saturated", "n_not_converged")
 """Run counts of a cell (a run: one seed x fit x reference): all, diverged, never trained (their
-collect diverged) and saturated (a step clipped at an effort limit, diverged or not). The
-metrics of a cell are over its usable runs, those neither diverged nor untrained."""
+collect diverged), saturated (a step clipped at an effort limit, diverged or not) and run with
+a model whose EM stopped at max_iter unconverged (such a model is still evaluated). The metrics
+of a cell are over its usable runs, those neither diverged nor untrained."""
 
 _SOURCE = {"torque_error": "torque_nrmse", "tracking_error": "tracking_nrmse",
            "fb_torque_pct": "c_fb_pct"}
@@ -161,7 +162,8 @@ def average_fits(m: pd.DataFrame) -> pd.DataFrame:
     if n.nunique() > 1:
         raise BadInput(f"(case, dataset, seed) cells have different numbers of fits: "
                        f"{sorted(set(n))}")
-    m = m.assign(**outcome_counts(m)).drop(columns=[c for c in ("status", "saturation")
+    m = m.assign(**outcome_counts(m)).drop(columns=[c for c in ("status", "saturation",
+                                                               "not_converged")
                                                      if c in m.columns])
     values = [c for c in m.columns if c not in (*_KEY, "fit", *OUTCOMES)
               and not c.startswith("partial_")]
@@ -175,10 +177,13 @@ def outcome_counts(metrics: pd.DataFrame) -> dict[str, pd.Series]:
         return {c: metrics[c].astype(int) for c in OUTCOMES}
     status = metrics["status"] if "status" in metrics.columns else pd.Series("ok", metrics.index)
     sat = metrics["saturation"] if "saturation" in metrics.columns else 0.0
+    unconverged = (metrics["not_converged"] if "not_converged" in metrics.columns
+                   else pd.Series(False, metrics.index))
     return {"n_runs": pd.Series(1, metrics.index),
             "n_diverged": (status == "diverged").astype(int),
             "n_not_collected": (status == "not_collected").astype(int),
-            "n_saturated": (pd.Series(sat, metrics.index).fillna(0) > 0).astype(int)}
+            "n_saturated": (pd.Series(sat, metrics.index).fillna(0) > 0).astype(int),
+            "n_not_converged": unconverged.fillna(False).astype(int)}
 
 
 def usable_mean(frame: pd.DataFrame, groups: list[str], values: Sequence[str]) -> pd.DataFrame:
@@ -272,7 +277,7 @@ def _across_seeds(frame: pd.DataFrame, groups: list[str], columns: Sequence[str]
     """Mean, std (and t interval) over the seeds with a usable run; OUTCOMES summed over all
     seeds, with saturated_pct, the percentage of runs with a clipped step."""
     if "n_runs" not in frame.columns:
-        frame = frame.assign(n_runs=1, n_diverged=0, n_not_collected=0, n_saturated=0)
+        frame = frame.assign(**{c: 1 if c == "n_runs" else 0 for c in OUTCOMES})
     everything = frame.groupby(groups, sort=False)
     usable = frame[frame["n_runs"] > frame["n_diverged"] + frame["n_not_collected"]]
     g = usable.groupby(groups, sort=False)
@@ -351,7 +356,8 @@ def main_table(summary: pd.DataFrame, case: str) -> pd.DataFrame:
         out[f"paper_{c}"] = [paper[d][i] if d in paper else np.nan for d in out["dataset"]]
     # Appended after the interface's columns: n, the run outcomes, the 95 % intervals, the
     # absolute figures.
-    extra = ["n_seeds", "n_runs", "n_diverged", "n_not_collected", "saturated_pct"]
+    extra = ["n_seeds", "n_runs", "n_diverged", "n_not_collected", "saturated_pct",
+             "n_not_converged"]
     absolute = [c for c in ABSOLUTE if c in rows.columns]
     for c in [*METRICS, "torque_error_targeted", *absolute]:
         if f"{c}_ci_low" in rows.columns and several:

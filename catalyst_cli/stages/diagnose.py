@@ -34,6 +34,7 @@ class Diagnose(Stage):
     name = "diagnose"
     version = 1
     reads = ("robot", "diagnose", "seed")
+    machine_factors = ("blas",)  # the model's predictions round by the kernel (docs/machines.md)
     summary_fields = ("case", "oos_fraction", "oos_fraction_9d", "std_rms")
 
     def config(self, cfg):

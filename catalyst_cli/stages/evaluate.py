@@ -32,6 +32,7 @@ class Evaluate(Stage):
     name = "evaluate"
     version = 3  # 3: clipped torques, diverged references published (status, partial_*)
     reads = ("robot", "plant", "collect", "evaluate", "seed")
+    machine_factors = ("blas",)  # the model's predictions round by the kernel (docs/machines.md)
     summary_fields = ("case", "status", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
                       "n_components")
 
@@ -79,6 +80,8 @@ class Evaluate(Stage):
             **outcome,
             **{k: _finite(combined[k]) for k in ("torque_nrmse", "tracking_nrmse", "c_fb_pct")},
             "n_components": int(model.weights_.shape[0]) if hasattr(model, "weights_") else None,
+            # the model's own outcome (not_converged: EM stopped at max_iter), for the tables
+            "model_status": ctx.inputs["train"].meta["summary"].get("status", "ok"),
         }
 
 

@@ -14,8 +14,7 @@ import pandas as pd
 from catalyst_cli.stages.base import BuildContext, Job, Stage
 from catalyst_cli.stages import diagnose
 from catalyst_cli.stages.table import (BOOT_TAG, METRIC_COLUMNS, _artifacts, _provenance, _report,
-                                       machines_markdown,
-                                       diagnose_inputs)
+                                       diagnose_inputs, machines_markdown, not_converged)
 from catalyst_cli.store import catalog
 
 
@@ -66,7 +65,8 @@ class Models(Stage):
             _, plant, model, dataset, case, seed, fit = name.split(":")
             frame = catalog.load(built.path, "evaluate.metrics", extra=METRIC_COLUMNS)
             frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed), fit=int(fit),
-                                       model=model, plant=plant))
+                                       model=model, plant=plant,
+                                       not_converged=not_converged(built)))
             if model == "ls" and case == m.cases[0]:
                 train = ctx.store.verify("train", built.meta["inputs"]["train"])["summary"]
                 if train.get("status") == "not_collected":  # nothing was identified

@@ -25,6 +25,11 @@ METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_
 BOOT_TAG = 601  # seed space of the pairs' bootstrap: SeedSequence([table.boot_seed, BOOT_TAG])
 
 
+def not_converged(evaluate) -> bool:
+    """Whether the model an evaluate artifact ran was fitted by an EM that did not converge."""
+    return evaluate.meta["summary"].get("model_status") == "not_converged"
+
+
 class Table(Stage):
     name = "table"
     version = 1
@@ -88,7 +93,8 @@ class Table(Stage):
             _, dataset, case, seed, *fit = name.split(":")
             frame = catalog.load(built.path, "evaluate.metrics", extra=METRIC_COLUMNS)
             frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed),
-                                       fit=int(fit[0]) if fit else 0))
+                                       fit=int(fit[0]) if fit else 0,
+                                       not_converged=not_converged(built)))
             if case == cfg.table.cases[0] and int(fit[0] if fit else 0) == 0:
                 s = built.meta["summary"]
                 n_components.setdefault(dataset, []).append(

@@ -27,6 +27,7 @@ class Train(Stage):
     reads = ("train", "seed")
     summary_fields = ("status", "n_components", "train_nrmse", "loglik", "fit_s")
     blas_threads = None  # EM on 180,001 x 12 rows gains from every core
+    machine_factors = ("blas",)  # EM's sums round by the OpenBLAS kernel (docs/machines.md)
 
     def config(self, cfg):
         from catalyst_cli.stages.fixed_models import train_config as fixed_config

@@ -89,7 +89,7 @@ CATALOG: dict[str, Dataset] = {
                                "columns when several seeds ran, torque_error_targeted (+ _std), "
                                "then paper_torque_error, paper_tracking_error, "
                                "paper_fb_torque_pct (the paper's arm only), then n_seeds, n_runs, "
-                               "n_diverged, n_not_collected, saturated_pct, the 95 % intervals, "
+                               "n_diverged, n_not_collected, saturated_pct, n_not_converged, the 95 % intervals, "
                                "the N·m figures",
                                ("dataset", "torque_error", "tracking_error", "fb_torque_pct")),
     "table.table_md": Dataset("table", "table{n}.md", "text", "Table n as Markdown"),
