@@ -39,6 +39,10 @@ LINE = re.compile(r"^(?P<stage>[a-z0-9]+) (?P<key>[0-9a-f]{16}) (?P<state>built|
 _WALL_ROW = re.compile(r"^(\| \w+ \| `[0-9a-f]{16}` \| [^|]* \| )[0-9.]+( \|)$", re.M)
 # REPORT.md's build times by stage (render.build_times): summed seconds and wall-clock span
 _WALL_SUM = re.compile(r"^\| (?:\*\*all\*\*|[a-z0-9]+) \| \d+ \| [0-9.]+ \| [0-9.]+ \|$", re.M)
+# REPORT.md's machine lines count which process built each input (a pool worker runs 1 thread,
+# the driver 2): provenance like the build times, not data (the factors that move numbers are in
+# the keys).
+_MACHINES = re.compile(r"^- Machine \(\d+ of \d+ artifacts\): .*\n", re.M)
 
 
 # -- the code under test --------------------------------------------------------------------------
@@ -194,7 +198,8 @@ def fingerprint(path: Path) -> str:
         return hashlib.sha256(buf.getvalue()).hexdigest()
     data = path.read_bytes()
     if path.name == "REPORT.md":
-        data = _WALL_SUM.sub("", _WALL_ROW.sub(r"\1-\2", data.decode())).encode()
+        data = _MACHINES.sub("", _WALL_SUM.sub("", _WALL_ROW.sub(r"\1-\2", data.decode())))
+        data = data.encode()
     return hashlib.sha256(data).hexdigest()
 
 

@@ -54,6 +54,9 @@ def test_a_stage_hashes_the_modules_its_build_runs_and_not_the_others():
     # printing only, and an import under TYPE_CHECKING, never enter
     assert "catalyst_cli.progress" not in closure("catalyst_cli.stages.base")
     assert "catalyst_cli.stages.evaluate" not in closure("catalyst_cli.stages.train")
+    # every EM engine train can run, the default (onepass) included, is in train's key
+    assert {"catalyst_cli.core.mixture._em_onepass",
+            "catalyst_cli.core.mixture._em_fast"} <= set(closure("catalyst_cli.stages.train"))
 
 
 def test_planning_hashes_each_module_once():

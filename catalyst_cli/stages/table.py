@@ -251,7 +251,8 @@ def machine_line(record: dict | None) -> str:
     dispatched SIMD and the build's threads (meta.json ``versions.machine``)."""
     if not record:
         return "unrecorded (built before machines were recorded)"
-    blas = ", ".join(f"{b['vendor']} {b['version']} {b['kernel']}" for b in record["blas"])
+    # sorted: which BLAS a process loads first (NumPy's or SciPy's) is import order, not machine
+    blas = ", ".join(sorted(f"{b['vendor']} {b['version']} {b['kernel']}" for b in record["blas"]))
     simd = " ".join(record["numpy_simd"]["dispatched"]) or "baseline only"
     return (f"{record['cpu']}; BLAS {blas}; NumPy SIMD {simd}; {record['threads']} "
             "thread(s)")
@@ -264,7 +265,7 @@ def machines_markdown(artifacts: list[dict]) -> list[str]:
     for a in artifacts:
         counts[a["machine"]] = counts.get(a["machine"], 0) + 1
     return [f"- Machine ({n} of {len(artifacts)} artifacts): {line}"
-            for line, n in sorted(counts.items(), key=lambda kv: -kv[1])]
+            for line, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))]
 
 
 def _provenance(ctx: BuildContext) -> list[str]:

@@ -34,6 +34,7 @@ class Dataset:
     schema: str
     required: tuple[str, ...] = ()
     nan_ok: tuple[str, ...] = ()  # columns where NaN records an outcome (a diverged run)
+    nan_failed_only: tuple[str, ...] = ()  # of those, NaN only in a failed run's rows
     empty_ok: bool = False  # no rows records an outcome (a model that was never trained)
 
 
@@ -42,6 +43,9 @@ METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_
 # not diverge (or the joint-0 C_FB of a run with no torque at all).
 OUTCOME_NAN = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "fb_rms_nm",
                "saturation")
+# NaN in these marks a failed run only: in a run that finished it is damage. (C_FB stays free:
+# a run with no torque at all has none.)
+FAILED_ONLY = ("torque_nrmse", "tracking_nrmse", "torque_rmse_nm", "fb_rms_nm")
 
 CATALOG: dict[str, Dataset] = {
     "stage1.psi": Dataset("stage1", "psi.npz", "npz",
@@ -71,7 +75,7 @@ CATALOG: dict[str, Dataset] = {
     "evaluate.metrics": Dataset("evaluate", "metrics.parquet", "parquet",
                                 ", ".join(METRIC_COLUMNS) + " (joint 0 = all joints combined), "
                                 "torque_rmse_nm, fb_rms_nm, status, saturation, partial_*",
-                                METRIC_COLUMNS, nan_ok=OUTCOME_NAN),
+                                METRIC_COLUMNS, nan_ok=OUTCOME_NAN, nan_failed_only=FAILED_ONLY),
     "diagnose.diagnostics": Dataset("diagnose", "diagnostics.parquet", "parquet",
                                     "reference, joint (0 = all 9-D), oos_fraction, oos_fraction_9d, "
                                     "slow_test, slow_train, std_rms, torque_rmse, torque_nrmse, ...",
@@ -83,7 +87,7 @@ CATALOG: dict[str, Dataset] = {
     "table.metrics_all": Dataset("table", "metrics_all.parquet", "parquet",
                                  ", ".join(METRIC_COLUMNS) + ", dataset, case, seed",
                                  METRIC_COLUMNS + ("dataset", "case", "seed"),
-                                 nan_ok=OUTCOME_NAN),
+                                 nan_ok=OUTCOME_NAN, nan_failed_only=FAILED_ONLY),
     "table.table_csv": Dataset("table", "table{n}.csv", "csv",
                                "dataset, torque_error, tracking_error, fb_torque_pct, then _std "
                                "columns when several seeds ran, torque_error_targeted (+ _std), "
@@ -123,7 +127,7 @@ CATALOG: dict[str, Dataset] = {
                                   ", ".join(METRIC_COLUMNS) + ", dataset, case, seed, fit, model, "
                                   "plant", METRIC_COLUMNS + ("dataset", "case", "seed", "fit",
                                                              "model", "plant"),
-                                  nan_ok=OUTCOME_NAN),
+                                  nan_ok=OUTCOME_NAN, nan_failed_only=FAILED_ONLY),
     "models.table": Dataset("models", "models.csv", "csv",
                             "plant, case, model, dataset (- for cad/oracle), n_seeds, "
                             "torque_error, torque_rmse_nm, fb_torque_pct, tracking_error, each "
@@ -181,7 +185,8 @@ def load(folder: Path, name: str, *, extra: tuple[str, ...] = (), **fields: Any)
     ds, source = entry(name), path(folder, name, **fields)
     need = ds.required + tuple(extra)
     if ds.format == "parquet":
-        return read_parquet(source, need, nan_ok=ds.nan_ok, empty_ok=ds.empty_ok)
+        return read_parquet(source, need, nan_ok=ds.nan_ok, nan_failed_only=ds.nan_failed_only,
+                            empty_ok=ds.empty_ok)
     if ds.format == "npz":
         return read_npz(source, need)
     if ds.format == "csv":

@@ -36,11 +36,17 @@ def write_csv(frame: pd.DataFrame, path: Path) -> None:
     fsync_file(path)
 
 
+FAILED_STATUSES = ("diverged", "not_collected")  # a row whose metrics may be NaN
+
+
 def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True,
-                 nan_ok: Iterable[str] = (), empty_ok: bool = False) -> pd.DataFrame:
+                 nan_ok: Iterable[str] = (), nan_failed_only: Iterable[str] = (),
+                 empty_ok: bool = False) -> pd.DataFrame:
     """Read a Parquet table, checking that `columns` are present and numeric columns are finite
     (but for the columns named by `nan_ok`, or any ending `_<name>` of them, where NaN is a
-    recorded outcome); `empty_ok`: a table without rows is an outcome, not damage."""
+    recorded outcome; those of them in `nan_failed_only` may be NaN only in rows whose
+    ``status`` is a failure, FAILED_STATUSES); `empty_ok`: a table without rows is an outcome,
+    not damage."""
     try:
         frame = pd.read_parquet(path, engine="pyarrow")
     except Exception as exc:  # pyarrow raises several types for a damaged file
@@ -56,6 +62,10 @@ def read_parquet(path: Path, columns: Iterable[str] = (), *, finite: bool = True
         bad = [c for c in numeric.columns if not np.isfinite(numeric[c].to_numpy()).all()
                and not (c in nan_ok or c.endswith(tuple(f"_{n}" for n in nan_ok)))]
         bad += [c for c in numeric.columns if c in nan_ok and np.isinf(numeric[c].to_numpy()).any()]
+        if "status" in frame.columns:
+            ok = ~frame["status"].isin(FAILED_STATUSES).to_numpy()
+            bad += [c for c in numeric.columns if c in tuple(nan_failed_only)
+                    and np.isnan(numeric[c].to_numpy()[ok]).any()]
         if bad:
             raise CorruptArtifact(f"{path}: non-finite values in columns {', '.join(bad)}")
     return frame

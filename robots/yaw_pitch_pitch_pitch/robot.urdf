@@ -87,7 +87,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0.10" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.5" upper="1.5" effort="80" velocity="5.0"/>
+    <limit lower="-1.5" upper="1.5" effort="150" velocity="5.0"/>
   </joint>
 
   <joint name="joint2" type="revolute">
@@ -95,7 +95,7 @@
     <child link="link2"/>
     <origin xyz="0 0 0.12" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.5" upper="1.5" effort="80" velocity="5.0"/>
+    <limit lower="-1.5" upper="1.5" effort="150" velocity="5.0"/>
   </joint>
 
   <joint name="joint3" type="revolute">
@@ -103,7 +103,7 @@
     <child link="link3"/>
     <origin xyz="0 0 0.40" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.5" upper="1.5" effort="80" velocity="5.0"/>
+    <limit lower="-1.5" upper="1.5" effort="150" velocity="5.0"/>
   </joint>
 
   <joint name="joint4" type="revolute">

@@ -190,9 +190,11 @@ def _engine_fit(Z: np.ndarray, n_components: int, engine: str, *, reg_covar: flo
     parameters ``state_init`` (an EMState; scikit-learn's weights_init, means_init and
     precisions_init)."""
     if engine in _OWN_ENGINES:
-        import importlib
+        # Static imports, not importlib: the code hash of a key follows import statements, and
+        # an engine loaded by name would leave the default EM out of every train key.
+        from catalyst_cli.core.mixture import _em_fast, _em_onepass
 
-        module = importlib.import_module(f"catalyst_cli.core.mixture.{_OWN_ENGINES[engine]}")
+        module = {"_em_fast": _em_fast, "_em_onepass": _em_onepass}[_OWN_ENGINES[engine]]
         res = module.fit(np.ascontiguousarray(Z), int(n_components), reg_covar=reg_covar,
                           max_iter=max_iter, tol=tol, n_init=n_init, random_state=seed,
                           means_init=means_init, n_workers=blas_thread_limit(),
