@@ -43,6 +43,9 @@ _WALL_SUM = re.compile(r"^\| (?:\*\*all\*\*|[a-z0-9]+) \| \d+ \| [0-9.]+ \| [0-9
 # the driver 2): provenance like the build times, not data (the factors that move numbers are in
 # the keys).
 _MACHINES = re.compile(r"^- Machine \(\d+ of \d+ artifacts\): .*\n", re.M)
+# REPORT.md's commit line says whether the checkout was dirty when the table was built: a fact
+# about that moment, not about the artifact's inputs.
+_COMMIT = re.compile(r"^- Commit: .*\n", re.M)
 
 
 # -- the code under test --------------------------------------------------------------------------
@@ -198,7 +201,8 @@ def fingerprint(path: Path) -> str:
         return hashlib.sha256(buf.getvalue()).hexdigest()
     data = path.read_bytes()
     if path.name == "REPORT.md":
-        data = _MACHINES.sub("", _WALL_SUM.sub("", _WALL_ROW.sub(r"\1-\2", data.decode())))
+        data = _COMMIT.sub("", _MACHINES.sub("", _WALL_SUM.sub("", _WALL_ROW.sub(
+            r"\1-\2", data.decode()))))
         data = data.encode()
     return hashlib.sha256(data).hexdigest()
 

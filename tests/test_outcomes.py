@@ -147,6 +147,7 @@ def _report(tmp_path, *args):
     return res, latest, (latest / "REPORT.md").read_text()
 
 
+@pytest.mark.slow
 def test_a_saturating_reproduction_reaches_the_table(tmp_path):
     """40 N m per joint, half the paper arm's: the training trajectories ask joint 2 for more, so
     collection clips (and some of it diverges), and so do the evaluations of the models trained
