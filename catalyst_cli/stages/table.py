@@ -251,8 +251,7 @@ def machine_line(record: dict | None) -> str:
     dispatched SIMD and the build's threads (meta.json ``versions.machine``)."""
     if not record:
         return "unrecorded (built before machines were recorded)"
-    # sorted: which BLAS a process loads first (NumPy's or SciPy's) is import order, not machine
-    blas = ", ".join(sorted(f"{b['vendor']} {b['version']} {b['kernel']}" for b in record["blas"]))
+    blas = ", ".join(f"{b['vendor']} {b['version']} {b['kernel']}" for b in record["blas"])
     simd = " ".join(record["numpy_simd"]["dispatched"]) or "baseline only"
     return (f"{record['cpu']}; BLAS {blas}; NumPy SIMD {simd}; {record['threads']} "
             "thread(s)")

@@ -35,10 +35,12 @@ def blas_libraries() -> list[dict]:
     import numpy  # noqa: F401  (loads NumPy's BLAS)
     import scipy.linalg  # noqa: F401  (loads SciPy's own)
 
-    return [{"vendor": i.get("internal_api"), "version": i.get("version"),
-             "kernel": i.get("architecture"), "threads": i.get("num_threads"),
-             "library": i.get("prefix")}
-            for i in threadpool_info() if i.get("user_api") == "blas"]
+    # sorted: which copy a process loads first is import order, not machine
+    return sorted(({"vendor": i.get("internal_api"), "version": i.get("version"),
+                    "kernel": i.get("architecture"), "threads": i.get("num_threads"),
+                    "library": i.get("prefix")}
+                   for i in threadpool_info() if i.get("user_api") == "blas"),
+                  key=lambda b: (str(b["library"]), str(b["version"])))
 
 
 @functools.lru_cache(maxsize=1)
