@@ -28,7 +28,7 @@ test-full: $(STAMP)  ## every test, including the slow soak tests
 lint: $(STAMP)  ## ruff
 	$(BIN)/ruff check catalyst_cli tests bench
 
-bench: $(STAMP)  ## issue 18's goal table, each row beside its reference measured in the same run and its goal (cold rows read from outputs/bench/cold_*.json) -> outputs/bench/bench.json
+bench: $(STAMP)  ## the speed goal table, each row beside its reference measured in the same run and its goal (cold rows read from outputs/bench/cold_*.json) -> outputs/bench/bench.json
 	$(BIN)/python -m bench goals
 
 bench-all: $(STAMP)  ## every benchmark module (much longer) -> outputs/bench/bench.json

@@ -12,7 +12,7 @@ from pathlib import Path
 from setuptools import find_packages, setup
 from setuptools.command.build_py import build_py
 
-BUILD_INFO = "_build_info.json"  # read by catalyst_cli.stages.base.git_state
+BUILD_INFO = "_build_info.json"  # read by catalyst_cli.pipeline.base.git_state
 
 HERE = Path(__file__).parent
 DATA = {"conf": "catalyst_cli.conf", "robots": "catalyst_cli.robots"}

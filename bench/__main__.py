@@ -2,7 +2,7 @@
 
 Each row: name, value, unit, and where there is one, the reference measured in the same run and
 the ratio to it. ``python -m bench`` runs every bench/bench_*.py module; ``python -m bench
-collect em`` only those; ``python -m bench goals`` (``make bench``) issue 18's goal table
+collect em`` only those; ``python -m bench goals`` (``make bench``) the speed goal table
 (bench/goals.py).
 """
 

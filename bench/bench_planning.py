@@ -1,4 +1,4 @@
-"""Planning speed (issue 18's goals): planning the 10-seed reproduction, and a warm rerun.
+"""Planning speed (the speed goals): planning the 10-seed reproduction, and a warm rerun.
 
 Every figure is one fresh ``catalyst`` process, timed from outside: wall time, and the CPU time
 (user + system) the process used, so interpreter start and imports are included. The reference

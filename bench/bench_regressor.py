@@ -14,7 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from catalyst_cli.sim import RobotModel
-from catalyst_cli.sim.regressor import DifferencingRegressor, InertialRegressor
+from catalyst_cli.sim.regressor import InertialRegressor
+
+from bench.differencing_regressor import DifferencingRegressor
 
 URDF = Path(__file__).resolve().parents[1] / "robots" / "yaw_pitch_pitch" / "robot.urdf"
 N = 2000

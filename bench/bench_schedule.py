@@ -51,8 +51,8 @@ def replay(needs: dict[str, tuple[str, ...]], seconds: dict[str, float], order: 
 
 def measured(store: Path, overrides: tuple[str, ...]):
     """(graph, seconds by node name) for the command's graph, timed from ``store``'s builds."""
-    from catalyst_cli.stages.reproduce import target_job
-    from catalyst_cli.stages.runner import Runner
+    from catalyst_cli.reproduce import target_job
+    from catalyst_cli.pipeline.runner import Runner
     from catalyst_cli.store import Store
 
     with tempfile.TemporaryDirectory() as empty:

@@ -8,7 +8,7 @@ conf/robot/yaw_pitch_pitch.yaml. Rows:
 - wall and CPU time of one OPCET optimisation (trajectory=catalyst, median of REPEATS seeds, one
   BLAS thread), against the 120 s budget (CPU time is the steadier figure on a shared machine);
 - the same for trajectory=catalyst with the real Stage 1 targets (the paper-size Stage 1 is built
-  into the store first, or read from it when cached), against issue 18's goal of 20 CPU-s;
+  into the store first, or read from it when cached), against the speed goal of 20 CPU-s;
 - the same for trajectory=spread (no targets) and trajectory=ill_centered;
 - one loss-plus-gradient evaluation on the loss grid, FFT path against the dense design matrices
   (both measured here);
@@ -43,7 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 REPEATS = 2
 PAPER_ALIGN = 0.0674
 BUDGET_S = 120.0
-GOAL_REAL_CPU_S = 20.0  # issue 18: one CATALYST OPCET with the real Stage 1 targets
+GOAL_REAL_CPU_S = 20.0  # the speed goal: one CATALYST OPCET with the real Stage 1 targets
 
 
 def synthetic_targets(seed: int = 0, C: int = 27, sigma: float = 0.1):

@@ -1,4 +1,4 @@
-"""Which EM-initialisation choice gives the narrowest paired CI per CPU-second (issue 17).
+"""Which EM-initialisation choice gives the narrowest paired CI per CPU-second.
 
     python -m bench.em_choice [--seeds 0 1 2] [--restarts 4] [--size paper|third] [--out PATH]
     python -m bench.em_choice --analyse PATH.jsonl      # the analysis alone, on a finished pool
@@ -33,11 +33,11 @@ import numpy as np
 from catalyst_cli.config import with_overrides
 from catalyst_cli.core.metrics import nrmse
 from catalyst_cli.core.stats import t_interval
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.common import read_states
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.configured import read_states
 from catalyst_cli.stages.evaluate import metrics_from_series, track_references
-from catalyst_cli.stages.runner import Runner
-from catalyst_cli.stages.train import (holdout_block, holdout_rows, pplm_from_config,
+from catalyst_cli.pipeline.runner import Runner
+from catalyst_cli.models.pplm import (holdout_block, holdout_rows, pplm_from_config,
                                        restart_states, stage1_c_star)
 from catalyst_cli.store import Store
 
@@ -106,7 +106,8 @@ def pool(seeds, n_restarts: int, size: str, out: Path) -> None:
             cfg, X, tau, C, n_block = (cell[k] for k in ("cfg", "X", "tau", "C", "n_block"))
             targeted, case_cfgs, state = cell["targeted"], cell["cases"], cell["states"][r]
             keep, block = holdout_block(len(X), n_block)
-            model = pplm_from_config(cfg.train, C, random_state=state, n_init=1)
+            model = pplm_from_config(cfg.train, C, random_state=state, n_init=1,
+                                     n_rows=int(keep.sum()), dim=X.shape[1] + tau.shape[1])
             c0 = time.process_time()
             model.fit(X[keep], tau[keep])
             c1 = time.process_time()

@@ -22,11 +22,11 @@ import numpy as np
 
 from catalyst_cli.config import with_overrides
 from catalyst_cli.core.metrics import average_over_references
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.common import read_states
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.configured import read_states
 from catalyst_cli.stages.evaluate import metrics_from_series, track_references
-from catalyst_cli.stages.runner import Runner
-from catalyst_cli.stages.train import pplm_from_config, stage1_c_star
+from catalyst_cli.pipeline.runner import Runner
+from catalyst_cli.models.pplm import pplm_from_config, stage1_c_star
 from catalyst_cli.store import Store
 
 STATE_BASE = 1000  # EM random states STATE_BASE + i, apart from the seeds the pipeline uses

@@ -1,4 +1,4 @@
-"""Issue 18's goal table, each row beside its reference measured in the same run (`make bench`).
+"""The speed goal table, each row beside its reference measured in the same run (`make bench`).
 
 Rows, and the size each is measured at:
 
@@ -38,7 +38,7 @@ BENCH_DIR = bench_planning.OUTPUTS / "bench"
 # The cold rows: file -> the timed command that writes it (outside the bench).
 COLD = {"cold_reproduction.json": "`catalyst reproduce` (10 seeds) and `'seeds=[0,1,2]'`",
         "cold_extended.json": "`catalyst reproduce experiment=extended`"}
-# Issue 18's goal of each row of its table, printed beside the row.
+# The goal of each row of its table, printed beside the row.
 GOALS = {"cold_reproduction": "<= 30 min (10 seeds)", "cold_reproduction_10_seeds": "<= 30 min",
          "cold_reproduction_3_seeds": "<= 10 min; moonshot <= 3 min",
          "cold_extended": "<= 60 min", "warm_rerun": "<= 3 s", "plan_10_seeds": "<= 5 s",

@@ -1,4 +1,4 @@
-"""Joint 1, explained by experiment (issue 17): what the store holds, measured, paired over seeds.
+"""Joint 1, explained by experiment: what the store holds, measured, paired over seeds.
 
     python -m bench.joint1 [--seeds 0 1 2] [--n-fits 3] [--out FILE] [override ...]
 
@@ -27,9 +27,9 @@ import pandas as pd
 from scipy import stats
 
 from catalyst_cli.core.diagnostics import slow_fraction
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.common import joint_columns, read_states
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.configured import joint_columns, read_states
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 
 NO_HH = "trajectory.harmonics_extra=[]"  # the five high harmonics (90-250) removed

@@ -78,7 +78,7 @@ import hashlib, json, os, sys
 import numpy as np
 from numpy._core import _multiarray_umath as mu
 import catalyst_cli
-from catalyst_cli.stages.runner import available_cores, build_threads, pinned_threads
+from catalyst_cli.pipeline.runner import available_cores, build_threads, pinned_threads
 import threadpoolctl
 
 def sha(*arrays):

@@ -10,11 +10,11 @@ def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
 
         return PPLM
     if name == "Feedforward":
-        from catalyst_cli.feedforward import Feedforward
+        from catalyst_cli.models.feedforward import Feedforward
 
         return Feedforward
-    if name == "ParametricModel":  # the LS-parametric model of train.model=ls (issue 19)
-        from catalyst_cli.parametric import ParametricModel
+    if name == "ParametricModel":  # the LS-parametric model of train.model=ls
+        from catalyst_cli.models.ls import ParametricModel
 
         return ParametricModel
     raise AttributeError(name)

@@ -89,7 +89,7 @@ for _name, _doc in [
     _stage_command(_name, _doc)
 
 
-# Support diagnostics (issue 17): like a stage command, but the trajectory must be named, since
+# Support diagnostics: like a stage command, but the trajectory must be named, since
 # the diagnosis is of one dataset's model (the default trajectory would pass silently).
 @app.command("diagnose")
 def diagnose(overrides: Optional[List[str]] = OVERRIDES, multirun: bool = MULTIRUN,
@@ -219,7 +219,7 @@ def gc(dry_run: bool = typer.Option(False, "--dry-run"), old_code: bool = typer.
 
 
 # -- Real robots: a trajectory out to the hardware, logged data back in -------------------------
-# (stages/export.py, stages/imported.py)
+# (catalyst_cli/export.py, stages/imported.py)
 @app.command("export")
 def export(overrides: Optional[List[str]] = OVERRIDES,
            fmt: str = typer.Option("csv", "--format", help="csv or parquet."),
@@ -229,7 +229,7 @@ def export(overrides: Optional[List[str]] = OVERRIDES,
     """A training trajectory (Stage 2, built if missing) at its sampling rate, units in the
     column names, for a real robot's controller to play back."""
     from catalyst_cli.commands import validated_job
-    from catalyst_cli.stages.export import check_format, export_trajectory
+    from catalyst_cli.export import check_format, export_trajectory
     from catalyst_cli.store import Store
 
     check_format(fmt)

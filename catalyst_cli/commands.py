@@ -9,9 +9,9 @@ from catalyst_cli.config import expand_sweep
 from catalyst_cli.errors import BadInput
 from catalyst_cli.launch.plancache import conf_snapshot
 from catalyst_cli.progress import SILENT, Reporter
-from catalyst_cli.stages import STAGES
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner, key_libs, stage_code
+from catalyst_cli.stages.registry import STAGES
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner, key_libs, stage_code
 from catalyst_cli.store import Store, artifact_key
 from catalyst_cli.sweep import Outcome, planning_runner, run_many
 
@@ -80,7 +80,7 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
 
 def _to_build(runner: Runner, jobs: list[Job], force: bool, upstream: bool) -> int:
     """How many artifacts building ``jobs`` will publish (``--force`` rebuilds the jobs)."""
-    from catalyst_cli.stages.reproduce import plan
+    from catalyst_cli.reproduce import plan
 
     todo = set()
     for job in jobs:
@@ -119,8 +119,8 @@ def stage_config(stage: str, overrides: tuple[str, ...]):
 
 
 def reproduce(overrides: tuple[str, ...], *, force: bool, reporter: Reporter) -> None:
-    from catalyst_cli.stages.reproduce import reproduce as run
-    from catalyst_cli.stages.reproduce import target_job
+    from catalyst_cli.reproduce import reproduce as run
+    from catalyst_cli.reproduce import target_job
 
     store = Store()
     runner = planning_runner(store, reporter)
@@ -157,7 +157,7 @@ def show_meta(key: str) -> dict:
 def _target(stage: str | None, overrides: tuple[str, ...], runner: Runner) -> Job:
     """The job of ``catalyst STAGE OVERRIDES``; without a stage, the report reproduce builds."""
     if stage is None:
-        from catalyst_cli.stages.reproduce import target_job
+        from catalyst_cli.reproduce import target_job
 
         target = target_job(overrides, runner)
         return _job(target.stage, target.overrides, runner)
@@ -170,7 +170,7 @@ def artifact_status(stage: str | None, overrides: tuple[str, ...]) -> list[dict]
     config was built by other code), ``rebuild (library versions changed)``, ``rebuild
     (upstream code changed)`` (same config and code, but an input is rebuilt), or ``rebuild
     (damaged: ...)``."""
-    from catalyst_cli.stages.reproduce import ORDER, plan
+    from catalyst_cli.reproduce import ORDER, plan
 
     store = Store()
     runner = planning_runner(store, SILENT)

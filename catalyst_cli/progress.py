@@ -153,7 +153,7 @@ def describe(job) -> str:
         parts.append(f"w_s={cfg.trajectory.w_s:g}")
     if job.stage == "evaluate":
         parts.append(f"evaluate={cfg.evaluate.name}")
-    if job.stage in ("train", "evaluate") and cfg.train.model != "pplm":  # issue 19's models
+    if job.stage in ("train", "evaluate") and cfg.train.model != "pplm":  # the models beyond the paper's
         parts.append(f"train.model={cfg.train.model}")
     parts.append(f"seed={cfg.seed}")
     return " ".join(parts)

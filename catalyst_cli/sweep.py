@@ -1,27 +1,12 @@
-"""Run one stage command in this process, or many jobs (sweep points, the reproduction) through
-the launcher's artifact graph."""
+"""Run many jobs (sweep points, the reproduction) through the launcher's artifact graph."""
 
 from __future__ import annotations
 
-from catalyst_cli.errors import RuntimeFailure
 from catalyst_cli.launch import Outcome, execute
 from catalyst_cli.progress import Reporter
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
-
-
-def run_one(job: Job, root: str, quiet: bool, force: bool = False,
-            expected_key: str | None = None, reporter: Reporter | None = None) -> Outcome:
-    runner = Runner(Store(root), reporter or Reporter(quiet=quiet))
-    if expected_key is not None and runner.key(job) != expected_key:
-        # A worker composes the config from conf/ (and hashes the robot files) again: an edit
-        # since the run started would otherwise build something other than what was planned.
-        raise RuntimeFailure(
-            f"conf/ or a robot file changed while the run was in progress: {job.stage} "
-            f"{' '.join(job.overrides)} now has key {runner.key(job)}, planned {expected_key}; "
-            f"rerun the command")
-    return Outcome.of(job, runner.ensure(job, force=force))
 
 
 def run_many(jobs: list[Job], root: str, reporter: Reporter, force: bool = False,

@@ -10,7 +10,7 @@ defaults:
   - evaluate: case1
   - diagnose: default
   - table: default
-  - models: default   # the models table of experiment=extended (issue 19); no paper stage reads it
+  - models: default   # the models table of experiment=extended; no paper stage reads it
   - launcher: local  # where the graph runs; no stage reads it (docs/cluster.md)
   - _self_
   - experiment: paper

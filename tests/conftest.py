@@ -168,9 +168,9 @@ def _reproduce(root: Path) -> dict:
     finally:
         kill_group(proc)
     wall = time.perf_counter() - start
-    from catalyst_cli.stages.base import Job
-    from catalyst_cli.stages.reproduce import plan
-    from catalyst_cli.stages.runner import Runner
+    from catalyst_cli.pipeline.base import Job
+    from catalyst_cli.reproduce import plan
+    from catalyst_cli.pipeline.runner import Runner
     from catalyst_cli.store import Store
 
     waves = plan(Runner(Store(root)), Job("table", (TINY,)))  # what the run should have built

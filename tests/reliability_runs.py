@@ -19,9 +19,9 @@ from reliability_tools import (artifact_dirs, audit, command, copy_store, env_fo
                                wait_group_gone)
 
 from catalyst_cli.config import expand_sweep
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.reproduce import plan
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.reproduce import plan
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.store.files import read_json
 

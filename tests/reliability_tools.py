@@ -20,8 +20,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 
 TINY = "experiment=tiny"

@@ -1,4 +1,4 @@
-"""`make bench`'s goal table (issue 18): the cold rows come from the files a timed run writes."""
+"""`make bench`'s goal table: the cold rows come from the files a timed run writes."""
 
 from __future__ import annotations
 

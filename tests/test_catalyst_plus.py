@@ -1,4 +1,4 @@
-"""CATALYST+ (issue 20): trajectory=catalyst_plus, the ablation arms, and the ablation table.
+"""CATALYST+: trajectory=catalyst_plus, the ablation arms, and the ablation table.
 
 The config tests compose the real Hydra tree and plan the real graph; the pipeline test runs the
 extended report at tiny sizes on two seeds with the arms; the interval test checks the ablation's
@@ -19,9 +19,9 @@ from reliability_tools import TINY, in_process
 from catalyst_cli.config import compose
 from catalyst_cli.progress import Reporter
 from catalyst_cli.report.ablation import ablation_markdown, ablation_pairs
-from catalyst_cli.report.models import models_pairs, models_summary
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.reproduce import plan
+from catalyst_cli.report.models_table import models_pairs, models_summary
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.reproduce import plan
 from catalyst_cli.store import Store
 from catalyst_cli.sweep import planning_runner
 

@@ -15,7 +15,7 @@ import yaml
 from reliability_tools import (CHEAP, LINE, STAGES, TINY, artifact_dirs, error_lines, in_process,
                                key_of, store_state, temporaries)
 
-from catalyst_cli.stages import STAGES as SPECS
+from catalyst_cli.stages.registry import STAGES as SPECS
 from catalyst_cli.store import artifact_key
 
 

@@ -6,8 +6,8 @@ import pytest
 
 from catalyst_cli.config import CONF_DIR, compose, expand_sweep, with_overrides
 from catalyst_cli.errors import BadInput
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 
 # `sizes` is not chosen on its own: experiment=<x> pulls in sizes/<x>_<trajectory>.yaml.

@@ -1,4 +1,4 @@
-"""Support diagnostics (issue 17): the GMR predictive std against the law of total variance and
+"""Support diagnostics: the GMR predictive std against the law of total variance and
 Monte Carlo, the out-of-support measure on in- and out-of-support states, the diagnose stage in
 the tiny reproduction, and its bad input."""
 

@@ -17,9 +17,9 @@ import pytest
 
 SUBPACKAGES = ["mixture", "centres", "excitation", "identification", "trajectories"]
 MODULES = ["metrics", "stats", "diagnostics"]
-API_CLASSES = [("PPLM", "catalyst_cli.core.mixture.gmr"), ("Feedforward", "catalyst_cli.feedforward"),
+API_CLASSES = [("PPLM", "catalyst_cli.core.mixture.gmr"), ("Feedforward", "catalyst_cli.models.feedforward"),
                ("ParametricModel", "catalyst_cli.core.identification"),
-               ("ParametricModel", "catalyst_cli.parametric")]
+               ("ParametricModel", "catalyst_cli.models.ls")]
 
 
 def _public():

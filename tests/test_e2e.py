@@ -19,9 +19,9 @@ from reliability_tools import (LINE, TINY, artifact_dirs, copy_store, run_cli, s
                                temporaries)
 
 from catalyst_cli.config import compose
-from catalyst_cli.stages.base import Job
+from catalyst_cli.pipeline.base import Job
 from catalyst_cli.stages.evaluate import RUN_METRICS, SERIES, metrics_from_series
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 
 FIGURES = ("fig3a", "fig3b", "fig3c", "fig5", "fig6")

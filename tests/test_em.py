@@ -233,7 +233,7 @@ def test_support_only_and_blocked_scatter_agree(monkeypatch):
 # --- engine="onepass": the fused one-pass iteration against the exact engine ---------------------
 # Oracle: `_em_fast` (itself held to scikit-learn above). The one-pass engine computes the same
 # iterates in the expanded quadratic form, whose rounding is larger (about 1e-9 here), so it is held
-# to the criterion of issue 18 instead: the same iteration count and convergence, and the final
+# to the speed work's criterion instead: the same iteration count and convergence, and the final
 # log-likelihood per sample within 1e-5 relative (parameters: 1e-5 of their scale).
 ONEPASS_RTOL = 1e-5
 
@@ -334,7 +334,7 @@ def test_onepass_on_duplicates_fails_like_sklearn():
         fit_gaussian_mixture(X, 3, reg_covar=0.0, random_state=0, engine="onepass")
 
 
-# ------------------------------------------------------------------ coarse_stride (issue 18)
+# ------------------------------------------------------------------ coarse_stride
 @pytest.mark.parametrize("engine", ["fast", "onepass", "sklearn"])
 def test_coarse_start_is_sklearn_on_the_subsample_then_on_every_row(engine):
     """Oracle: scikit-learn run twice by hand, on every 4th row from its k-means start, then on

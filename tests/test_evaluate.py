@@ -7,7 +7,7 @@ from catalyst_cli.config import compose, resolve_path
 from catalyst_cli.core.metrics import c_fb, nrmse
 from catalyst_cli.core.trajectories import references
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel, run_feedforward_tracking
-from catalyst_cli.stages.common import limits, plain
+from catalyst_cli.configured import limits, plain
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +57,7 @@ class _Wild:
 
 
 def test_a_diverging_feedforward_is_a_published_outcome(setup):
-    from catalyst_cli.stages.common import effort_limits
+    from catalyst_cli.configured import effort_limits
     from catalyst_cli.stages.evaluate import metrics_from_series, track_references
 
     cfg = setup[0]

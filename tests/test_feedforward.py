@@ -17,8 +17,8 @@ from catalyst_cli import Feedforward, PPLM
 from catalyst_cli.config import compose, resolve_path
 from catalyst_cli.errors import BadInput
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel, column_units
-from catalyst_cli.stages.common import plain
-from catalyst_cli.stages.train import MODEL_OUTPUT
+from catalyst_cli.configured import plain
+from catalyst_cli.models.metadata import MODEL_OUTPUT
 
 ROBOT = "yaw_pitch_pitch"
 
@@ -162,3 +162,52 @@ def test_train_writes_the_metadata(cheap_chain):
         ff = Feedforward.load(path)
     assert PPLM.load(path).metadata_["joint_names"] == urdf.joint_names
     assert ff(np.zeros(3), np.zeros(3), np.zeros(3)).shape == (3,)
+
+
+def test_every_kind_names_itself_and_loads_back_bound_to_its_robot(cheap_chain, tmp_path):
+    import shutil
+
+    from reliability_tools import CHEAP, in_process
+
+    from catalyst_cli import models
+
+    root, _, _ = cheap_chain
+    store = tmp_path / "store"
+    shutil.copytree(root, store)
+    for kind in ("cad", "ls"):
+        code, _, err = in_process(["train", *CHEAP, f"train.model={kind}", "--quiet"], store)
+        assert code == 0, err
+    paths = {models.kind_of(p): p for p in store.glob("train/*/model.npz")}
+    assert set(paths) == {"pplm", "ls", "cad"}
+    with np.load(paths["pplm"], allow_pickle=False) as data:
+        assert (str(data["kind"]), str(data["target"])) == ("pplm", "paper")
+    for kind in ("ls", "cad"):
+        with pytest.raises(ValueError, match=f"holds a {kind} model.*Feedforward.load"):
+            PPLM.load(paths[kind])
+    urdf = RobotModel.from_file(resolve_path(compose(()).robot.urdf))
+    rng = np.random.default_rng(3)
+    q, qd, qdd = (rng.uniform(-b, b, (5, 3)) for b in (1.0, 2.0, 10.0))
+    # CAD only: M̂(q) q̈ + Ĉq̇ + ĝ is the URDF's own inverse dynamics (the oracle)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # every kind carries its robot metadata
+        cad = Feedforward.load(paths["cad"])
+        ls = Feedforward.load(paths["ls"])
+    np.testing.assert_allclose(cad(q, qd, qdd), urdf.inverse_dynamics(q, qd, qdd), rtol=1e-9,
+                               atol=1e-9)
+    np.testing.assert_allclose(cad(q[0], qd[0], qdd[0]), cad(q, qd, qdd)[0], rtol=0, atol=1e-12)
+    # LS: its own prediction plus the same CAD terms
+    model = models.load(paths["ls"], compose(()))
+    np.testing.assert_allclose(ls(q, qd, qdd),
+                               model.predict(np.hstack([q, qd, qdd])) + urdf.bias(q, qd),
+                               rtol=1e-12, atol=1e-12)
+
+
+def test_a_file_of_no_known_kind_is_one_clear_error(tmp_path):
+    from catalyst_cli import models
+
+    np.savez(tmp_path / "m.npz", kind=np.array("spline"))
+    with pytest.raises(ValueError, match="kind .*spline.* is none of pplm, ls, cad, oracle"):
+        models.kind_of(tmp_path / "m.npz")
+    (tmp_path / "x.npz").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="cannot read model file"):
+        models.kind_of(tmp_path / "x.npz")

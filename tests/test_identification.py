@@ -1,4 +1,4 @@
-"""train.model=ls (issue 19): the Pinocchio regressor against MuJoCo, the base set, the LS fit,
+"""train.model=ls: the Pinocchio regressor against MuJoCo, the base set, the LS fit,
 and the LS-parametric model through train and evaluate on the tiny pipeline."""
 
 from __future__ import annotations

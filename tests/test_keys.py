@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from catalyst_cli.config import PROJECT_ROOT
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.reproduce import plan, report_overrides
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.reproduce import plan, report_overrides
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store, code
 from catalyst_cli.store.code import closure, source_hash
 
@@ -52,7 +52,7 @@ def test_a_stage_hashes_the_modules_its_build_runs_and_not_the_others():
     assert "catalyst_cli.report.render" not in stage2
     assert "catalyst_cli.report.render" in closure("catalyst_cli.stages.table")
     # printing only, and an import under TYPE_CHECKING, never enter
-    assert "catalyst_cli.progress" not in closure("catalyst_cli.stages.base")
+    assert "catalyst_cli.progress" not in closure("catalyst_cli.pipeline.base")
     assert "catalyst_cli.stages.evaluate" not in closure("catalyst_cli.stages.train")
     # every EM engine train can run, the default (onepass) included, is in train's key
     assert {"catalyst_cli.core.mixture._em_onepass",
@@ -94,8 +94,8 @@ def _run(root: Path, *args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=300)
 
 
-_KEYS = ("import json, sys; from catalyst_cli.stages.runner import Runner; "
-         "from catalyst_cli.stages.base import Job; from catalyst_cli.store import Store; "
+_KEYS = ("import json, sys; from catalyst_cli.pipeline.runner import Runner; "
+         "from catalyst_cli.pipeline.base import Job; from catalyst_cli.store import Store; "
          "r = Runner(Store('/nonexistent')); ov = tuple(sys.argv[1:]); "
          "print(json.dumps({s: r.keys(Job(s, ov)).__dict__ for s in "
          "('stage1', 'stage2', 'collect', 'table')}))")
@@ -258,3 +258,39 @@ def test_another_robot_gets_no_paper_columns_or_verdicts(tmp_path):
     assert (report / "verdicts.md").read_text().startswith("None: the paper's claims")
     text = (report / "REPORT.md").read_text()
     assert "(paper)" not in text and "the paper's arm: no" in text
+
+
+_STAGE_KEYS = ("import json, sys; from catalyst_cli.pipeline.runner import Runner; "
+               "from catalyst_cli.pipeline.base import Job; from catalyst_cli.store import Store; "
+               "r = Runner(Store('/nonexistent')); "
+               "print(json.dumps({line: r.key(Job(line.split()[0], tuple(line.split()[1:]))) "
+               "for line in sys.argv[1:]}))")
+TRAJECTORIES = ("catalyst", "spread", "ill_centered", "chirp", "cubic", "fourier_optimal",
+                "catalyst_plus")
+
+
+def _stage_keys(root: Path) -> dict:
+    lines = [f"stage2 {TINY} trajectory={t}" for t in TRAJECTORIES]
+    lines += [f"train {TINY} trajectory=cubic", f"train {TINY} trajectory=cubic train.model=ls"]
+    proc = subprocess.run([sys.executable, "-c", _STAGE_KEYS, *lines], cwd=root,
+                          env={**os.environ, "PYTHONPATH": str(root)}, capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def test_a_pplm_edit_leaves_every_stage2_key_and_an_em_edit_moves_train(project):
+    base = _stage_keys(project)
+    # the PPLM's regression (gmr.py): no Stage 2 key moves, the PPLM's train key does
+    _edit(project, Path("catalyst_cli/core/mixture/gmr.py"), "_LOGLIK_BLOCK = 8192",
+          "_LOGLIK_BLOCK = 4096")
+    pplm = _stage_keys(project)
+    for t in TRAJECTORIES:
+        line = f"stage2 {TINY} trajectory={t}"
+        assert pplm[line] == base[line], t
+    assert pplm[f"train {TINY} trajectory=cubic"] != base[f"train {TINY} trajectory=cubic"]
+    # the default EM engine, which no import statement names by string: train's key moves
+    _edit(project, Path("catalyst_cli/core/mixture/_em_onepass.py"), "_BLOCK_ROWS = 2048",
+          "_BLOCK_ROWS = 1024")
+    em = _stage_keys(project)
+    assert em[f"train {TINY} trajectory=cubic"] != pplm[f"train {TINY} trajectory=cubic"]

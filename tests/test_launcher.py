@@ -6,6 +6,8 @@ planner's compose cache), the store's folders, and dask-jobqueue's own job scrip
 
 from __future__ import annotations
 
+import dataclasses
+
 import os
 import signal
 import threading
@@ -21,8 +23,8 @@ from catalyst_cli.config.compose import CONF_DIR, conf_state
 from catalyst_cli.launch import plan, run_graph
 from catalyst_cli.launch.environment import fingerprint
 from catalyst_cli.launch.task import UpstreamNotVisible, run_node
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.store.artifacts import HOST, TMP_PREFIX
 
@@ -151,6 +153,17 @@ def test_a_worker_in_another_environment_writes_nothing(tmp_path):
     res = run_node(stage2, str(tmp_path), driver)
     assert res.state == "failed" and "numpy" in res.error and "driver 0.0.1" in res.error
     assert artifact_dirs(tmp_path) == []
+
+
+def test_a_worker_refuses_a_key_other_than_the_planned_one_and_writes_nothing(tmp_path):
+    # what a robot file edited after planning looks like to the worker: its key differs
+    runner = Runner(Store(tmp_path))
+    [stage2] = plan(runner, [Job("stage2", CHEAP)]).nodes.values()
+    stale = dataclasses.replace(stage2, key="0" * 16)
+    res = run_node(stale, str(tmp_path), fingerprint())
+    assert res.state == "failed" and "changed while the run was in progress" in res.error
+    assert artifact_dirs(tmp_path) == []
+    assert run_node(stage2, str(tmp_path), fingerprint()).state == "done"  # the planned key builds
 
 
 # -- the graph on a real cluster ---------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""The models table (issue 19): the CAD-only and oracle feedforwards, and the extended report of
+"""The models table: the CAD-only and oracle feedforwards, and the extended report of
 `catalyst reproduce report=extended` at tiny sizes (experiment=extended at the paper's)."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from reliability_tools import TINY, artifact_dirs, error_lines, in_process
 from catalyst_cli.config import compose, resolve_path
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel
 from catalyst_cli.sim.oracle import plant_inverse_dynamics
-from catalyst_cli.stages.common import plain
+from catalyst_cli.configured import plain
 
 # Two cheap datasets and one seed keep the tiny extended reproduction well under a minute.
 EXTENDED = (TINY, "report=extended", "models.datasets=[cubic,chirp]", "models.beyond_paper=[]",

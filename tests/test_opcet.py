@@ -374,8 +374,11 @@ def test_density_alignment_is_low_for_compact_targets_and_high_for_overlapping_o
 
 @pytest.mark.parametrize("name", ["catalyst", "spread", "ill_centered"])
 def test_yaml_configs_build(name):
-    cfg = yaml.safe_load((CONF / f"{name}.yaml").read_text())
-    s = OpcetSettings.from_mapping(cfg)
+    # composed, since spread and ill_centered extend catalyst.yaml
+    from catalyst_cli.config import compose
+    from catalyst_cli.configured import plain
+
+    s = OpcetSettings.from_mapping(plain(compose((f"trajectory={name}",)).trajectory))
     assert s.name == name and s.family == "opcet"
     assert s.uses_stage1 == (name == "catalyst")
     assert s.weights.uses_targets == (name != "spread")

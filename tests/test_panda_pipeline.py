@@ -86,9 +86,9 @@ def test_tiny_reproduction_on_the_seven_joint_panda(tmp_path):
 def test_experiment_panda_plans_without_diagnostics():
     from pathlib import Path
 
-    from catalyst_cli.stages.base import Job
-    from catalyst_cli.stages.reproduce import plan, report_overrides
-    from catalyst_cli.stages.runner import Runner
+    from catalyst_cli.pipeline.base import Job
+    from catalyst_cli.reproduce import plan, report_overrides
+    from catalyst_cli.pipeline.runner import Runner
     from catalyst_cli.store import Store
 
     runner = Runner(Store(Path("/nonexistent")))
@@ -101,7 +101,7 @@ def test_experiment_panda_plans_without_diagnostics():
     pitch = plan(runner, Job("table", report_overrides(("robot=panda_pitch",
                                                           "experiment=panda_pitch"))))
     assert not pitch.get("diagnose") and len(pitch["train"]) == 5 * 3
-    # the paper report has no diagnostics either (issue 18); table.diagnostics=true adds them
+    # the paper report has no diagnostics either; table.diagnostics=true adds them
     assert not plan(runner, Job("table", report_overrides(("experiment=tiny",)))).get("diagnose")
     assert plan(runner, Job("table", report_overrides(("experiment=tiny",
                                                         "table.diagnostics=true"))))["diagnose"]

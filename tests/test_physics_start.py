@@ -1,4 +1,4 @@
-"""train.init=stage1 (issue 20): the physics-informed EM start, against hand cases and
+"""train.init=stage1: the physics-informed EM start, against hand cases and
 scikit-learn's own first iterate from the same start."""
 
 import re
@@ -108,7 +108,7 @@ def test_train_init_stage1_on_the_tiny_chain(tmp_path):
     assert meta["config"]["train"]["init"] == "stage1" and "stage1" in meta["inputs"]
     code, out, _ = in_process(["config", "train", *CHEAP], root)
     assert not re.search(r"^\s+init:", out, re.M)  # the paper's start: the key as before
-    # coarse_stride (issue 18) is in the key unless it is 1, the k-means start on every row
+    # coarse_stride is in the key unless it is 1, the k-means start on every row
     assert re.search(r"^\s+coarse_stride: 8$", out, re.M)
     code, out, _ = in_process(["config", "train", *CHEAP, "train.coarse_stride=1"], root)
     assert code == 0 and "coarse" not in out
@@ -132,12 +132,12 @@ def test_bad_init_exits_2_and_writes_nothing(extra, fragment, tmp_path):
 
 
 def test_coarse_start_only_where_the_subsample_determines_the_mixture():
-    """Hand cases of the rule (issue 18): 12 columns and C = 39 have 39 * (12 + 78) + 38 = 3,548
+    """Hand cases of the rule: 12 columns and C = 39 have 39 * (12 + 78) + 38 = 3,548
     free parameters, so at 5 rows per parameter every 8th row must give at least 17,740 rows
     (n rows keep ceil(n / 8) of them)."""
     from types import SimpleNamespace
 
-    from catalyst_cli.stages.train import coarse_stride
+    from catalyst_cli.models.pplm import coarse_stride
 
     p = SimpleNamespace(init="kmeans", coarse_stride=8, coarse_rows_per_parameter=5)
     assert coarse_stride(p, 180_001, 12, 39) == 8           # the paper's size: 22,501 rows

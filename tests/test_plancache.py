@@ -19,9 +19,9 @@ from reliability_tools import TINY, in_process
 
 from catalyst_cli.config.compose import CONF_DIR, CONFIG_DIR_ENV
 from catalyst_cli.launch.plancache import ENV, PlanCache, conf_snapshot
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.reproduce import plan
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.reproduce import plan
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 
 TARGET = Job("table", (TINY, "seeds=[0,1]"))

@@ -14,8 +14,8 @@ from reliability_tools import TINY
 from catalyst_cli.launch import plan
 from catalyst_cli.launch.graph import Graph
 from catalyst_cli.launch.priority import bottom_levels, build_seconds, start_order
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 
 

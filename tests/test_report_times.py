@@ -1,4 +1,4 @@
-"""REPORT.md's build times (issue 18): summed and on the wall clock, against a hand case."""
+"""REPORT.md's build times: summed and on the wall clock, against a hand case."""
 
 from __future__ import annotations
 

@@ -139,7 +139,7 @@ def test_shape_and_argument_errors(nominal):
 def test_plant_configs_have_the_same_keys_and_parse():
     keys = {name: set(yaml.safe_load((ROOT / "conf/plant" / f"{name}.yaml").read_text()))
             for name in ("default", "exact")}
-    required = {f.name for f in dataclasses.fields(PlantSpec)} - set(EFFECT_KEYS)  # issue 19
+    required = {f.name for f in dataclasses.fields(PlantSpec)} - set(EFFECT_KEYS)
     assert keys["default"] == keys["exact"] == required
     assert not plant_spec("exact").has_noise and plant_spec("default").has_noise
 

@@ -274,7 +274,7 @@ def test_c_min_above_c_max_is_rejected():
 def test_lbfgs_moves_from_a_start_projected_onto_the_width_bound():
     # Six dependent joints (the Panda): EM's narrow gates are clipped onto std_min, and the SVD
     # returns their widths a few ulps past it. A projected point must count as feasible, or
-    # L-BFGS sees an infinite cost at its start and stops after 0 iterations (issue 22).
+    # L-BFGS sees an infinite cost at its start and stops after 0 iterations.
     from catalyst_cli.core.centres._minimise import Problem, minimise_lbfgs
 
     rng = np.random.default_rng(3)

@@ -1,4 +1,4 @@
-"""Issue 20, switch 1: `stage1.gate_ratio`, Stage 1 centres that EM can recover.
+"""CATALYST+ switch 1: `stage1.gate_ratio`, Stage 1 centres that EM can recover.
 
 The oracle for "recoverable" is scikit-learn's GaussianMixture (not the project's EM engines) on
 draws from psi_opt's own q-marginal, matched to psi_opt's centres; the structure is a synthetic

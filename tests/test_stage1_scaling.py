@@ -1,4 +1,4 @@
-"""Stage 1's coarse-grid search (issue 22): on a case where the full sweep over every C is cheap,
+"""Stage 1's coarse-grid search: on a case where the full sweep over every C is cheap,
 the full sweep is the oracle for C*, and every fit the search makes is the sweep's fit at that C."""
 
 from __future__ import annotations

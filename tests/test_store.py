@@ -270,14 +270,42 @@ def test_every_catalogue_file_is_documented_once_in_docs_interface():
         assert len(hits) == 1, (ds.stage, ds.file)
 
 
-def test_stages_and_report_write_payloads_only_through_the_store():
+def _direct_writes(source: str) -> set[str]:
+    """The calls in ``source`` that write a file without the store's writers (store/files.py)."""
     import ast
+
+    methods = {"to_csv", "write_text", "write_bytes", "to_parquet",
+               "savez", "savez_compressed", "savefig", "imsave", "tofile"}
+    modules = {("np", "save"), ("np", "savetxt"), ("numpy", "save"), ("json", "dump"),
+               ("pickle", "dump"), ("shutil", "copy"), ("shutil", "copyfile")}
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, ast.Call):
+            continue
+        f = node.func
+        if isinstance(f, ast.Attribute):
+            if f.attr in methods:
+                found.add(f.attr)
+            if isinstance(f.value, ast.Name) and (f.value.id, f.attr) in modules:
+                found.add(f"{f.value.id}.{f.attr}")
+        elif isinstance(f, ast.Name) and f.id == "open":
+            mode = node.args[1] if len(node.args) > 1 else next(
+                (k.value for k in node.keywords if k.arg == "mode"), None)
+            if isinstance(mode, ast.Constant) and set(str(mode.value)) & set("wax+"):
+                found.add("open")
+    return found
+
+
+def test_the_writer_check_sees_each_kind_of_write():
+    source = ("fig.savefig(p)\nnp.save(p, a)\njson.dump(d, fh)\nopen(p, 'w')\n"
+              "frame.to_parquet(p)\nopen(p)\ncatalog.save(out, 'x', a)\n")
+    assert _direct_writes(source) == {"savefig", "np.save", "json.dump", "open", "to_parquet"}
+
+
+def test_stages_models_and_report_write_payloads_only_through_the_store():
     from pathlib import Path
 
     package = Path(__file__).resolve().parents[1] / "catalyst_cli"
-    writers = {"to_csv", "write_text", "write_bytes", "to_parquet", "savez", "savez_compressed"}
-    for folder in ("stages", "report"):
+    for folder in ("stages", "report", "models", "pipeline"):
         for path in (package / folder).glob("*.py"):
-            calls = [node.func.attr for node in ast.walk(ast.parse(path.read_text()))
-                     if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)]
-            assert not writers & set(calls), (path.name, writers & set(calls))
+            assert not _direct_writes(path.read_text()), (path.name, _direct_writes(path.read_text()))

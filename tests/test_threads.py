@@ -1,4 +1,4 @@
-"""Thread pools pinned in every build, whatever the process imported before (issue 18).
+"""Thread pools pinned in every build, whatever the process imported before.
 
 threadpoolctl limits only the native libraries already loaded, so a BLAS or OpenMP runtime loaded
 inside a build used to keep its own thread count. The oracles: threadpoolctl's own report of
@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 from reliability_tools import CHEAP
 
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner, available_cores, build_threads
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner, available_cores, build_threads
 from catalyst_cli.store import Store
 
 PROJECT = Path(__file__).resolve().parents[1]
@@ -29,7 +29,7 @@ PROJECT = Path(__file__).resolve().parents[1]
 PINNED = """
 import json
 from threadpoolctl import threadpool_info
-from catalyst_cli.stages.runner import pinned_threads
+from catalyst_cli.pipeline.runner import pinned_threads
 before = sorted(lib["user_api"] for lib in threadpool_info())
 with pinned_threads(1):
     import sklearn.cluster  # noqa: F401  (what a build's k-means start imports)
@@ -45,8 +45,8 @@ order, root, cap, *overrides = sys.argv[1:]
 if order == "eager":
     import scipy.linalg, scipy.optimize, sklearn.cluster, sklearn.mixture  # noqa: F401
 from threadpoolctl import threadpool_info
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 loaded = sorted(lib["user_api"] for lib in threadpool_info())
 runner = Runner(Store(root), max_threads=None if cap == "none" else int(cap))

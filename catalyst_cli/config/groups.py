@@ -26,7 +26,7 @@ class Stage1Config:
     c_min: int
     c_max: int
     c_star: Optional[int]
-    c_grid: Optional[list[int]]  # null: the full sweep; else the coarse C grid (issue 22)
+    c_grid: Optional[list[int]]  # null: the full sweep; else the coarse C grid
     refine: int
     aic: str
     n_init: int
@@ -34,7 +34,7 @@ class Stage1Config:
     max_iter: int
     reg_covar: float
     constant_rtol: float
-    gate_ratio: Optional[float]  # null: the paper's Eq. 7 | kappa > 0: EM-recoverable gates (issue 20)
+    gate_ratio: Optional[float]  # null: the paper's Eq. 7 | kappa > 0: EM-recoverable gates
 
     def __post_init__(self):
         require(self.n_samples >= 16, "stage1.n_samples", self.n_samples, "must be >= 16")
@@ -124,7 +124,7 @@ class CubicConfig(_Baseline):
 
 @dataclass
 class FourierOptimalConfig(_Baseline):
-    """trajectory=fourier_optimal (issue 19): OPCET basis and limits, log-det objective."""
+    """trajectory=fourier_optimal: OPCET basis and limits, log-det objective."""
 
     harmonics: list[float]
     n_grid: int
@@ -181,7 +181,7 @@ class PlantConfig:
     qd_noise: Any
     qdd_noise: Any
     tau_noise: Any
-    # plant=realistic only (issue 19); absent keys are off, so other plants' keys are unchanged.
+    # plant=realistic only; absent keys are off, so other plants' keys are unchanged.
     sigmoid_phi1: Any = None
     sigmoid_phi2: Any = None
     sigmoid_phi3: Any = None

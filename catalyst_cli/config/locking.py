@@ -25,7 +25,8 @@ def keep_free_joints(cfg: DictConfig) -> None:
     robot = cfg.get("robot")
     if not isinstance(robot, DictConfig):
         return
-    # Keys robot configs gained in issue 22; named here, before an interpolation misses them.
+    # Keys added to the robot configs after the first ones were written: named here, before an
+    # interpolation misses them.
     missing = [k for k in ("eval_kp", "eval_kd", "locked_joints") if k not in robot]
     if missing:
         raise BadInput(f"robot config {robot.get('name')!r} lacks {', '.join(missing)} (e.g. "

@@ -7,7 +7,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from catalyst_cli.core.excitation import OpcetParams
+from catalyst_cli.core.excitation._params import OpcetParams
 from catalyst_cli.errors import BadInput
 
 _LISTS = ("harmonics", "harmonics_extra", "ill_joints")

@@ -90,10 +90,10 @@ class TrainConfig:
     fit: int  # which of the n_fits this train artifact is (set by the table for each fit)
     select: str  # loglik | validation: how the best of the n_init restarts is chosen
     holdout_s: float  # select=validation: the held-out contiguous block of training data, s
-    model: str  # pplm (the paper's) | ls (parametric least squares) | cad | oracle (issue 19)
+    model: str  # pplm (the paper's) | ls (parametric least squares) | cad | oracle
     rank_tol: float  # ls: relative pivot / singular-value tolerance of the base set
     n_base_states: int  # ls: random states whose regressor defines the base set
-    init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition, issue 20)
+    init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition)
     init_min_count: int  # init=stage1: the fewest training states a start component gets
     coarse_stride: int  # init=kmeans: 1, EM starts from k-means | s > 1, from a fit on every s-th row
     coarse_rows_per_parameter: float  # the fewest subsample rows per mixture parameter for s > 1
@@ -143,7 +143,7 @@ class TableConfig:
     cases: list[str]
     decimals: int
     figures: bool
-    diagnostics: bool  # the support-diagnostics section (issue 17): beyond the paper
+    diagnostics: bool  # the support-diagnostics section: beyond the paper
     fig6_w_s: list[float]
     n_boot: int  # bootstrap replicates of the paired check (seeds x references)
     boot_seed: int  # its seed space: SeedSequence([boot_seed, 601])
@@ -158,7 +158,7 @@ class TableConfig:
 
 @dataclass
 class ModelsConfig:
-    """The models table of experiment=extended (issue 19; stages/models.py)."""
+    """The models table of experiment=extended (stages/models_table.py)."""
 
     datasets: list[str]
     beyond_paper: list[str]  # datasets marked "beyond the paper" in the table

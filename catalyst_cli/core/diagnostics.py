@@ -1,4 +1,4 @@
-"""Support diagnostics: where test states lie against the training states (issue 17).
+"""Support diagnostics: where test states lie against the training states.
 
 The measure is a standardised nearest-neighbour distance. Each state is put in fixed units (the
 caller passes one scale per coordinate, e.g. the robot's limits, the same for every dataset), and
@@ -10,7 +10,7 @@ elsewhere in its own trajectory: out of support.
 
 Why not the mixture's log-density: in 9-D it mostly measures how thin the training manifold is
 (a smooth trajectory is a 1-D curve, so its density is huge on the curve and tiny a little off it),
-and it ranks the datasets the wrong way round (issue 17). Why leave-one-block-out: at 1 kHz a
+and it ranks the datasets the wrong way round. Why leave-one-block-out: at 1 kHz a
 training state's nearest neighbour is the next sample, 1 ms away, which says nothing about
 coverage; a state must be matched from another part of the trajectory.
 """
@@ -137,7 +137,7 @@ def slow_fraction(qd: np.ndarray, qdd: np.ndarray, qd_below: float = 0.3,
                   qdd_below: float = 2.0) -> np.ndarray:
     """Per joint, the fraction of states with |qd| < qd_below and |qdd| < qdd_below.
 
-    The slow, low-acceleration region issue 17 measures.
+    The slow, low-acceleration region the support diagnostics measure.
 
     Parameters
     ----------

@@ -16,8 +16,8 @@ from catalyst_cli.launch.graph import Graph, Node, plan
 from catalyst_cli.launch.plancache import conf_snapshot
 from catalyst_cli.launch.task import Outcome, Result
 from catalyst_cli.progress import Reporter, describe
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 
 __all__ = ["Graph", "Node", "Outcome", "Result", "execute", "plan", "run_graph"]
 

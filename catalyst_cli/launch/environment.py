@@ -8,7 +8,8 @@ import os
 from pathlib import Path
 
 import catalyst_cli
-from catalyst_cli.stages.runner import versions
+from catalyst_cli.pipeline import registry
+from catalyst_cli.pipeline.runner import versions
 from catalyst_cli.store import machine
 
 PACKAGE_DIR = Path(catalyst_cli.__file__).resolve().parent
@@ -31,9 +32,7 @@ def fingerprint() -> dict:
     """The package versions the artifacts record, the package's source hash, and the machine
     factors some stage puts in its keys (a worker on another BLAS kernel would build other
     numbers under the driver's keys)."""
-    from catalyst_cli.stages import STAGES
-
-    factors = machine.key_factors(tuple(sorted({f for stage in STAGES.values()
+    factors = machine.key_factors(tuple(sorted({f for stage in registry.stages().values()
                                                  for f in stage.machine_factors})))
     return {**versions(), "catalyst_cli source": source_hash(),
             **{f"machine {k}": " ".join(v) for k, v in factors.items()}}

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 from omegaconf import DictConfig
 
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Runner
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Runner
 
 
 @dataclass(eq=False)

@@ -37,8 +37,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from catalyst_cli.config.compose import config_dirs, resolve_path
 from catalyst_cli.launch.environment import fingerprint as environment
-from catalyst_cli.stages.base import Job
-from catalyst_cli.stages.runner import Keys
+from catalyst_cli.pipeline.base import Job
+from catalyst_cli.pipeline.runner import Keys
 
 FORMAT = 1
 ENV = "CATALYST_PLAN_CACHE"

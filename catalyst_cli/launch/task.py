@@ -15,7 +15,7 @@ from catalyst_cli.errors import RuntimeFailure
 from catalyst_cli.launch.environment import mismatch
 from catalyst_cli.launch.graph import Node
 from catalyst_cli.progress import Reporter
-from catalyst_cli.stages.runner import Runner, key_libs, stage_code
+from catalyst_cli.pipeline.runner import Runner, key_libs, stage_code
 from catalyst_cli.store import Built, Store, artifact_key
 
 VISIBILITY_WAIT_S = 2.0  # how long a worker looks for an upstream artifact before failing

@@ -1,4 +1,4 @@
-"""The ablation table of CATALYST+ (issue 20): each switch alone and all of them together, paired
+"""The ablation table of CATALYST+: each switch alone and all of them together, paired
 against the paper's CATALYST and against Cubic, per plant and learned model.
 
 The arms are datasets of ``models.datasets`` (conf/trajectory/catalyst_s<n>.yaml and
@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.report.models import DATASET_LABELS, FIXED, MODEL_LABELS, PLUS, _case, _cells
+from catalyst_cli.report.models_table import DATASET_LABELS, FIXED, MODEL_LABELS, PLUS, _case, _cells
 from catalyst_cli.report.tables import PAIR_COLUMNS, PAIR_METRICS, paired_comparisons
 
 # The single switches on top of the paper's CATALYST, then all together.
@@ -33,7 +33,7 @@ def ablation_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Genera
                    n_boot: int) -> pd.DataFrame:
     """The pairs.csv rows the ablation needs beyond the models table's own.
 
-    CATALYST's and catalyst_plus's nRMSE and C_FB rows come from `report.models.models_pairs`
+    CATALYST's and catalyst_plus's nRMSE and C_FB rows come from `report.models_table.models_pairs`
     (baselines catalyst and catalyst_plus); these are each single-switch arm minus CATALYST and
     minus Cubic in every metric, and every arm's torque RMSE in N·m (ABSOLUTE_PAIRED) minus
     CATALYST and minus Cubic.
@@ -109,9 +109,9 @@ def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int 
     Parameters
     ----------
     pairs : DataFrame
-        The stage's pairs.csv (`report.models.models_pairs` and `ablation_pairs` together).
+        The stage's pairs.csv (`report.models_table.models_pairs` and `ablation_pairs` together).
     summary : DataFrame
-        models.csv (`report.models.models_summary`), for each arm's own mean torque nRMSE.
+        models.csv (`report.models_table.models_summary`), for each arm's own mean torque nRMSE.
     decimals : int
         Digits of the nRMSE cells (C_FB: 2).
 
@@ -135,7 +135,7 @@ def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int 
         head = ["Arm", "Case", "torque nRMSE"] + [
             f"{_HEAD[m]} − {DATASET_LABELS.get(a, a).replace('(Proposed) ', '')}"
             for m in ABLATION_METRICS for a in against]
-        lines = [f"Ablation of CATALYST+ (issue 20), plant={plant}, {MODEL_LABELS.get(model, model)}"
+        lines = [f"Ablation of CATALYST+, plant={plant}, {MODEL_LABELS.get(model, model)}"
                  f": each arm minus the paper's CATALYST and minus Cubic, paired on the same "
                  f"seeds and references (mean difference [95 % t interval], n = {n} seeds; "
                  "bold: the interval excludes 0; negative: the arm's error is lower):", "",

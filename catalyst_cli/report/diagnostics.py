@@ -1,4 +1,4 @@
-"""Support diagnostics (issue 17): coverage, error and predictive-std figures, and the report
+"""Support diagnostics: coverage, error and predictive-std figures, and the report
 section that relates the out-of-support fraction to the torque error.
 
 Pure: frames and arrays in, image files and Markdown out (the stages read the artifacts).

@@ -18,7 +18,7 @@ import matplotlib
 
 # The Agg backend writes files without a display. Switching the backend after pyplot has been
 # imported would close the user's open figures, so a session that already chose one keeps it
-# (Figure.savefig picks the right canvas per format either way).
+# (savefig picks the right canvas per format either way).
 if "matplotlib.pyplot" not in sys.modules:
     matplotlib.use("Agg")
 
@@ -27,6 +27,7 @@ from matplotlib.figure import Figure
 from scipy.optimize import linear_sum_assignment
 
 from catalyst_cli.errors import BadInput
+from catalyst_cli.store.files import write_figure
 
 __all__ = ["PAPER_FIGURES", "fig3b", "fig3c", "fig5", "fig6", "save", "stride"]
 
@@ -56,8 +57,8 @@ def save(fig: Figure, path) -> tuple[Path, Path]:
         path = path.with_suffix("")
     path.parent.mkdir(parents=True, exist_ok=True)
     png, pdf = path.with_name(path.name + ".png"), path.with_name(path.name + ".pdf")
-    fig.savefig(png, dpi=150)
-    fig.savefig(pdf, dpi=150, metadata={"CreationDate": None})  # byte-identical reruns
+    write_figure(fig, png, dpi=150)
+    write_figure(fig, pdf, dpi=150, metadata={"CreationDate": None})  # byte-identical reruns
     return png, pdf
 
 

@@ -253,7 +253,7 @@ def per_joint_markdown(table: pd.DataFrame, targeted_joints: Sequence[int] | Non
 
 
 def build_times(artifacts: Sequence[dict]) -> str:
-    """REPORT.md's build times (issue 18): per stage, and for the whole run, the build seconds
+    """REPORT.md's build times: per stage, and for the whole run, the build seconds
     summed over its artifacts and their span on the wall clock.
 
     Parameters

@@ -9,7 +9,7 @@ from catalyst_cli.sim.control import (
     run_computed_torque,
     run_feedforward_tracking,
 )
-from catalyst_cli.sim.feedforward import RigidBodyBias, column_units
+from catalyst_cli.sim.bias import RigidBodyBias, column_units
 from catalyst_cli.sim.plant import Plant, PlantSpec
 from catalyst_cli.sim.robot import RobotModel, dependent_joints, urdf_effort_limits
 

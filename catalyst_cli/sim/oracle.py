@@ -1,6 +1,6 @@
 """The plant's own inverse dynamics: the motor torque that makes the plant follow a motion.
 
-For the oracle feedforward (``train.model=oracle``, issue 19): the best a feedforward can do on
+For the oracle feedforward (``train.model=oracle``): the best a feedforward can do on
 this plant, so what an evaluation with it leaves is the feedback's share and the noise.
 """
 

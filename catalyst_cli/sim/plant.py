@@ -26,7 +26,7 @@ _INTEGRATORS = {
 }
 _PER_JOINT = ("damping", "frictionloss", "armature", "mass_scale",
               "q_noise", "qd_noise", "qdd_noise", "tau_noise")
-# Optional plant keys of the effects outside the parametric class (plant=realistic, issue 19).
+# Optional plant keys of the effects outside the parametric class (plant=realistic).
 EFFECT_KEYS = ("sigmoid_phi1", "sigmoid_phi2", "sigmoid_phi3", "ripple_amplitude",
              "ripple_harmonics", "load_friction", "load_friction_velocity")
 _PAYLOAD_BODY = "catalyst_payload"
@@ -66,7 +66,7 @@ class PlantSpec:
     qd_noise: object
     qdd_noise: object
     tau_noise: object
-    # Effects outside the parametric model class (plant=realistic, issue 19; docs/identification.md).
+    # Effects outside the parametric model class (plant=realistic; docs/identification.md).
     # Optional: None (absent from the config) is off, so plant=default is as before.
     sigmoid_phi1: object = None   # N·m, Gaz et al. 2019 friction amplitude per joint
     sigmoid_phi2: object = None   # s/rad, its steepness

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from catalyst_cli.stages import imported
-from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (cad_model, check_plant, check_within_limits, make_plant,
-                                        plain, read_states, robot_section, run_outcome,
-                                        state_frame)
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage
+from catalyst_cli.configured import (cad_model, check_plant, check_within_limits, make_plant,
+                                     plain, read_states, robot_section, run_outcome,
+                                     state_frame)
 from catalyst_cli.store import catalog
 
 

@@ -1,4 +1,4 @@
-"""Diagnose: where a model fails and why, against where its training states lie (issue 17).
+"""Diagnose: where a model fails and why, against where its training states lie.
 
 Reads the dataset a model was trained on, the model and one evaluation (trajectory x case x
 seed), and writes
@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (core_errors, joint_columns, limits, plain, read_states,
-                                        robot_section)
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage
+from catalyst_cli.configured import (core_errors, joint_columns, limits, plain, read_states,
+                                     robot_section)
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -136,13 +136,6 @@ def diagnose_case(train: dict, series: pd.DataFrame, metrics: pd.DataFrame, lim:
 
 
 STAGE = Diagnose()
-
-
-def table_inputs(job: Job, datasets, cases, seeds) -> dict[str, Job]:
-    """The diagnose artifacts the table's report section reads, one per dataset x case x seed."""
-    return {f"diagnose:{d}:{c}:{s}": job.upstream("diagnose", f"trajectory={d}",
-                                                  f"evaluate={c}", f"seed={s}")
-            for d in datasets for c in cases for s in seeds}
 
 
 def report_section(ctx: BuildContext) -> tuple[str, list[tuple[str, str]]]:

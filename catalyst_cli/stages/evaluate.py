@@ -10,15 +10,15 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (cad_model, centred_limits, check_plant, core_errors,
-                                        make_plant, plain, rest_pose, robot_section, run_outcome,
-                                        state_frame)
+from catalyst_cli.core import seeds
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage
+from catalyst_cli.configured import (cad_model, centred_limits, check_plant, core_errors,
+                                     make_plant, plain, rest_pose, robot_section, run_outcome,
+                                     state_frame)
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
 SERIES = ("q_ref", "qd_ref", "qdd_ref", "q", "qd", "qdd", "tau_ff", "tau_fb", "tau", "tau_pred")
-NOISE_TAG = 401  # seed space of the plant noise during evaluation: [seed, NOISE_TAG, case tag, r]
 
 
 # The metrics of a run, and their partial_* twins: a diverged run's values up to the divergence,
@@ -46,14 +46,13 @@ class Evaluate(Stage):
         return {"train": job.upstream("train")}
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.stages.parametric import load_feedforward
+        from catalyst_cli import models
 
         case = plain(ctx.cfg.evaluate)
         if ctx.inputs["train"].meta["summary"].get("status") == NOT_COLLECTED:
             return _not_collected(ctx, case)
-        with core_errors("train", CorruptArtifact):  # PPLM, LS, CAD or oracle (issue 19)
-            model = load_feedforward(catalog.path(ctx.inputs["train"].path, "train.model"),
-                                     ctx.cfg)
+        with core_errors("train", CorruptArtifact):  # any kind in models/
+            model = models.load(catalog.path(ctx.inputs["train"].path, "train.model"), ctx.cfg)
         with ctx.reporter.task(f"evaluate: {case['name']}", case["n_references"]) as advance:
             series, runs = track_references(ctx.cfg, model, advance)
         outcome = run_outcome(list(runs.values()), cad_model(ctx.cfg).joint_names,
@@ -132,7 +131,7 @@ def track_references(cfg, model, advance=lambda n: None):
                 for name, t, q, qd, qdd in references(case, centred_limits(cfg), cfg.seed)]
     for r, (name, t, q_ref, qd_ref, qdd_ref) in enumerate(refs, start=1):
         tau_ff = model.predict(np.hstack([q_ref, qd_ref, qdd_ref]))
-        rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, NOISE_TAG, tag, r]))
+        rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, seeds.EVALUATE_NOISE, tag, r]))
         # A model whose feedforward is NaN or inf somewhere has no torque to apply from there:
         # the run is tracked up to that sample and counts as diverged (a result of the model).
         bad = ~np.isfinite(tau_ff).all(axis=1)

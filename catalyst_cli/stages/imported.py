@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.errors import BadInput
-from catalyst_cli.stages.common import cad_model, joint_columns, limits, robot_section
+from catalyst_cli.configured import cad_model, joint_columns, limits, robot_section
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import sha256_file
 

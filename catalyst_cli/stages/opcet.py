@@ -4,19 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from catalyst_cli.core import seeds
 from catalyst_cli.config.opcet_settings import OpcetSettings
 from catalyst_cli.core.excitation import HarmonicBasis, check_reach, optimize_opcet
 from catalyst_cli.core.excitation.targets import align_rmse, density_alignment, ill_centered_targets
 from catalyst_cli.core.trajectories import Trajectory, as_limits, time_grid
 from catalyst_cli.errors import BadInput
-from catalyst_cli.stages.base import BuildContext
-from catalyst_cli.stages.common import (cad_model, centred_limits, core_errors, limits, plain,
-                                        rest_pose)
+from catalyst_cli.pipeline.base import BuildContext
+from catalyst_cli.configured import (cad_model, centred_limits, core_errors, limits, plain,
+                                     rest_pose)
 from catalyst_cli.store import catalog
 
 # The paper's alignment RMSE (rad): Fig. 3(c) at w_s = 0.2, Fig. 6 for the w_s sweep.
 PAPER_ALIGN_RMSE = {0.0: 0.081, 0.2: 0.0674, 2.0: 0.144}
-ILL_CENTRED_TAG = 501  # seed space of the ill-centred targets: [seed, ILL_CENTRED_TAG]
 
 
 def check_opcet(cfg) -> None:
@@ -54,7 +54,7 @@ def targets(ctx: BuildContext, settings: OpcetSettings):
     lim = limits(ctx.cfg)
     dep = (np.asarray(settings.ill_joints, dtype=int) - 1 if settings.ill_joints else
            np.asarray(dependent_joints(cad_model(ctx.cfg), lim["q_min"], lim["q_max"])))
-    rng = np.random.default_rng(np.random.SeedSequence([ctx.cfg.seed, ILL_CENTRED_TAG]))
+    rng = np.random.default_rng(np.random.SeedSequence([ctx.cfg.seed, seeds.ILL_CENTRED]))
     w, mu, cov = ill_centered_targets(lim["q_min"][dep], lim["q_max"][dep],
                                       settings.ill_n_targets, rng,
                                       centre_box=settings.ill_centre_box,
@@ -67,7 +67,7 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
     lim, centred, rest = limits(ctx.cfg), centred_limits(ctx.cfg), rest_pose(ctx.cfg)
     with core_errors("trajectory"):
         target = targets(ctx, settings)
-    # The OPCET rests at 0 in core; the targets move with the range (stages.common.rest_pose).
+    # The OPCET rests at 0 in core; the targets move with the range (configured.rest_pose).
     # Only when the pose is not 0: a copied array of the same values changes SLSQP's path (the
     # BLAS rounds a contiguous copy differently from Stage 1's strided slice).
     relative = target

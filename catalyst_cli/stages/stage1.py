@@ -5,9 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.stages.base import BuildContext, Stage
-from catalyst_cli.stages.common import cad_model, core_errors, limits, plain, robot_section
+from catalyst_cli.pipeline.base import BuildContext, Stage, Unused, drop_unused
+from catalyst_cli.configured import cad_model, core_errors, limits, plain, robot_section
 from catalyst_cli.store import catalog
+
+
+# The paper's Eq. 7 (no gate_ratio) and the full sweep over C (no c_grid; the schema refuses a
+# refine without a grid) are the defaults: their switches then leave the key.
+UNUSED = (Unused("gate_ratio", None, ("gate_ratio",)),
+          Unused("c_grid", None, ("c_grid", "refine")))
 
 
 class Stage1(Stage):
@@ -20,14 +26,7 @@ class Stage1(Stage):
 
     def config(self, cfg):
         # n_jobs is left out on purpose: results are identical for any number of workers.
-        stage1 = plain(cfg.stage1)
-        if stage1.get("gate_ratio") is None:  # the paper's Eq. 7: keys as before the switch existed
-            stage1.pop("gate_ratio", None)
-        # The coarse-grid search (issue 22) is off by default: its keys then leave the section
-        # as it was before they existed, so the full sweep's config keys did not change.
-        if stage1.get("c_grid") is None:
-            stage1.pop("c_grid", None)
-            stage1.pop("refine", None)  # the schema refuses a refine without a grid
+        stage1 = drop_unused(plain(cfg.stage1), UNUSED)
         return {"robot": robot_section(cfg), "stage1": stage1}
 
     def check(self, cfg):
@@ -38,7 +37,7 @@ class Stage1(Stage):
 
     def build(self, ctx: BuildContext) -> dict:
         from catalyst_cli.core import centres as s1
-        from catalyst_cli.core.mixture import conditional_mean
+        from catalyst_cli.core.mixture._condition import conditional_mean
 
         cfg, p = ctx.cfg, ctx.cfg.stage1
         model, lim = cad_model(cfg), limits(cfg)

@@ -6,9 +6,9 @@
 
 from __future__ import annotations
 
-from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import (centred_limits, check_robot_limits, core_errors, plain,
-                                        rest_pose, robot_section, state_frame)
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage
+from catalyst_cli.configured import (centred_limits, check_robot_limits, core_errors, plain,
+                                     rest_pose, robot_section, state_frame)
 from catalyst_cli.store import catalog
 
 
@@ -29,7 +29,7 @@ class Stage2(Stage):
         check_robot_limits(cfg)
         robot = {k: list(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
         t = plain(cfg.trajectory)
-        if t["family"] == "fourier_optimal":  # the base regressor needs the URDF (issue 19)
+        if t["family"] == "fourier_optimal":  # the base regressor needs the URDF
             robot = robot_section(cfg)
         elif t["family"] == "opcet" and not t["uses_stage1"] and not t["ill_joints"]:
             from catalyst_cli.config.opcet_settings import OpcetSettings
@@ -57,7 +57,7 @@ class Stage2(Stage):
 
             traj, summary = build_opcet(ctx)
         elif family == "fourier_optimal":
-            from catalyst_cli.stages.parametric import build_fourier_optimal
+            from catalyst_cli.stages.fourier_optimal import build_fourier_optimal
 
             traj, summary = build_fourier_optimal(ctx)
         else:

@@ -11,10 +11,11 @@ import re
 import numpy as np
 import pandas as pd
 
+from catalyst_cli.core import seeds
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages import diagnose
-from catalyst_cli.stages.base import BuildContext, Job, Stage, experiment_name, git_state
-from catalyst_cli.stages.common import read_states
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage, experiment_name, git_state
+from catalyst_cli.configured import read_states
 from catalyst_cli.store import catalog
 
 # The paper's columns and verdicts are shown only for the paper's arm, recognised by the robot
@@ -22,7 +23,6 @@ from catalyst_cli.store import catalog
 PAPER_ROBOT = "yaw_pitch_pitch"
 METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
                   "torque_rmse_nm", "fb_rms_nm")
-BOOT_TAG = 601  # seed space of the pairs' bootstrap: SeedSequence([table.boot_seed, BOOT_TAG])
 
 
 def not_converged(evaluate) -> bool:
@@ -67,7 +67,7 @@ class Table(Stage):
                         deps[f"evaluate:{d}:{c}:{s}:{f}"], dropped = job.on_dataset(
                             "evaluate", d, *at, f"train.fit={f}")
                     unused = dropped if unused is None else unused & dropped
-        if cfg.table.diagnostics:  # beyond the paper: off in its report (issue 18)
+        if cfg.table.diagnostics:  # beyond the paper: off in its report
             deps.update(diagnose_inputs(job))
         if unused:
             raise BadInput(f"{', '.join(sorted(unused))}: no dataset of table.datasets "
@@ -140,7 +140,7 @@ class Table(Stage):
                             report.variance_markdown(variance, cfg.train.n_fits),
                             "Verdicts:\n\n" + verdict_md])
         catalog.save(out, "table.tables", text + "\n")  # what `catalyst table` prints
-        diag_text, diag_captions = diagnose.report_section(ctx)  # issue 17; "" unless on
+        diag_text, diag_captions = diagnose.report_section(ctx)  # "" unless table.diagnostics
         artifacts = _artifacts(ctx)
         catalog.save(out, "table.report", _report(
             _provenance(ctx) + machines_markdown(artifacts),
@@ -154,7 +154,7 @@ class Table(Stage):
         """pairs.csv and variance.csv, and the paired Markdown table of each case."""
         from catalyst_cli import report
 
-        rng = np.random.default_rng(np.random.SeedSequence([cfg.table.boot_seed, BOOT_TAG]))
+        rng = np.random.default_rng(np.random.SeedSequence([cfg.table.boot_seed, seeds.BOOT]))
         pairs = report.paired_comparisons(metrics, targeted, rng, n_boot=cfg.table.n_boot)
         catalog.save(out, "table.pairs", pairs)
         variance = report.variance_table(metrics, targeted)
@@ -165,7 +165,7 @@ class Table(Stage):
 
     def _figures(self, ctx: BuildContext, targeted: list[int]) -> list[tuple[str, str]]:
         from catalyst_cli import report
-        from catalyst_cli.core.mixture import conditional_mean
+        from catalyst_cli.core.mixture._condition import conditional_mean
 
         out, inputs = ctx.out, ctx.inputs
         s1 = inputs["stage1"]
@@ -214,7 +214,7 @@ def _alignment(built) -> dict:
 
 
 def diagnose_inputs(job: Job) -> dict[str, Job]:
-    """The diagnose artifacts of a report's support-diagnostics section (issue 17): one per
+    """The diagnose artifacts of a report's support-diagnostics section: one per
     dataset x case x seed of ``table`` (the PPLM on the job's plant). The extended report
     always has the section; the paper's only with ``table.diagnostics``."""
     cfg = job.cfg

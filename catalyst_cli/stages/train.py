@@ -1,24 +1,11 @@
-"""Train: fit the PPLM [q, qd, qdd] -> tau on a collected dataset (paper Sec. II-B, IV-B.2)."""
+"""Train: fit the configured model kind (models/) on a collected dataset; the paper's is the PPLM
+[q, qd, qdd] -> tau (Sec. II-B, IV-B.2)."""
 
 from __future__ import annotations
 
-import time
-
-import numpy as np
-
-from catalyst_cli.errors import BadInput
-from catalyst_cli.stages.base import BuildContext, Job, Stage
-from catalyst_cli.stages.common import cad_model, check_plant, core_errors, read_states
-from catalyst_cli.stages.fixed_models import FIXED
-from catalyst_cli.store import catalog
-from catalyst_cli.store.files import CorruptArtifact
-
-# What model.npz's prediction means (its `output` string): a controller adds the CAD terms.
-MODEL_OUTPUT = ("Eq. 6 compensated torque tau_applied - C^(q, qd) qd - g^(q) = M(q) qdd + N per "
-                "joint; add the CAD Coriolis/centrifugal and gravity terms (catalyst_cli."
-                "Feedforward) for the torque to apply")
-FIT_TAG = 501  # EM random state of fit i > 0 of train.n_fits: SeedSequence([seed, FIT_TAG, i])
-RESTART_TAG = 502  # select=validation, restart r: SeedSequence([fit's state, RESTART_TAG, r])
+from catalyst_cli import models
+from catalyst_cli.models import FIXED
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage
 
 
 class Train(Stage):
@@ -30,39 +17,14 @@ class Train(Stage):
     machine_factors = ("blas",)  # EM's sums round by the OpenBLAS kernel (docs/machines.md)
 
     def config(self, cfg):
-        from catalyst_cli.stages.fixed_models import train_config as fixed_config
-        from catalyst_cli.stages.parametric import train_config
-
         out = super().config(cfg)
-        train = dict(out["train"])
-        train.pop("n_fits", None)  # how many fits the table asks for; fit i is the same artifact
-        if train.get("select") != "validation":
-            train.pop("holdout_s", None)  # unused by likelihood selection
-        if train.get("init") == "kmeans":  # the paper's start: keys as before the option existed
-            train.pop("init", None)
-            train.pop("init_min_count", None)
-        # coarse_stride 1 or init=stage1: the options change nothing, so the key is as before them
-        if train.get("coarse_stride") == 1 or "init" in train:
-            train.pop("coarse_stride", None)
-            train.pop("coarse_rows_per_parameter", None)
-        if cfg.train.model in FIXED:
-            return fixed_config(out, cfg)
-        return train_config({**out, "train": train}, cfg)
+        return models.module(cfg.train.model).train_config(out, cfg)
 
     def check(self, cfg):
-        p = cfg.train
-        if p.model == "oracle":  # the oracle model is the plant's
-            check_plant(cfg)
-        if p.model == "ls":
-            from catalyst_cli.stages.parametric import check_ls
-
-            check_ls(cfg)
-        if p.select == "validation":  # before anything is built: the block must fit the data
-            traj = cfg.trajectory
-            holdout_rows(p.holdout_s, traj.dt, int(round(traj.t_fin / traj.dt)) + 1)
+        models.module(cfg.train.model).check(cfg)
 
     def inputs(self, job: Job) -> dict[str, Job]:
-        if job.cfg.train.model in FIXED:  # no training data (stages/fixed_models)
+        if job.cfg.train.model in FIXED:  # no training data (models/fixed.py)
             return {}
         deps = {"collect": job.upstream("collect")}
         p = job.cfg.train
@@ -72,9 +34,6 @@ class Train(Stage):
         return deps
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.core.metrics import nrmse
-
-        p = ctx.cfg.train
         collected = ctx.inputs.get("collect")
         if collected is not None and collected.meta["summary"].get("status") == "diverged":
             # The training run diverged: a result, not a failure. No model is fitted, and the
@@ -83,183 +42,8 @@ class Train(Stage):
             return {"status": "not_collected", "n_components": None,
                     "why": f"collect/{collected.meta['key']} diverged at t = "
                            f"{s.get('diverged_at_s')} s on joint {s.get('diverged_joint')}"}
-        if p.model == "ls":
-            from catalyst_cli.stages.parametric import build_ls
-
-            return {"status": "ok", **build_ls(ctx)}
-        if p.model in FIXED:
-            from catalyst_cli.stages.fixed_models import build_fixed
-
-            return {"status": "ok", **build_fixed(ctx)}
-        dof = len(ctx.cfg.robot.q_min)
-        dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
-        t, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
-        X = np.hstack([s["q"], s["qd"], s["qdd"]])
-        C = p.n_components if p.n_components is not None else stage1_c_star(ctx.inputs["stage1"])
-        if len(X) < C:
-            raise CorruptArtifact(f"{dataset}: {len(X)} rows cannot carry {C} components")
-        state = fit_state(ctx.cfg.seed, p.fit)
-        start, cpu = time.perf_counter(), time.process_time()
-        with ctx.reporter.task(f"train: EM with C = {C} on {len(X)} rows", None), \
-                core_errors("train"):
-            if p.select == "validation":
-                n_block = holdout_rows(p.holdout_s, float(t[1] - t[0]), len(X))
-                model, chosen = select_on_holdout(p, C, state, X, s["tau"], n_block)
-            else:
-                em_start = stage1_start_of(p, ctx.inputs, X, s["tau"], C) \
-                    if p.init == "stage1" else {}
-                model = pplm_from_config(p, C, random_state=state, n_rows=len(X),
-                                         dim=X.shape[1] + s["tau"].shape[1])
-                model.fit(X, s["tau"], **em_start)
-                chosen = {}
-        fit_s = time.perf_counter() - start
-        fit_cpu_s = time.process_time() - cpu
-        catalog.save(ctx.out, "train.model", model.to_arrays(model_metadata(ctx.cfg)))
-        per_joint = nrmse(s["tau"], model.predict(X))
-        for k in getattr(model, "floored_components_", []) or []:
-            ctx.reporter.warn(f"train: covariance of component {k} was floored (near-singular)")
-        return {
-            # EM that stops at max_iter still gives a model; it is evaluated like any other
-            "status": "ok" if model.converged_ else "not_converged",
-            "n_components": int(C),
-            "n_components_from": "config" if p.n_components is not None else "stage1",
-            "loglik": float(model.loglik_),
-            "n_iter": int(model.n_iter_),
-            "coarse_stride": int(model.coarse_stride),
-            "n_iter_start": int(model.n_iter_start_),
-            "converged": bool(model.converged_),
-            "fit_s": round(fit_s, 3),
-            "fit_cpu_s": round(fit_cpu_s, 3),
-            "fit": int(p.fit),
-            "random_state": int(state),
-            "select": p.select,
-            **chosen,
-            "train_nrmse": float(np.mean(per_joint)),
-            "train_nrmse_per_joint": [float(v) for v in per_joint],
-            "n_rows": int(len(X)),
-        }
-
-
-def model_metadata(cfg) -> dict:
-    """model.npz's robot, joint_names, units and output for the robot of ``cfg``."""
-    from catalyst_cli.sim import column_units
-
-    robot = cad_model(cfg)
-    return {"robot": cfg.robot.name, "joint_names": robot.joint_names,
-            "units": column_units(robot), "output": MODEL_OUTPUT}
-
-
-def pplm_from_config(p, n_components: int, *, random_state: int, n_rows: int, dim: int,
-                     n_init: int | None = None):
-    """An unfitted PPLM as the train config ``p`` describes it for n_rows training rows of
-    [x, y] with dim columns (n_init overridable)."""
-    from catalyst_cli.core.mixture.gmr import PPLM
-
-    with core_errors("train"):
-        return PPLM(n_components=int(n_components), reg_covar=p.reg_covar,
-                    n_init=p.n_init if n_init is None else n_init, max_iter=p.max_iter,
-                    tol=p.tol, random_state=random_state, em=p.em, standardize=p.standardize,
-                    coarse_stride=coarse_stride(p, n_rows, dim, n_components))
-
-
-def coarse_stride(p, n_rows: int, dim: int, n_components: int) -> int:
-    """The stride of the EM start: p.coarse_stride when the k-means start is configured and every
-    coarse_stride-th row still gives p.coarse_rows_per_parameter rows per free parameter of the
-    mixture (C means, C full covariances, C - 1 weights), else 1 (k-means on every row, the
-    paper's start). Choice (issue 18): the rule keeps small or high-dimensional data, where a
-    subsample fit would be poorly determined, on the paper's start."""
-    if p.init != "kmeans" or p.coarse_stride == 1:
-        return 1
-    n_free = n_components * (dim + dim * (dim + 1) // 2) + n_components - 1
-    n_coarse = -(-n_rows // p.coarse_stride)  # the rows every coarse_stride-th row keeps
-    enough = n_coarse >= p.coarse_rows_per_parameter * n_free
-    return int(p.coarse_stride) if enough else 1
-
-
-def fit_state(seed: int, fit: int) -> int:
-    """The EM random state of fit ``fit`` (0-based) of a seed: the seed itself for fit 0."""
-    if fit == 0:
-        return int(seed)
-    return int(np.random.SeedSequence([int(seed), FIT_TAG, int(fit)]).generate_state(1)[0])
-
-
-def holdout_rows(holdout_s: float, dt: float, n_rows: int) -> int:
-    """Rows of the held-out block (``holdout_s`` seconds at step ``dt``); BadInput unless EM keeps
-    at least half of the training rows (a block longer than the data is the extreme case)."""
-    n_block = int(round(float(holdout_s) / float(dt)))
-    if n_block < 1 or 2 * n_block > n_rows:
-        raise BadInput(f"train.holdout_s={holdout_s!r}: the held-out block ({n_block} rows) must "
-                       f"be at most half of the training data ({n_rows} rows)")
-    return n_block
-
-
-def holdout_block(n_rows: int, n_block: int) -> tuple[np.ndarray, slice]:
-    """(mask of the rows EM fits on, slice of the held-out contiguous block).
-
-    Choice (the paper selects no restart on data): the block is centred in the trajectory, away
-    from the rest phases and window tapers at its ends.
-    """
-    if not 1 <= n_block < n_rows:
-        raise BadInput(f"held-out block ({n_block} rows) must be shorter than the data "
-                       f"({n_rows} rows)")
-    begin = (n_rows - n_block) // 2
-    block = slice(begin, begin + n_block)
-    keep = np.ones(n_rows, dtype=bool)
-    keep[block] = False
-    return keep, block
-
-
-def restart_states(state: int, n_init: int) -> list[int]:
-    """The EM random states of the n_init restarts that select=validation compares."""
-    return [int(np.random.SeedSequence([int(state), RESTART_TAG, r]).generate_state(1)[0])
-            for r in range(1, n_init + 1)]
-
-
-def select_on_holdout(p, n_components: int, state: int, X: np.ndarray, tau: np.ndarray,
-                      n_block: int):
-    """Fit p.n_init single-restart PPLMs without the held-out block; keep the one with the lowest
-    torque nRMSE (mean over joints) on the block. Returns (model, summary entries)."""
-    from catalyst_cli.core.metrics import nrmse
-
-    keep, block = holdout_block(len(X), n_block)
-    errors, best = [], None
-    for r_state in restart_states(state, p.n_init):
-        model = pplm_from_config(p, n_components, random_state=r_state, n_init=1,
-                                 n_rows=int(keep.sum()), dim=X.shape[1] + tau.shape[1])
-        model.fit(X[keep], tau[keep])
-        err = float(np.mean(nrmse(tau[block], model.predict(X[block]))))
-        if best is None or err < min(errors):
-            best = model
-        errors.append(err)
-    return best, {"holdout_rows": int(n_block), "holdout_nrmse": errors,
-                  "chosen_restart": int(np.argmin(errors))}
-
-
-def stage1_start_of(p, inputs, X: np.ndarray, tau: np.ndarray, C: int) -> dict:
-    """``labels_init`` and ``means_init`` of train.init=stage1 from the Stage 1 artifact."""
-    from catalyst_cli.core.mixture import stage1_start
-
-    stage1 = inputs["stage1"]
-    psi = catalog.load(stage1.path, "stage1.psi")
-    dep = psi["q_joints"].astype(int) - 1
-    d = dep.size
-    if psi["weights"].size != C:
-        raise BadInput(f"train.init=stage1 starts one component per Stage 1 centre "
-                       f"({psi['weights'].size}), but train.n_components={C}")
-    with core_errors("train", CorruptArtifact):
-        labels, means = stage1_start(np.hstack([X, tau]), dep, psi["weights"],
-                                     psi["means"][:, :d], psi["covariances"][:, :d, :d],
-                                     min_count=p.init_min_count)
-    return {"labels_init": labels, "means_init": means}
-
-
-def stage1_c_star(stage1) -> int:
-    """C* from a Stage 1 artifact's summary, checked (it is the default component count)."""
-    c_star = (stage1.meta.get("summary") or {}).get("c_star")
-    if isinstance(c_star, bool) or not isinstance(c_star, int) or c_star < 1:
-        raise CorruptArtifact(f"{stage1.path / 'meta.json'}: summary.c_star must be a positive "
-                              f"integer, got {c_star!r}")
-    return c_star
+        summary = models.module(ctx.cfg.train.model).fit(ctx)
+        return {"status": "ok", **summary}
 
 
 STAGE = Train()

@@ -4,9 +4,10 @@ Which modules: the static import closure, within ``catalyst_cli``, of the stage'
 ``import`` statement counts, at module level or inside a function (the stages import core/ and
 sim/ lazily inside ``build``), except those under ``if TYPE_CHECKING:``. The closure is computed
 from the source, not by importing, so hashing never loads MuJoCo. A declared list would drift as
-modules move; the closure follows the code. A parent package's ``__init__`` counts only when it
-is imported by name, so that ``catalyst_cli.stages`` (which registers every stage) does not tie
-every stage to every other.
+modules move; the closure follows the code. Importing ``a.b.c`` also runs ``a/__init__`` and
+``a/b/__init__``: a parent package counts, with the imports its module-level code makes (its
+lazy names' imports run only when used, so they count only where the package is imported by
+name). tests/test_code_coverage.py checks the closure against what a build really loads.
 
 How: each module's source is parsed, its docstrings are dropped, and the AST is dumped without
 line numbers, so comments, docstrings and formatting do not change the hash; a changed constant,
@@ -26,7 +27,8 @@ PACKAGE = "catalyst_cli"
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 # Modules that only print or classify failures: they never change a payload, so an edit to them
 # should not rebuild the store.
-NOT_CODE = frozenset({"catalyst_cli.progress", "catalyst_cli.errors"})
+# The package root holds only the version and the Python API's lazy names.
+NOT_CODE = frozenset({"catalyst_cli", "catalyst_cli.progress", "catalyst_cli.errors"})
 # Libraries whose major.minor version enters every key: they change numbers.
 KEY_LIBRARIES = ("mujoco", "numpy", "scipy", "scikit-learn")
 CODE_HASH_LENGTH = 16
@@ -44,12 +46,15 @@ def module_file(name: str) -> Path | None:
 
 
 @functools.lru_cache(maxsize=None)
-def _parsed(name: str) -> tuple[str, tuple[str, ...]]:
-    """(normalised-AST sha256, project modules imported) of one module, once per process."""
+def _parsed(name: str) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
+    """(normalised-AST sha256, project modules imported anywhere, those imported by module-level
+    code) of one module, once per process."""
     path = module_file(name)
     tree = ast.parse(path.read_text(), filename=str(path))
-    imports = tuple(sorted(_imports(tree, name, path.name == "__init__.py")))
-    return _tree_hash(tree), imports
+    package = path.name == "__init__.py"
+    imports = tuple(sorted(_imports(tree, name, package)))
+    top = tuple(sorted(_imports(tree, name, package, module_level=True)))
+    return _tree_hash(tree), imports, top
 
 
 def source_hash(source: str) -> str:
@@ -71,14 +76,18 @@ def module_hash(name: str) -> str:
 @functools.lru_cache(maxsize=None)
 def closure(name: str) -> tuple[str, ...]:
     """Every project module that ``name`` imports, directly or not, ``name`` included; sorted."""
-    seen, todo = set(), [name]
+    seen, parents, todo = set(), set(), [(name, True)]
     while todo:
-        mod = todo.pop()
-        if mod in seen or mod in NOT_CODE or module_file(mod) is None:
+        mod, by_name = todo.pop()
+        if mod in NOT_CODE or module_file(mod) is None or mod in seen or (
+                not by_name and mod in parents):
             continue
-        seen.add(mod)
-        todo.extend(_parsed(mod)[1])
-    return tuple(sorted(seen))
+        (seen if by_name else parents).add(mod)
+        _, imports, top = _parsed(mod)
+        todo.extend((m, True) for m in (imports if by_name else top))
+        parts = mod.split(".")
+        todo.extend((".".join(parts[:i]), False) for i in range(1, len(parts)))
+    return tuple(sorted(seen | parents))
 
 
 @functools.lru_cache(maxsize=None)
@@ -102,10 +111,11 @@ def library_versions() -> dict[str, str | None]:
     return out
 
 
-def _imports(tree: ast.AST, name: str, is_package: bool) -> set[str]:
-    """Project modules named by the import statements of ``tree`` (TYPE_CHECKING blocks skipped)."""
+def _imports(tree: ast.AST, name: str, is_package: bool, module_level: bool = False) -> set[str]:
+    """Project modules named by the import statements of ``tree`` (TYPE_CHECKING blocks skipped;
+    with ``module_level``, only those that run on import, outside function bodies)."""
     found: set[str] = set()
-    for node in _walk_runtime(tree):
+    for node in _walk_runtime(tree, module_level):
         if isinstance(node, ast.Import):
             found.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -130,13 +140,17 @@ def _absolute(node: ast.ImportFrom, name: str, is_package: bool) -> str:
     return ".".join(parts + ([node.module] if node.module else []))
 
 
-def _walk_runtime(tree: ast.AST):
-    """ast.walk, without descending into ``if TYPE_CHECKING:`` bodies (never run)."""
+def _walk_runtime(tree: ast.AST, module_level: bool = False):
+    """ast.walk, without descending into ``if TYPE_CHECKING:`` bodies (never run), nor, with
+    ``module_level``, into function bodies (run only when called)."""
     todo = [tree]
     while todo:
         node = todo.pop()
         yield node
         for child in ast.iter_child_nodes(node):
+            if module_level and isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef,
+                                                   ast.Lambda)):
+                continue
             if isinstance(child, ast.If) and _is_type_checking(child.test):
                 todo.extend(child.orelse)
                 continue

@@ -36,6 +36,12 @@ def write_csv(frame: pd.DataFrame, path: Path) -> None:
     fsync_file(path)
 
 
+def write_figure(fig, path: Path, **savefig) -> None:
+    """A Matplotlib figure as ``path`` (its format from the suffix), flushed to disk."""
+    fig.savefig(path, **savefig)
+    fsync_file(path)
+
+
 FAILED_STATUSES = ("diverged", "not_collected")  # a row whose metrics may be NaN
 
 

@@ -1,5 +1,5 @@
 # @package _global_
-# The extended report (issue 19, beyond the paper): the models table of conf/models/default.yaml
+# The extended report (beyond the paper): the models table of conf/models/default.yaml
 # (PPLM and LS on six datasets, CAD only and oracle) on plant=default and plant=realistic, at the
 # paper's sizes with train.n_fits = 3. `catalyst reproduce experiment=extended` builds it into
 # report/extended-<robot>-<key>/; the paper's report is untouched.
@@ -18,7 +18,7 @@
 # OPCETs (trajectory.hessian_init) 38 min 53 s, 4,374 s of builds.
 report: extended
 seeds: [0, 1, 2, 3]
-# CATALYST+ (issue 20, beyond the paper; docs/catalyst_plus.md): the row trajectory=catalyst_plus,
+# CATALYST+ (beyond the paper; docs/catalyst_plus.md): the row trajectory=catalyst_plus,
 # and the ablation arms (report/ablation.py): S1, S2, S3 each alone on top of CATALYST. Each arm
 # is a trajectory config (conf/trajectory/catalyst_s<n>.yaml) selecting its switch's groups, so
 # the graph builds it like any dataset and it shares CATALYST's artifacts wherever it equals it.

@@ -1,5 +1,5 @@
 # @package _global_
-# The Franka Panda at paper-like sizes inside the budgets of issue 22 (cold, 3 seeds, 2 cores):
+# The Franka Panda at paper-like sizes inside its speed budgets (cold, 3 seeds, 2 cores):
 # `catalyst reproduce robot=panda experiment=panda` (60 min) and `robot=panda_pitch
 # experiment=panda_pitch` (10 min). Horizons, references, OPCET and EM settings are the paper's;
 # what is reduced, and what it costs, is in docs/panda.md.
@@ -12,7 +12,7 @@ stage1:
   refine: 2
 table:
   fig6_w_s: [0.2]    # Fig. 6's w_s sweep off: 0.2 is the CATALYST trajectory itself (no extra OPCET)
-  # The support diagnostics (issue 17) stay off (the paper report's default): on 7 joints a
+  # The support diagnostics stay off (the paper report's default): on 7 joints a
   # nearest-neighbour search in 21 dimensions over 180,001 training states costs ~130 CPU-s per
   # dataset, case and seed (30 of them: more than half the budget).
   diagnostics: false

@@ -1,4 +1,4 @@
-# The models table (issue 19, experiment=extended; docs/identification.md): every learned model
+# The models table (experiment=extended; docs/identification.md): every learned model
 # on every dataset, and the feedforwards that need no data, in evaluate's slot on each plant.
 datasets: [catalyst, spread, ill_centered, chirp, cubic, fourier_optimal]
 beyond_paper: [fourier_optimal]   # marked "beyond the paper" in the table

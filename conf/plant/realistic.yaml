@@ -1,5 +1,5 @@
-# plant=default plus three effects outside the parametric model class of train.model=ls (issue 19;
-# docs/identification.md gives each effect's form, source and magnitude). Same keys as default.yaml
+# plant=default plus three effects outside the parametric model class of train.model=ls
+# (docs/identification.md gives each effect's form, source and magnitude). Same keys as default.yaml
 # plus the effect keys; plant=default itself is unchanged.
 # Per-joint entries: a scalar (every joint) or a list with one value per joint.
 substeps: 2              # physics steps per 1 ms control step (physics at 0.5 ms)

@@ -1,4 +1,4 @@
-# Tiny OPCET sizes for tests (experiment=tiny, trajectory=catalyst).
+# Tiny OPCET sizes for tests (experiment=tiny, trajectory=catalyst and the OPCETs that extend it).
 n_sinu: 8  # with fewer, qdd is nearly linear in q: the tiny PPLM then extrapolates wildly (seen: 312 N m feedforward, divergence)
 n_grid: 200
 n_starts: 1

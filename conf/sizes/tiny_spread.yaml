@@ -1,6 +1,4 @@
-# Tiny OPCET sizes for tests (experiment=tiny, trajectory=spread).
-n_sinu: 8  # with fewer, qdd is nearly linear in q: the tiny PPLM then extrapolates wildly (seen: 312 N m feedforward, divergence)
-n_grid: 200
-n_starts: 1
-max_iter: 30
-harmonics_extra: []  # the paper-size high harmonics (90-250) exceed a 4 s horizon's grid
+# Tiny sizes for trajectory=spread: those of the OPCET it extends.
+defaults:
+  - tiny_catalyst
+  - _self_

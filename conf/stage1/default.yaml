@@ -9,7 +9,7 @@ seed: 0              # sampler and EM initialisation (one SeedSequence child per
 c_min: 5             # paper Fig. 5 sweeps C = 5..40
 c_max: 40
 c_star: null         # null: C* = argmin AIC(C); an int pins C* instead
-# A cheaper search than the sweep over every C (issue 22, for 7-DoF arms where it costs hours):
+# A cheaper search than the sweep over every C (for 7-DoF arms where it costs hours):
 # fit only the C of c_grid, then every C within `refine` of the best AIC so far, until that
 # neighbourhood is fitted. Each C keeps its full-sweep seed, so each fit equals the sweep's; AIC
 # is known on fewer C (a minimum between grid points is found only if the grid's AIC points to it).
@@ -27,7 +27,7 @@ l_tol: 1.0e-04       # stop the minimisation when e improves by less than this, 
 max_iter: 300        # cap on Levenberg-Marquardt iterations per C
 reg_covar: 1.0e-06   # EM diagonal loading and residual-covariance floor, in z-scored units
 constant_rtol: 1.0e-09  # an entry of vec_u M whose range is below this times max|M| is dropped
-# Beyond the paper (issue 20, switch 1). null: Eq. 7 as the paper states it. kappa > 0: every gate's
+# Beyond the paper (switch 1). null: Eq. 7 as the paper states it. kappa > 0: every gate's
 # standard deviations (z-scored q) stay below kappa times its centre's distance to the nearest
 # other centre, no two centres closer than std_min / kappa, and the weights equal, so that EM on
 # data placed like psi_opt's q-marginal can recover its centres. 0.1 is the value chosen by that

@@ -3,7 +3,7 @@ datasets: [catalyst, spread, ill_centered, chirp, cubic]
 cases: [case1, case2]
 decimals: 4
 figures: true
-diagnostics: false  # the support-diagnostics section (issue 17): beyond the paper, in report=extended
+diagnostics: false  # the support-diagnostics section: beyond the paper, in report=extended
 fig6_w_s: [0.0, 0.2, 2.0]   # Fig. 6: the OPCET's w_s sweep (paper: RMSE 0.081, 0.067, 0.144)
 n_boot: 2000      # pairs.csv: bootstrap replicates over seeds x references (a check on the t interval)
 boot_seed: 0      # the bootstrap's seed space: SeedSequence([boot_seed, 601])

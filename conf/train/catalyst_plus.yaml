@@ -1,4 +1,4 @@
-# Switch 3 of CATALYST+ (issue 20, beyond the paper): the PPLM's EM starts from Stage 1's
+# Switch 3 of CATALYST+ (beyond the paper): the PPLM's EM starts from Stage 1's
 # partition (train.init=stage1, docs/catalyst_plus.md). The start is deterministic, so one
 # restart and one fit; trajectory=catalyst_plus selects this group for its own train jobs.
 defaults:

@@ -19,10 +19,10 @@ n_base_states: 1000  # ls: random states (within the robot limits) whose regress
 init: kmeans         # kmeans (the paper's, via fitgmdist's default) | stage1: every training state
                      # starts in the Stage 1 component whose gate is largest at its q, with the
                      # q-block of the initial means at the Stage 1 centres (beyond the paper,
-                     # issue 20; needs n_init 1 and n_fits 1: the start is deterministic)
+                     # needs n_init 1 and n_fits 1: the start is deterministic)
 init_min_count: 120  # init=stage1: a component its gate gives fewer states takes this many nearest
                      # its centre (10 per dimension of [q, qd, qdd, tau] on the 3-DoF arm)
-# The EM start with init=kmeans (issue 18, beyond the paper; docs/choices.md). coarse_stride 1:
+# The EM start with init=kmeans (beyond the paper; docs/choices.md). coarse_stride 1:
 # k-means on every row, the paper's. s > 1: the mixture is first fitted to every s-th row, and
 # EM on every row starts from it (the same tol and max_iter; all rows are fitted). That needs at
 # least coarse_rows_per_parameter rows per free parameter of the mixture in the subsample (the

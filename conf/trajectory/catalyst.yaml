@@ -45,7 +45,9 @@ w_r: 1.0
 w_s: 0.2
 eps: 1.0e-6             # varepsilon of Eqs. 9 and 12
 eps_iso: 1.0e-6         # epsilon of Eq. 13
-# ill_centered only (unused here).
+# trajectory=ill_centered only: its synthetic targets. Centre uniform in mid +- ill_centre_box *
+# half-range, means centre + ill_spread * N(0, I) clipped to the range, covariances ill_sigma^2 I,
+# equal weights.
 ill_n_targets: 27
 ill_centre_box: 0.5
 ill_spread: 0.2

@@ -1,5 +1,5 @@
 # @package _global_
-# CATALYST+ (issue 20, beyond the paper): the paper's OPCET (trajectory/catalyst.yaml) with every
+# CATALYST+ (beyond the paper): the paper's OPCET (trajectory/catalyst.yaml) with every
 # switch of docs/catalyst_plus.md on. Global package, so that choosing this dataset also selects
 # its own stage1 and train groups: they reach only the jobs built with trajectory=catalyst_plus
 # (every other dataset keeps its keys), and a command-line override still wins over them.

@@ -1,4 +1,4 @@
-# Beyond the paper (issue 19): a Swevers-type finite Fourier series optimised for the base
+# Beyond the paper: a Swevers-type finite Fourier series optimised for the base
 # regressor of train.model=ls (objective: -log det of the information matrix W_b' W_b / n; the
 # condition number is reported). The OPCET's harmonic basis, rest-to-rest null space and limit
 # handling; the same limits, end conditions and 180 s at 1 kHz as every training trajectory.
@@ -22,5 +22,5 @@ max_iter: 200           # SLSQP iterations per round
 ftol: 1.0e-06
 start_fill: 0.9
 min_reach_fraction: 0.25
-rank_tol: 1.0e-08       # base set as train.model=ls (same random states, seed tag 501)
+rank_tol: 1.0e-08       # base set as train.model=ls (same random states, seed tag 503)
 n_base_states: 1000

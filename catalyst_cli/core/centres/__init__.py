@@ -2,7 +2,7 @@
 
 `sweep` fits one GMM/GMR per C minimising Eq. 7 and `select_c_star` picks C by AIC; `search` fits
 a coarse grid of C and refines around the AIC minimum instead (for arms where the sweep is dear);
-`marginal_recovery` and `gate_geometry` say whether EM can find the centres (issue 20).
+`marginal_recovery` and `gate_geometry` say whether EM can find the centres.
 """
 
 from catalyst_cli.core.centres._recovery import gate_geometry, marginal_recovery

@@ -172,7 +172,7 @@ def fit_one(q, Y, C, *, seed, n_init: int = 3, l_tol: float = 1e-4, max_iter: in
     method : {"lm", "lbfgs"}
         The minimiser (see `_minimise`).
     gate_ratio : float or None
-        None: the paper's Eq. 7 minimisation. kappa > 0 (issue 20): every gate's standard
+        None: the paper's Eq. 7 minimisation. kappa > 0: every gate's standard
         deviations (z-scored q) stay below kappa times the distance from its centre to the nearest
         other centre, the centres at least GATE_STD_MIN-widths / kappa apart, and the weights
         equal (`_minimise`),

@@ -10,7 +10,7 @@ l_tol (Algorithm 1's "while Delta e > l_tol"), or after max_iter iterations.
 - ``lbfgs``: L-BFGS-B on the same cost with the analytic gradient.
 
 Both keep theta feasible: means inside the box [lo, hi], and every gate's standard deviations
-(eigenvalues of Sigma_k^qq) inside [std_min, std_max]; with a gate_ratio kappa (issue 20) also
+(eigenvalues of Sigma_k^qq) inside [std_min, std_max]; with a gate_ratio kappa also
 below kappa times the distance from the gate's centre to the nearest other centre, no two
 centres closer than std_min / kappa, and every mixture weight held at 1 / C.
 """
@@ -215,7 +215,7 @@ def minimise_lbfgs(pb: Problem, theta0, l_tol: float, max_iter: int):
     Infeasible gate widths are scored at their projection plus a quadratic penalty on the
     distance to it, so the line search sees a continuous cost there. (An infinite cost, as
     before, stopped the search after one step whenever the start sat on a width bound, as EM's
-    gates do with six dependent joints; issue 22.) Only feasible points are returned.
+    gates do with six dependent joints.) Only feasible points are returned.
     """
     theta0 = pb.project(np.array(theta0, dtype=float))
     f0 = pb.cost(theta0)[0]

@@ -1,4 +1,4 @@
-"""Can EM find psi_opt's centres? (issue 20, switch 1.)
+"""Can EM find psi_opt's centres? (CATALYST+ switch 1)
 
 Stage 2 judges a trajectory by a fresh EM fit to its q samples (Fig. 3(c)). That can recover the
 Stage 1 centres only if psi_opt's own q-marginal is a set of clusters EM separates: the check is

@@ -56,7 +56,7 @@ class OpcetParams:
         The starts draw from ``SeedSequence([seed, seed_offset])``.
     start_jitter : float
         Relative perturbation of every start: z <- z (1 + start_jitter * e), e ~ N(0, 1) drawn
-        from ``SeedSequence([seed, seed_offset, JITTER_TAG, jitter_draw])``. 0 (the default) leaves
+        from ``SeedSequence([seed, seed_offset, seeds.JITTER, jitter_draw])``. 0 (the default) leaves
         the starts untouched. A measurement of how far rounding-sized changes carry, not a setting.
     jitter_draw : int
         Which perturbation: OPCETs that differ only here differ only by start_jitter-sized noise.

@@ -94,7 +94,7 @@ class GroupProblem:
 
     def loss(self, S):
         """The objective on the loss grid S = (Q, QD, QDD) and its gradients (Eq. 8 here; the
-        information objective of trajectory=fourier_optimal overrides it, issue 19)."""
+        information objective of trajectory=fourier_optimal overrides it)."""
         total, _, G = opcet_objective(*S, self.weights, self.lim.q_min, self.lim.q_max, self.target,
                                       self.fixed_va)
         return total, list(G)

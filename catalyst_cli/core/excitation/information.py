@@ -1,4 +1,4 @@
-"""A Swevers-type optimal excitation (Swevers et al. 1997; issue 19, beyond the paper).
+"""A Swevers-type optimal excitation (Swevers et al. 1997; beyond the paper).
 
 The OPCET's finite Fourier series, its rest-to-rest null space (HarmonicBasis) and its limit
 handling (GroupProblem's constraint exchange and guard, feasible starts and repair) with another

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from catalyst_cli.core import seeds
 from catalyst_cli.core.excitation._basis import HarmonicBasis, LossGrid
 from catalyst_cli.core.excitation._limits import check_reach
 from catalyst_cli.core.excitation.losses import TargetMixture, opcet_objective
@@ -93,7 +94,6 @@ class OpcetResult:
     start_losses: dict
 
 
-JITTER_TAG = 7301  # seed space of start_jitter: [seed, seed_offset, JITTER_TAG, jitter_draw]
 
 
 def _start(problem: GroupProblem, rng: np.random.Generator,
@@ -198,7 +198,7 @@ def optimize_opcet(settings: OpcetParams, limits, targets=None, seed=0) -> Opcet
     if settings.start_jitter > 0:
         entropy = seq.entropy if isinstance(seq.entropy, (list, tuple)) else [seq.entropy]
         jitter = np.random.default_rng(np.random.SeedSequence(
-            [*entropy, JITTER_TAG, int(settings.jitter_draw)]))
+            [*entropy, seeds.JITTER, int(settings.jitter_draw)]))
     dof = len(lim.q_min)
     Z, Z0 = np.zeros((dof, basis.n_z)), np.zeros((dof, basis.n_z))
     info = {"n_iter": 0, "objectives": [], "rows": 0, "rounds": 0}

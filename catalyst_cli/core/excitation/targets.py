@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from catalyst_cli.core import seeds
 from catalyst_cli.core.mixture.em import fit_gaussian_mixture
 
-DENSITY_TAG = 701  # seed space of density_alignment's draws: SeedSequence([seed, DENSITY_TAG])
 
 
 def ill_centered_targets(q_min, q_max, n: int, rng: np.random.Generator, *,
@@ -145,7 +145,7 @@ def density_alignment(weights, means, covariances, lo, hi, seed=0, *, n_samples:
     covers the mixture cannot do much better.
     Returns dict with align_rmse and align_rmse_target_init, as ``align_rmse``.
     """
-    rng = np.random.default_rng(np.random.SeedSequence([int(seed), DENSITY_TAG]))
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), seeds.DENSITY]))
     X = mixture_samples(weights, means, covariances, lo, hi, n_samples, rng)
     al = align_rmse(X, means, seed=seed, n_init=n_init, max_samples=n_samples)
     return {k: al[k] for k in ("align_rmse", "align_rmse_target_init")}

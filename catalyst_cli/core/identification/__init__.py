@@ -1,4 +1,4 @@
-"""Parametric identification (issue 19): least squares on base inertial parameters plus friction.
+"""Parametric identification: least squares on base inertial parameters plus friction.
 
 `base_map` finds the base set by pivoted QR, `identify` fits it and reports its quality,
 `ParametricModel` is the fitted feedforward with the PPLM's predict API. The regressor itself

@@ -3,7 +3,8 @@
 The file holds ``weights (C,)``, ``means (C, D)``, ``covariances (C, D, D)`` and the scalar
 ``n_inputs``, in physical units, over ``[x, y]`` with x the first ``n_inputs`` columns, and
 optionally the metadata strings ``robot`` (scalar), ``joint_names (dof,)``, ``units (D,)`` (the
-unit of each column of [x, y]) and ``output`` (scalar: what the prediction means). Files written
+unit of each column of [x, y]), ``output`` (scalar: what the prediction means), ``kind``
+("pplm") and ``target`` ("paper": Eq. 6's compensated torque). Files written
 before the metadata existed hold only the four arrays and still load. No pickle.
 
 Writing: `model_arrays` gives the file's arrays; the artifact store writes them with its own
@@ -21,7 +22,8 @@ import numpy as np
 
 
 MODEL_KEYS = ("weights", "means", "covariances", "n_inputs")
-METADATA_KEYS = ("robot", "joint_names", "units", "output")
+METADATA_KEYS = ("robot", "joint_names", "units", "output", "kind", "target")
+SCALAR_KEYS = ("robot", "output", "kind", "target")
 _SIMPLEX_TOL = 1e-6  # |sum(weights) - 1|; loose enough for weights written as float32 elsewhere
 _SYMMETRY_TOL = 1e-10  # max |S - S^T| relative to max |S|, per component
 
@@ -138,7 +140,8 @@ def model_arrays(weights, means, covariances, n_inputs: int, metadata=None) -> d
     """The arrays of a model.npz: the mixture plus the metadata strings given (see module doc).
 
     metadata : mapping with any of ``robot`` (str), ``joint_names`` (list of str), ``units``
-    (list of D str) and ``output`` (str); ValueError for another key or a wrong shape.
+    (list of D str), ``output``, ``kind`` and ``target`` (str); ValueError for another key or a
+    wrong shape.
     """
     arrays = {"weights": weights, "means": means, "covariances": covariances,
               "n_inputs": np.int64(n_inputs)}
@@ -159,7 +162,7 @@ def _check_metadata(arrays, D: int, source: str, error=ValueError) -> dict:
         if name not in arrays:
             continue
         a = np.asarray(arrays[name])
-        scalar = name in ("robot", "output")
+        scalar = name in SCALAR_KEYS
         if a.dtype.kind != "U" or a.ndim != (0 if scalar else 1):
             raise error(f"{source}: {name} must be {'a string' if scalar else 'a list of strings'}"
                         f", got dtype {a.dtype} and shape {a.shape}")
@@ -186,6 +189,15 @@ def read_model(path):
             arrays = {k: data[k] for k in data.files}
     except Exception as exc:  # missing, not a zip, truncated, pickled objects ...
         raise ValueError(f"cannot read {source}: {exc}") from exc
+    kind = str(arrays["kind"]) if "kind" in arrays and np.ndim(arrays["kind"]) == 0 else "pplm"
+    target = str(arrays["target"]) if "target" in arrays and np.ndim(arrays["target"]) == 0 \
+        else "paper"
+    if kind != "pplm":
+        raise ValueError(f"{source} holds a {kind} model, not a PPLM; load it with "
+                         f"catalyst_cli.Feedforward.load")
+    if target != "paper":  # its raw output is not the compensated torque
+        raise ValueError(f"{source} holds a PPLM of target {target}, whose output is not the "
+                         f"compensated torque; load it with catalyst_cli.Feedforward.load")
     missing = sorted(set(MODEL_KEYS) - set(arrays))
     extra = sorted(set(arrays) - set(MODEL_KEYS) - set(METADATA_KEYS))
     if missing or extra:

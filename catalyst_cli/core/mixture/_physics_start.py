@@ -1,4 +1,4 @@
-"""A physics-informed EM start for the PPLM (beyond the paper; issue 20's ``train.init=stage1``).
+"""A physics-informed EM start for the PPLM (beyond the paper: ``train.init=stage1``).
 
 The paper starts EM from k-means on the training data (MATLAB's fitgmdist default), which knows
 nothing of Stage 1. Here every training state goes to the Stage 1 component whose gate

@@ -94,7 +94,7 @@ def fit_gaussian_mixture(
         1: the start is k-means' (or ``labels_init``). s > 1: the start is the fitted mixture of
         every s-th row of Z, itself fitted with these arguments from its own k-means start(s);
         EM then runs on every row of Z from those parameters, with the same tol and max_iter.
-        Not in the paper (issue 18): the fit is still EM on all of Z, converged by the
+        Not in the paper: the fit is still EM on all of Z, converged by the
         same rule, and the subsample only places its start (docs/performance.md measures it).
         With n_init > 1 every restart runs both fits (restart 0's k-means from random_state,
         restart r's from the r-th draw of ``RandomState(random_state)``) and the highest final

@@ -44,7 +44,7 @@ class PPLM(RegressorMixin, BaseEstimator):
     The defaults are scikit-learn's ``GaussianMixture`` defaults (n_init=1, max_iter=100,
     tol=1e-3, reg_covar=1e-6, its EM engine), so that the estimator alone behaves like
     scikit-learn's. The pipeline's values live in one place, conf/train/default.yaml, and the train
-    stage passes every one of them explicitly (``stages.train.pplm_from_config``).
+    stage passes every one of them explicitly (``models.pplm.pplm_from_config``).
 
     Parameters
     ----------

@@ -1,0 +1,151 @@
+"""train.model=ls: least squares on the base inertial parameters plus joint armature, viscous
+and Coulomb friction. The maths is in core.identification, the regressor in sim.regressor; this
+module fits it on a collected dataset and binds the model to its robot (`ParametricModel`,
+``from catalyst_cli import ParametricModel``)."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from catalyst_cli.base_set import base_set, full_regressor, regressor
+from catalyst_cli.configured import core_errors, read_states, robot_section
+from catalyst_cli.core.identification import ParametricModel as _Parametric
+from catalyst_cli.errors import BadInput
+from catalyst_cli.sim.regressor import InertialRegressor
+from catalyst_cli.store import catalog
+
+KEYS = ("model", "rank_tol", "n_base_states")  # train's keys the LS model reads
+
+
+def train_config(keyed: dict, cfg) -> dict:
+    """Train's keyed config for the LS model: its own keys and the robot."""
+    return {**keyed, "train": {k: cfg.train[k] for k in KEYS}, "robot": robot_section(cfg)}
+
+
+def check(cfg) -> None:
+    """BadInput before anything is built: a robot the LS model cannot identify."""
+    regressor(cfg)
+
+
+def load(path, cfg):
+    """The LS model of a model.npz, with the regressor and CAD terms of the URDF it names."""
+    return ParametricModel.load(path)
+
+
+def fit(ctx) -> dict:
+    """Fit the LS model: writes model.npz, returns the summary (identification quality:
+    scaled condition number, relative standard deviations, friction terms)."""
+    from catalyst_cli.core.identification import identify, joint_column_names
+    from catalyst_cli.core.metrics import nrmse
+
+    cfg, p = ctx.cfg, ctx.cfg.train
+    t0 = time.perf_counter()
+    reg = regressor(cfg)
+    dof = reg.dof
+    names = reg.names + joint_column_names(reg.joint_names)
+    full = full_regressor(reg)
+    with core_errors("train"):
+        bm = base_set(cfg, reg, float(p.rank_tol), int(p.n_base_states))
+    dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
+    _, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau", "tau_applied"))
+    start = time.perf_counter()
+    with ctx.reporter.task(f"train: regressor on {len(s['q'])} rows", None):
+        W = full(s["q"], s["qd"], s["qdd"])[:, :, bm.independent]
+    regressor_s = time.perf_counter() - start
+    base_names = [_base_name(names, i, bm) for i in range(bm.rank)]
+    # The full torque is identified (the rigid body is linear in θ); predict subtracts the CAD
+    # bias to return Eq. 6's compensated torque, the PPLM's output.
+    with core_errors("train"):
+        fit = identify(W.reshape(-1, bm.rank), s["tau_applied"], float(p.rank_tol), base_names)
+    theta_cad = np.concatenate([reg.theta, np.zeros(3 * dof)])
+    terms = {}
+    for kind, offset in (("armature", 0), ("viscous", dof), ("coulomb", 2 * dof)):
+        col = reg.theta.size + offset + np.arange(dof)
+        terms[kind] = np.array([fit.beta[list(bm.independent).index(c)]
+                                if c in bm.independent else np.nan for c in col])
+    for kind in ("viscous", "coulomb"):
+        for j in np.flatnonzero(terms[kind] < 0):
+            ctx.reporter.warn(f"train: identified {kind} friction of {reg.joint_names[j]} is "
+                              f"negative ({terms[kind][j]:.3g}); not a physical value")
+    arrays = dict(kind=np.array("ls"), beta=fit.beta, independent=bm.independent, dependent=bm.dependent, K=bm.K,
+                  rank_tol=bm.rank_tol, theta_cad=theta_cad, beta_cad=bm.base(theta_cad),
+                  rel_std=fit.rel_std, condition=fit.condition, sigma=fit.sigma,
+                  names=np.array(names), base_names=np.array(base_names),
+                  robot_urdf=np.array(reg.urdf), gravity=reg.gravity, **terms,
+                  # (joint, angle) rows of robot.locked_joints: load rebuilds the same regressor
+                  **({"locked_joints": np.array(sorted(reg.locked.items()), dtype=float)}
+                     if reg.locked else {}),
+                  # The metadata INTERFACE.md lists for every model.npz.
+                  robot=np.array(str(cfg.robot.name)), joint_names=np.array(reg.joint_names),
+                  units=np.array("q rad, qd rad/s, qdd rad/s^2, tau N m"),
+                  output=np.array("tau_applied - C_cad(q, qd) qd - g_cad(q): the compensated "
+                                  "torque of Eq. 6"))
+    model = ParametricModel(arrays, reg, reg.bias)
+    catalog.save(ctx.out, "train.model", {k: np.asarray(v) for k, v in model.arrays.items()})
+    per_joint = nrmse(s["tau"], W @ fit.beta - reg.bias(s["q"], s["qd"]))
+    return {
+        "model": "ls",
+        "n_components": None,
+        "n_parameters": len(names),
+        "n_base": bm.rank,
+        "rank_tol": bm.rank_tol,
+        "condition": fit.condition,
+        "residual_std": fit.sigma,
+        "rel_std_pct": {n: float(v) for n, v in zip(base_names, fit.rel_std)},
+        "beta": {n: float(v) for n, v in zip(base_names, fit.beta)},
+        **{kind: [None if np.isnan(v) else float(v) for v in terms[kind]] for kind in terms},
+        "regressor_s": round(regressor_s, 3),
+        "fit_s": round(time.perf_counter() - t0, 3),  # base set, regressor, solve and save
+        "train_nrmse": float(np.mean(per_joint)),
+        "train_nrmse_per_joint": [float(v) for v in per_joint],
+        "n_rows": int(len(s["q"])),
+    }
+
+
+def _base_name(names, i, bm) -> str:
+    """A base parameter's name: its independent column plus the dependent ones folded into it."""
+    folded = [names[bm.dependent[k]] for k in np.flatnonzero(np.abs(bm.K[i]) > 1e-9)]
+    return names[bm.independent[i]] + "".join(f" +{n}" for n in folded[:3]) + \
+        (f" +{len(folded) - 3} more" if len(folded) > 3 else "")
+
+
+
+
+class ParametricModel(_Parametric):
+    """The LS-parametric model bound to its robot; build it with `load`.
+
+    Parameters
+    ----------
+    arrays, regressor, bias
+        As core.identification.ParametricModel; `load` takes the regressor and the CAD bias
+        terms from the URDF the file names.
+    """
+
+    @classmethod
+    def load(cls, path) -> ParametricModel:
+        """Read a model.npz written by ``train.model=ls``.
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        model : ParametricModel
+            With the robot's regressor and CAD bias terms from the URDF the file names.
+
+        Raises
+        ------
+        BadInput
+            If the file is not an LS-parametric model (no robot_urdf).
+        """
+        arrays = cls.read_arrays(path)
+        if "robot_urdf" not in arrays:
+            raise BadInput(f"{os.fspath(path)}: not an LS-parametric model (no robot_urdf)")
+        locked = {int(j): a for j, a in arrays.get("locked_joints", [])}  # files of arms with no locked joint have none
+        reg = InertialRegressor(str(arrays["robot_urdf"]), arrays["gravity"], os.fspath(path),
+                                locked)
+        return cls(arrays, reg, reg.bias)

@@ -1,0 +1,229 @@
+"""The models table of experiment=extended: learned and fixed feedforwards side by side.
+
+Pure functions like the rest of report/: a metrics frame in (evaluate's metric rows with
+``dataset, case, seed, fit, model, plant``; the fixed models carry ``dataset = "-"``), frames and
+Markdown out. The stage (stages/models_table.py) loads the artifacts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from catalyst_cli.report.render import _failed_note
+from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, average_fits,
+                                        paired_comparisons, summarise)
+
+MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "cad": "CAD only (floor)",
+                "oracle": "Oracle (the plant's inverse dynamics)"}
+FIXED = ("cad", "oracle")
+NO_DATASET = "-"  # the dataset column of a fixed model: it needs no training data
+# Datasets beyond the paper's five (report.LABELS names those).
+DATASET_LABELS = {**LABELS, "fourier_optimal": "Fourier, log det optimal",
+                  "catalyst_plus": "CATALYST+ (switches 1-3)",
+                  "catalyst_s1": "CATALYST + S1 (recoverable Stage 1)",
+                  "catalyst_s2": "CATALYST + S2 (no high harmonics)",
+                  "catalyst_s3": "CATALYST + S3 (Stage 1 EM start)"}
+PLUS = "catalyst_plus"  # pairs.csv holds it minus every other row of its plant
+COLUMNS = ("torque_error", "torque_rmse_nm", "fb_torque_pct", "tracking_error")
+# The run outcomes of each row (report.tables.OUTCOMES and saturated_pct): means are over the runs
+# that did not diverge, and these say how many did.
+OUTCOME_COLUMNS = ("n_runs", "n_diverged", "n_not_collected", "saturated_pct")
+_HEAD = {"torque_error": "torque nRMSE", "torque_rmse_nm": "torque RMSE [N·m]",
+         "fb_torque_pct": "C_FB [%]", "tracking_error": "tracking nRMSE"}
+
+
+def _cells(metrics: pd.DataFrame) -> pd.DataFrame:
+    """One row per (plant, model, dataset, case, seed, reference, joint): EM fits averaged
+    within each model (the LS and fixed models have one fit, the PPLM ``train.n_fits``), and the
+    dataset column replaced by the row label ``model:dataset``."""
+    frames = []
+    # per dataset too: a dataset's own train group may set its number of fits (catalyst_plus: 1)
+    for (plant, model, _), g in metrics.groupby(["plant", "model", "dataset"], sort=False):
+        cell = average_fits(g.drop(columns=["plant", "model"]))
+        frames.append(cell.assign(plant=plant, model=model, source=cell["dataset"],
+                                  dataset=model + ":" + cell["dataset"]))
+    return pd.concat(frames, ignore_index=True)
+
+
+def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
+    """models.csv: per plant, case and row (model x dataset, then the fixed models once), the
+    mean and sample std over seeds of the per-seed means over references (report.summarise).
+
+    Columns: plant, case, model, dataset, n_seeds, then each of COLUMNS and its ``_std``.
+    """
+    cells = _cells(metrics)
+    frames = []
+    for plant, g in cells.groupby("plant", sort=False):
+        s = summarise(g.drop(columns=["plant", "model", "source"]), targeted_joints)
+        label = s["dataset"].str.partition(":")
+        keep = ["case", "n_seeds", *(c for c in COLUMNS), *(f"{c}_std" for c in COLUMNS),
+                *OUTCOME_COLUMNS]
+        frames.append(s[keep].assign(plant=plant, model=label[0], dataset=label[2]))
+    out = pd.concat(frames, ignore_index=True)
+    # Row order: plants, cases, datasets and models as the metrics first list them, each dataset
+    # with its learned models; then the fixed models in FIXED's order.
+    first = {c: list(dict.fromkeys(metrics[c])) for c in ("plant", "case", "dataset", "model")}
+
+    def rank(i):
+        r = out.iloc[i]
+        row = ((1, FIXED.index(r.model), 0) if r.model in FIXED else
+               (0, first["dataset"].index(r.dataset), first["model"].index(r.model)))
+        return (first["plant"].index(r.plant), first["case"].index(r.case), *row)
+
+    out = out.iloc[sorted(range(len(out)), key=rank)]
+    return out[["plant", "case", "model", "dataset", "n_seeds", *(c for c in COLUMNS),
+                *(f"{c}_std" for c in COLUMNS), *OUTCOME_COLUMNS]].reset_index(drop=True)
+
+
+def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generator, *,
+                 baseline: str, n_boot: int) -> pd.DataFrame:
+    """pairs.csv rows of the models table, with ``model`` and ``plant`` filled in:
+
+    - within each plant x learned model: ``baseline`` minus each other dataset (as the paper's
+      report pairs them);
+    - within each plant x dataset: PPLM minus LS on the same data and references, written with
+      ``baseline = dataset = <dataset>`` and ``model = "pplm-ls"`` (verdicts "PPLM lower/higher");
+    - per plant, when catalyst_plus is among the datasets: it minus every other row (`_plus_pairs`).
+    """
+    cells = _cells(metrics)
+    learned = cells[~cells["model"].isin(FIXED)]
+    rows = []
+    for (plant, model), g in learned.groupby(["plant", "model"], sort=False):
+        sub = g.drop(columns=["plant", "model", "dataset"]).rename(columns={"source": "dataset"})
+        rows.append(paired_comparisons(sub, targeted_joints, rng, baseline=baseline, model=model,
+                                       plant=plant, n_boot=n_boot))
+    if {"pplm", "ls"} <= set(learned["model"]):
+        for (plant, dataset), g in learned.groupby(["plant", "source"], sort=False):
+            sub = g.drop(columns=["plant", "dataset", "source"]).rename(columns={"model": "dataset"})
+            p = paired_comparisons(sub, targeted_joints, rng, baseline="pplm", model="pplm-ls",
+                                   plant=plant, n_boot=n_boot)
+            p["verdict"] = p["verdict"].str.replace("pplm ", "PPLM ", regex=False)
+            rows.append(p.assign(baseline=dataset, dataset=dataset))
+    rows += [_plus_pairs(g, targeted_joints, rng, plant, n_boot)
+             for plant, g in cells.groupby("plant", sort=False)]
+    rows = [r for r in rows if len(r)]
+    if not rows:
+        return pd.DataFrame(columns=list(PAIR_COLUMNS))
+    return pd.concat(rows, ignore_index=True)[list(PAIR_COLUMNS)]
+
+
+def _plus_pairs(cells: pd.DataFrame, targeted_joints, rng: np.random.Generator, plant: str,
+                n_boot: int) -> pd.DataFrame:
+    """One plant's ``catalyst_plus`` rows minus every other row of its table (each dataset x
+    model and the fixed models), written with ``baseline = catalyst_plus``; ``model`` is the
+    model when both rows share it, else ``<plus's model>-<other's>`` (e.g. ``pplm-ls``,
+    ``pplm-cad``). No rows without catalyst_plus."""
+    plus = [m for m in dict.fromkeys(cells["model"]) if m not in FIXED
+            and ((cells["model"] == m) & (cells["source"] == PLUS)).any()]
+    rows = []
+    sub = cells.drop(columns=["plant", "model", "source"])  # dataset = "model:dataset"
+    for model in plus:
+        p = paired_comparisons(sub, targeted_joints, rng, baseline=f"{model}:{PLUS}",
+                               n_boot=n_boot)
+        if p.empty:
+            continue
+        other = p["dataset"].str.partition(":")
+        same = other[0] == model
+        p = p.assign(baseline=PLUS, dataset=other[2], plant=plant,
+                     model=np.where(same, model, model + "-" + other[0]))
+        p["verdict"] = p["verdict"].str.replace(f"{model}:{PLUS}", "CATALYST+", regex=False)
+        rows.append(p[p["dataset"] != PLUS])  # its PPLM - LS row is among the pplm-ls rows
+    return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(PAIR_COLUMNS))
+
+
+def _case(case: str) -> str:
+    return CASES[case][1].split(":")[0] if case in CASES else case
+
+
+def _label(dataset: str, beyond: set) -> str:
+    name = DATASET_LABELS.get(dataset, dataset)
+    return f"{name} (beyond the paper)" if dataset in beyond else name
+
+
+def _cell(row, col: str, d: int) -> str:
+    mean, std = row[col], row[f"{col}_std"]
+    failed = _failed_note(pd.DataFrame([row]), 0)
+    if failed and failed[0]:
+        return failed[1]
+    text = "nan" if not np.isfinite(mean) else (
+        f"{mean:.{d}f}" + (f" ± {std:.{d}f}" if row["n_seeds"] > 1 else ""))
+    return text + (f" ({failed[1]})" if failed else "")
+
+
+def models_markdown(summary: pd.DataFrame, plant: str, cases, beyond_paper, decimals: int) -> str:
+    """One plant's models table: rows dataset x learned model, then the fixed models; per case
+    torque nRMSE, torque RMSE in N·m and C_FB (mean ± std over seeds)."""
+    s = summary[summary["plant"] == plant]
+    beyond = set(beyond_paper)
+    cols = ("torque_error", "torque_rmse_nm", "fb_torque_pct")
+    head = ["Training data", "Model"] + [f"{_case(c)} {_HEAD[k]}" for c in cases for k in cols]
+    n = int(s["n_seeds"].max())
+    lines = [f"Models table, plant={plant} (mean ± std over {n} seed{'s' if n > 1 else ''}):",
+             "", "| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
+    for model, dataset in s.drop_duplicates(["model", "dataset"])[["model", "dataset"]].to_numpy():
+        cells = []
+        for c in cases:
+            row = s[(s["model"] == model) & (s["dataset"] == dataset) & (s["case"] == c)].iloc[0]
+            cells += [_cell(row, k, 2 if k == "fb_torque_pct" else decimals) for k in cols]
+        data = "none" if dataset == NO_DATASET else _label(dataset, beyond)
+        lines.append(f"| {data} | {MODEL_LABELS.get(model, model)} | " + " | ".join(cells) + " |")
+    lines += ["", "CAD only fills the learned model's slot with M̂_CAD(q) q̈: a learned model above "
+              "it has learnt less than the URDF knows. The oracle fills it with the plant's own "
+              "inverse dynamics at the reference: what is left is the feedback's share and the "
+              "noise. Neither needs training data, so each shows once per plant."]
+    return "\n".join(lines) + "\n"
+
+
+def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
+    """The torque-error rows of pairs.csv: one line per comparison, case and plant."""
+    rows = pairs[pairs["metric"] == "torque_error"]
+    lines = ["Paired torque-error differences (95 % Student t interval over seeds; full rows with "
+             "every metric and the bootstrap check in pairs.csv):", "",
+             "| Plant | Model | Case | Comparison | Mean difference | 95 % t CI | Verdict | n | "
+             "Failed seeds | Signed-rank verdict (all seeds) |",
+             "|---|---|---|---|---:|---:|---|---:|---:|---|"]
+    for r in rows.itertuples():
+        name = DATASET_LABELS.get
+        mine, _, theirs = str(r.model).partition("-")
+        if r.model == "pplm-ls" and r.baseline == r.dataset:
+            what = f"PPLM − LS on {name(r.dataset, r.dataset)}"
+        elif theirs:  # catalyst_plus against a row of another model (_plus_pairs)
+            other = "" if theirs in FIXED else f"{name(r.dataset, r.dataset)}, "
+            what = (f"{name(r.baseline, r.baseline)}, {MODEL_LABELS.get(mine, mine)} − "
+                    f"{other}{MODEL_LABELS.get(theirs, theirs)}")
+        else:
+            what = f"{name(r.baseline, r.baseline)} − {name(r.dataset, r.dataset)}"
+        model = "both" if theirs else MODEL_LABELS.get(r.model, r.model)
+        lines.append(f"| {r.plant} | {model} | {_case(r.case)} | {what} | {r.mean_diff:+.{decimals}f} | "
+                     f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}] | {r.verdict} | "
+                     f"{r.n_seeds} | {r.n_diverged_baseline} / {r.n_diverged_dataset} | "
+                     f"{r.verdict_rank} |")
+    lines += ["", "n: the seeds where neither side had a diverged or untrained run (the t "
+              "interval's); failed seeds: the baseline's / the other's; the signed-rank verdict "
+              "uses every seed and ranks a failed one worst."]
+    return "\n".join(lines) + "\n"
+
+
+def identification_markdown(ident: pd.DataFrame, decimals: int = 1) -> str:
+    """Identification quality of the LS model (identification.csv): per plant and dataset the
+    scaled base regressor's condition number (mean over seeds) and the relative standard
+    deviation of each base parameter (%, mean over seeds)."""
+    if ident.empty:
+        return ""
+    lines = []
+    for plant, g in ident.groupby("plant", sort=False):
+        datasets = list(dict.fromkeys(g["dataset"]))
+        table = g.groupby(["parameter", "dataset"], sort=False)["rel_std_pct"].mean().unstack()
+        cond = g.groupby("dataset", sort=False)["condition"].mean()
+        lines += [f"LS identification quality, plant={plant}: condition number of the base "
+                  "regressor with unit-norm columns, then 100 σ(β_i)/|β_i| per base parameter "
+                  "(mean over seeds):", "",
+                  "| | " + " | ".join(DATASET_LABELS.get(d, d) for d in datasets) + " |",
+                  "|---|" + "---:|" * len(datasets),
+                  "| condition number | " + " | ".join(f"{cond[d]:.2f}" for d in datasets) + " |"]
+        for name in dict.fromkeys(g["parameter"]):
+            lines.append(f"| {name} | " + " | ".join(f"{table.at[name, d]:.{decimals}f}"
+                                                     for d in datasets) + " |")
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,110 @@
+"""Models: the models table of experiment=extended, a report of its own.
+
+Every learned model of ``models.models`` (PPLM, LS) on every dataset of ``models.datasets``, and
+the fixed feedforwards of ``models.fixed`` (CAD only, oracle) once, in evaluate's slot with the
+same Cases 1/2 and metrics, on every plant of ``models.plants`` and every seed; the LS model's
+identification quality; paired comparisons with ``model`` and ``plant`` filled in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from catalyst_cli.core import seeds
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage
+from catalyst_cli.stages import diagnose
+from catalyst_cli.stages.table import (METRIC_COLUMNS, _artifacts, _provenance, _report,
+                                       diagnose_inputs, machines_markdown, not_converged)
+from catalyst_cli.store import catalog
+
+
+class Models(Stage):
+    name = "models"
+    version = 1
+    reads = ("models", "seeds")
+    summary_fields = ("n_rows", "n_pairs")
+    printed = "models.md"
+
+    def config(self, cfg):
+        return {**super().config(cfg), "robot": cfg.robot.name}
+
+    def inputs(self, job: Job) -> dict[str, Job]:
+        from catalyst_cli.report.models_table import NO_DATASET
+
+        cfg = job.cfg
+        m = cfg.models
+        deps = {"stage1": job.upstream("stage1")}  # the targeted joints of the torque metric
+        # A dataset's own train group may set its fits (trajectory=catalyst_plus: one)
+        n_fits = {d: job.on_dataset("train", d)[0].cfg.train.n_fits for d in m.datasets}
+        for p in m.plants:
+            for c in m.cases:
+                for s in cfg.seeds:
+                    at = (f"plant={p}", f"evaluate={c}", f"seed={s}")
+                    for d in m.datasets:
+                        for model in m.models:
+                            # the LS fit is deterministic: one fit; the PPLM averages n_fits
+                            for f in range(n_fits[d] if model == "pplm" else 1):
+                                deps[f"evaluate:{p}:{model}:{d}:{c}:{s}:{f}"], _ = job.on_dataset(
+                                    "evaluate", d, *at, f"train.model={model}", f"train.fit={f}")
+                    for model in m.fixed:  # the same key on every dataset: none is read
+                        deps[f"evaluate:{p}:{model}:{NO_DATASET}:{c}:{s}:0"], _ = job.on_dataset(
+                            "evaluate", m.datasets[0], *at, f"train.model={model}")
+        deps.update(diagnose_inputs(job))  # the paper's datasets' PPLMs on the default plant
+        return deps
+
+    def build(self, ctx: BuildContext) -> dict:
+        from catalyst_cli.report import ablation
+        from catalyst_cli.report import models_table as report
+
+        cfg, out, m = ctx.cfg, ctx.out, ctx.cfg.models
+        targeted = list(ctx.inputs["stage1"].meta["summary"]["q_joints"])
+        frames, ident = [], []
+        for name, built in ctx.inputs.items():
+            if not name.startswith("evaluate:"):
+                continue
+            _, plant, model, dataset, case, seed, fit = name.split(":")
+            frame = catalog.load(built.path, "evaluate.metrics", extra=METRIC_COLUMNS)
+            frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed), fit=int(fit),
+                                       model=model, plant=plant,
+                                       not_converged=not_converged(built)))
+            if model == "ls" and case == m.cases[0]:
+                train = ctx.store.verify("train", built.meta["inputs"]["train"])["summary"]
+                if train.get("status") == "not_collected":  # nothing was identified
+                    continue
+                ident += [{"plant": plant, "dataset": dataset, "seed": int(seed),
+                           "parameter": k, "rel_std_pct": v, "condition": train["condition"],
+                           "n_base": train["n_base"]} for k, v in train["rel_std_pct"].items()]
+        metrics = pd.concat(frames, ignore_index=True)
+        catalog.save(out, "models.metrics_all", metrics)
+        summary = report.models_summary(metrics, targeted)
+        catalog.save(out, "models.table", summary)
+        rng = np.random.default_rng(np.random.SeedSequence([m.boot_seed, seeds.BOOT]))
+        # The paper report's baseline is CATALYST; here the first dataset (catalyst by default).
+        pairs = report.models_pairs(metrics, targeted, rng, baseline=m.datasets[0],
+                                    n_boot=m.n_boot)
+        extra = ablation.ablation_pairs(metrics, targeted, rng, n_boot=m.n_boot)
+        if len(extra):
+            pairs = pd.concat([pairs, extra], ignore_index=True)
+        catalog.save(out, "models.pairs", pairs)
+        ident = pd.DataFrame(ident, columns=["plant", "dataset", "seed", "parameter",
+                                             "rel_std_pct", "condition", "n_base"])
+        catalog.save(out, "models.identification", ident)
+        parts = [report.models_markdown(summary, p, list(m.cases), list(m.beyond_paper),
+                                        m.decimals) for p in m.plants]
+        parts += [ablation.ablation_markdown(pairs, summary),
+                  report.pairs_summary_markdown(pairs, m.decimals),
+                  report.identification_markdown(ident)]
+        text = "\n".join(p for p in parts if p)
+        catalog.save(out, "models.tables", text)
+        diag_text, diag_captions = diagnose.report_section(ctx)
+        artifacts = _artifacts(ctx)
+        catalog.save(out, "models.report", _report(
+            _provenance(ctx) + machines_markdown(artifacts), "\n\n".join(
+                p for p in (text, diag_text) if p), diag_captions, artifacts,
+            title="CATALYST extended report: the models table (beyond the paper)"))
+        return {"n_rows": int(len(summary)), "n_pairs": int(len(pairs)),
+                "n_seeds": len(cfg.seeds), "n_fits": int(cfg.train.n_fits)}
+
+
+STAGE = Models()
