@@ -21,7 +21,7 @@ from catalyst_cli.store.code import closure, source_hash
 
 TINY = "experiment=tiny"
 CUBIC = (TINY, "trajectory=cubic")
-CUBIC_PY = Path("catalyst_cli/core/trajectories/cubic.py")
+CUBIC_PY = Path("catalyst_cli/core/trajectories/_cubic.py")
 CONSTANT = "h = (d + 0.1 * d.mean() + 1e-12) ** spacing_power"
 
 SOURCE = '''"""Module docstring."""
@@ -47,7 +47,7 @@ def test_comments_docstrings_and_layout_do_not_change_the_source_hash():
 def test_a_stage_hashes_the_modules_its_build_runs_and_not_the_others():
     stage2 = closure("catalyst_cli.stages.stage2")
     # imported inside build() and inside stages/opcet.py: lazy imports count
-    assert {"catalyst_cli.core.trajectories.cubic", "catalyst_cli.stages.opcet",
+    assert {"catalyst_cli.core.trajectories._cubic", "catalyst_cli.stages.opcet",
             "catalyst_cli.core.excitation.optimise"} <= set(stage2)
     assert "catalyst_cli.report.render" not in stage2
     assert "catalyst_cli.report.render" in closure("catalyst_cli.stages.table")

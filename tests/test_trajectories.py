@@ -13,14 +13,14 @@ from scipy.signal.windows import tukey
 
 from catalyst_cli.config import compose
 from catalyst_cli.core import trajectories as tj
-from catalyst_cli.core.trajectories.chirp import (
+from catalyst_cli.core.trajectories._chirp import (
     METHODS,
     end_phase,
     instantaneous_frequency,
     snap_end_frequency,
     tukey_derivatives,
 )
-from catalyst_cli.core.trajectories.cubic import (
+from catalyst_cli.core.trajectories._cubic import (
     knot_times,
     pull_in_overshoots,
     rest_to_rest_spline,

@@ -39,11 +39,11 @@ def __getattr__(name):
 
         return getattr(_common, name)
     if name == "chirp":
-        from catalyst_cli.core.trajectories.chirp import chirp
+        from catalyst_cli.core.trajectories._chirp import chirp
 
         return chirp
     if name == "cubic":
-        from catalyst_cli.core.trajectories.cubic import cubic
+        from catalyst_cli.core.trajectories._cubic import cubic
 
         return cubic
     if name == "fourier_reference":

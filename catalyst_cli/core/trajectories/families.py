@@ -7,13 +7,13 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from catalyst_cli.core.trajectories.chirp import chirp
+from catalyst_cli.core.trajectories._chirp import chirp
 from catalyst_cli.core.trajectories._common import (
     FAMILY_TAGS,
     Trajectory,
     family_rng,
 )
-from catalyst_cli.core.trajectories.cubic import cubic
+from catalyst_cli.core.trajectories._cubic import cubic
 from catalyst_cli.core.trajectories.fourier import fourier_reference
 
 
