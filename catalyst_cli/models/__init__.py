@@ -22,8 +22,8 @@ FIXED = ("cad", "oracle")  # fitted to no data: the same model for every seed an
 
 
 def module(kind: str):
-    """The module that fits and loads ``kind``: train_config(keyed, cfg), check(cfg),
-    fit(ctx) -> summary, load(path, cfg); ValueError for an unknown kind."""
+    """The module that fits and loads ``kind``: train_config(keyed, cfg), inputs(job),
+    check(cfg), fit(ctx) -> summary, load(path, cfg); ValueError for an unknown kind."""
     if kind == "pplm":
         from catalyst_cli.models import pplm
 

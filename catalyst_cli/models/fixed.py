@@ -38,6 +38,11 @@ def train_config(keyed: dict, cfg) -> dict:
     return out
 
 
+def inputs(job) -> dict:
+    """None: the model is fitted to no data."""
+    return {}
+
+
 def check(cfg) -> None:
     """BadInput before anything is built: the oracle is the plant's, so the plant must build."""
     if cfg.train.model == "oracle":

@@ -25,6 +25,11 @@ def train_config(keyed: dict, cfg) -> dict:
     return {**keyed, "train": {k: cfg.train[k] for k in KEYS}, "robot": robot_section(cfg)}
 
 
+def inputs(job) -> dict:
+    """The collected dataset."""
+    return {"collect": job.upstream("collect")}
+
+
 def check(cfg) -> None:
     """BadInput before anything is built: a robot the LS model cannot identify."""
     regressor(cfg)

@@ -91,6 +91,15 @@ def train_config(keyed: dict, cfg) -> dict:
     return {**keyed, "train": drop_unused(dict(keyed["train"]), UNUSED)}
 
 
+def inputs(job) -> dict:
+    """The collected dataset, and Stage 1 when C* or the start of init=stage1 comes from it."""
+    deps = {"collect": job.upstream("collect")}
+    p = job.cfg.train
+    if p.n_components is None or p.init == "stage1":
+        deps["stage1"] = job.upstream("stage1")
+    return deps
+
+
 def check(cfg) -> None:
     """BadInput before anything is built: a held-out block the data cannot spare."""
     p = cfg.train

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 from catalyst_cli import models
-from catalyst_cli.models import FIXED
 from catalyst_cli.pipeline.base import BuildContext, Job, Stage
 
 
@@ -24,14 +23,7 @@ class Train(Stage):
         models.module(cfg.train.model).check(cfg)
 
     def inputs(self, job: Job) -> dict[str, Job]:
-        if job.cfg.train.model in FIXED:  # no training data (models/fixed.py)
-            return {}
-        deps = {"collect": job.upstream("collect")}
-        p = job.cfg.train
-        # C* comes from Stage 1, and so does the start of init=stage1
-        if p.model == "pplm" and (p.n_components is None or p.init == "stage1"):
-            deps["stage1"] = job.upstream("stage1")
-        return deps
+        return models.module(job.cfg.train.model).inputs(job)
 
     def build(self, ctx: BuildContext) -> dict:
         collected = ctx.inputs.get("collect")
