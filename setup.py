@@ -37,6 +37,8 @@ class BuildWithCommit(build_py):
 
     def run(self):
         super().run()
+        if getattr(self, "editable_mode", False):
+            return  # an editable install runs the checkout itself, whose .git names the commit
         commit = _git("rev-parse", "HEAD") if (HERE / ".git").exists() else None
         status = _git("status", "--porcelain") if commit else None
         info = {"commit": commit, "dirty": None if status is None else bool(status.strip())}
