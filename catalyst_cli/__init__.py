@@ -18,3 +18,7 @@ def __getattr__(name):  # lazy, so `import catalyst_cli` stays cheap for the CLI
 
         return ParametricModel
     raise AttributeError(name)
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

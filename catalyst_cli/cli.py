@@ -262,8 +262,27 @@ def import_dataset(path: str = typer.Argument(..., help="Parquet file with datas
 
 
 # -- the user's config folder (--config-dir) and robots (new-robot) --------------------------------
+def _version(value: bool) -> None:
+    if not value:
+        return
+    import catalyst_cli
+    from catalyst_cli.pipeline.base import git_state
+    from catalyst_cli.pipeline.runner import versions
+
+    commit = git_state()
+    state = "" if commit["commit"] is None else " (dirty)" if commit["dirty"] else ""
+    libs = ", ".join(f"{k} {v}" for k, v in versions().items()
+                     if k != "catalyst-cli" and v is not None)
+    typer.echo(f"catalyst {catalyst_cli.__version__}, commit {commit['commit'] or 'unknown'}"
+               f"{state}\n{libs}")
+    raise typer.Exit()
+
+
 @app.callback()
-def _options(config_dir: Optional[Path] = CONFIG_DIR) -> None:
+def _options(config_dir: Optional[Path] = CONFIG_DIR,
+             version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                          help="Print the version, the commit and the key "
+                                               "libraries, then exit.")) -> None:
     # main() takes --config-dir out of the arguments wherever it stands; this declares it for
     # --help only.
     return None

@@ -241,3 +241,22 @@ def test_a_diverging_collection_is_a_published_result_not_a_failure(chain, tmp_p
 def test_help_exits_0(tmp_path):
     code, out, err = in_process(["--help"], tmp_path)
     assert code == 0 and "reproduce" in out and err == ""
+
+
+def test_version_prints_the_version_commit_and_libraries(tmp_path):
+    import catalyst_cli
+    from catalyst_cli.pipeline.base import git_state
+
+    code, out, err = in_process(["--version"], tmp_path)
+    assert code == 0, err
+    first, libs = out.strip().splitlines()
+    assert first.startswith(f"catalyst {catalyst_cli.__version__}, commit ")
+    assert (git_state()["commit"] or "unknown") in first
+    assert "numpy " in libs and "mujoco " in libs and "scikit-learn " in libs
+    assert artifact_dirs(tmp_path) == []
+
+
+def test_the_python_api_lists_its_lazy_names():
+    import catalyst_cli
+
+    assert {"PPLM", "Feedforward", "ParametricModel"} <= set(dir(catalyst_cli))
