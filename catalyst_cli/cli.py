@@ -265,16 +265,9 @@ def import_dataset(path: str = typer.Argument(..., help="Parquet file with datas
 def _version(value: bool) -> None:
     if not value:
         return
-    import catalyst_cli
-    from catalyst_cli.pipeline.base import git_state
-    from catalyst_cli.pipeline.runner import versions
+    from catalyst_cli.commands import version_text
 
-    commit = git_state()
-    state = "" if commit["commit"] is None else " (dirty)" if commit["dirty"] else ""
-    libs = ", ".join(f"{k} {v}" for k, v in versions().items()
-                     if k != "catalyst-cli" and v is not None)
-    typer.echo(f"catalyst {catalyst_cli.__version__}, commit {commit['commit'] or 'unknown'}"
-               f"{state}\n{libs}")
+    typer.echo(version_text())
     raise typer.Exit()
 
 

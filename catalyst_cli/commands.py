@@ -292,3 +292,16 @@ def import_dataset(store, path, robot: str | None, reporter):
     with imported.offered(ident, frame, path.name):
         built = Runner(store, reporter).ensure(Job("collect", overrides))
     return ident, built, overrides
+
+
+def version_text() -> str:
+    """`catalyst --version`: the version and commit, then the library versions artifacts record."""
+    from catalyst_cli.pipeline.base import git_state
+    from catalyst_cli.pipeline.runner import versions
+
+    found = versions()
+    commit = git_state()
+    state = " (dirty)" if commit["commit"] is not None and commit["dirty"] else ""
+    libs = ", ".join(f"{k} {v}" for k, v in found.items() if k != "catalyst-cli" and v is not None)
+    return (f"catalyst {found.get('catalyst-cli') or 'unknown'}, commit "
+            f"{commit['commit'] or 'unknown'}{state}\n{libs}")
