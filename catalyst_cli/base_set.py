@@ -12,6 +12,8 @@ from catalyst_cli.core import seeds
 
 
 def regressor(cfg):
+    """The robot's inertial regressor over its free joints (BadInput for a link without an
+    inertial)."""
     from catalyst_cli.sim.regressor import InertialRegressor
 
     locked = dict(locked_joints(cfg))  # the free joints' regressor, the others held

@@ -179,6 +179,20 @@ def _reproduce(root: Path) -> dict:
             "waves": {s: sorted(jobs) for s, jobs in waves.items()}}
 
 
+@pytest.fixture()
+def project(tmp_path):
+    """The package copied beside links to conf/ and robots/, run from there (its edits are the
+    tests' own)."""
+    from catalyst_cli.config import PROJECT_ROOT
+
+    root = tmp_path / "proj"
+    shutil.copytree(PROJECT_ROOT / "catalyst_cli", root / "catalyst_cli",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("conf", "robots"):
+        (root / name).symlink_to(PROJECT_ROOT / name)
+    return root
+
+
 @pytest.fixture(scope="session")
 def tiny_reference(tmp_path_factory) -> Reference:
     root, info = _once(tmp_path_factory, "tiny_reference", _reproduce)

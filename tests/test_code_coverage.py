@@ -14,7 +14,6 @@ from pathlib import Path
 import pytest
 from reliability_tools import TINY, env_for
 
-from catalyst_cli.config import PROJECT_ROOT
 
 # (stage, overrides): every stage, and each kind of Stage 2 trajectory and model.
 JOBS = [
@@ -129,13 +128,9 @@ def test_a_build_loads_only_modules_in_its_key(builds, line):
     assert not _uncovered(builds[line]), f"{line}: loads modules its key does not cover"
 
 
-def test_the_check_finds_an_engine_loaded_by_name(tmp_path):
+def test_the_check_finds_an_engine_loaded_by_name(project):
     """The defect this test exists for: EM engines loaded with importlib are in no key."""
-    root = tmp_path / "proj"
-    shutil.copytree(PROJECT_ROOT / "catalyst_cli", root / "catalyst_cli",
-                    ignore=shutil.ignore_patterns("__pycache__"))
-    for name in ("conf", "robots"):
-        (root / name).symlink_to(PROJECT_ROOT / name)
+    root = project
     em = root / "catalyst_cli/core/mixture/em.py"
     static = "        from catalyst_cli.core.mixture import _em_fast, _em_onepass\n"
     assert static in em.read_text()

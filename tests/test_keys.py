@@ -5,14 +5,12 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from catalyst_cli.config import PROJECT_ROOT
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.reproduce import plan, report_overrides
 from catalyst_cli.pipeline.runner import Runner
@@ -77,17 +75,6 @@ def test_libraries_enter_as_major_minor():
 
 
 # -- a copy of the project, edited --------------------------------------------------------------
-@pytest.fixture()
-def project(tmp_path):
-    """The package copied beside links to conf/ and robots/, run from there."""
-    root = tmp_path / "proj"
-    shutil.copytree(PROJECT_ROOT / "catalyst_cli", root / "catalyst_cli",
-                    ignore=shutil.ignore_patterns("__pycache__"))
-    for name in ("conf", "robots"):
-        (root / name).symlink_to(PROJECT_ROOT / name)
-    return root
-
-
 def _run(root: Path, *args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(root), "CATALYST_OUTPUTS": str(root / "out")}
     return subprocess.run([sys.executable, "-m", "catalyst_cli", *args], cwd=root, env=env,

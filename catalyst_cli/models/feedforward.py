@@ -19,7 +19,6 @@ import warnings
 import numpy as np
 
 from catalyst_cli.errors import BadInput
-from catalyst_cli.models.metadata import metadata_of
 
 
 class Feedforward:
@@ -58,10 +57,7 @@ class Feedforward:
                                             or model.n_outputs_ != dof):
             raise BadInput(f"{source} maps {model.n_inputs_} inputs to {model.n_outputs_} "
                            f"outputs; robot {robot!r} ({dof} joints) needs {3 * dof} -> {dof}")
-        meta = getattr(model, "metadata_", None)
-        if meta is None and hasattr(model, "arrays"):  # the other kinds: model.npz's own arrays
-            meta = metadata_of(model.arrays)
-        meta = meta or {}
+        meta = getattr(model, "metadata_", {}) or {}
         expected = {"robot": robot, "joint_names": list(robot_model.joint_names),
                     "units": column_units(robot_model)}
         for name, want in expected.items():

@@ -10,18 +10,20 @@ import time
 
 import numpy as np
 
-from catalyst_cli.base_set import base_set, full_regressor, regressor
-from catalyst_cli.configured import core_errors, read_states, robot_section
 from catalyst_cli.core.identification import ParametricModel as _Parametric
 from catalyst_cli.errors import BadInput
 from catalyst_cli.sim.regressor import InertialRegressor
-from catalyst_cli.store import catalog
+
+# The pipeline's modules (config, store, the base set) load inside the functions that train, so
+# that `from catalyst_cli import ParametricModel` loads neither Hydra nor pandas.
 
 KEYS = ("model", "rank_tol", "n_base_states")  # train's keys the LS model reads
 
 
 def train_config(keyed: dict, cfg) -> dict:
     """Train's keyed config for the LS model: its own keys and the robot."""
+    from catalyst_cli.configured import robot_section
+
     return {**keyed, "train": {k: cfg.train[k] for k in KEYS}, "robot": robot_section(cfg)}
 
 
@@ -32,6 +34,8 @@ def inputs(job) -> dict:
 
 def check(cfg) -> None:
     """BadInput before anything is built: a robot the LS model cannot identify."""
+    from catalyst_cli.base_set import regressor
+
     regressor(cfg)
 
 
@@ -43,8 +47,11 @@ def load(path, cfg):
 def fit(ctx) -> dict:
     """Fit the LS model: writes model.npz, returns the summary (identification quality:
     scaled condition number, relative standard deviations, friction terms)."""
+    from catalyst_cli.base_set import base_set, full_regressor, regressor
+    from catalyst_cli.configured import core_errors, read_states
     from catalyst_cli.core.identification import identify, joint_column_names
     from catalyst_cli.core.metrics import nrmse
+    from catalyst_cli.store import catalog
 
     cfg, p = ctx.cfg, ctx.cfg.train
     t0 = time.perf_counter()
@@ -128,6 +135,13 @@ class ParametricModel(_Parametric):
         As core.identification.ParametricModel; `load` takes the regressor and the CAD bias
         terms from the URDF the file names.
     """
+
+    @property
+    def metadata_(self) -> dict:
+        """The robot and joint names its model.npz records (as `PPLM.metadata_`)."""
+        from catalyst_cli.models.metadata import metadata_of
+
+        return metadata_of(self.arrays)
 
     @classmethod
     def load(cls, path) -> ParametricModel:

@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.configured import cad_model
-
 # What a model's prediction means (its `output` string): a controller adds the CAD terms.
 MODEL_OUTPUT = ("Eq. 6 compensated torque tau_applied - C^(q, qd) qd - g^(q) = M(q) qdd + N per "
                 "joint; add the CAD Coriolis/centrifugal and gravity terms (catalyst_cli."
@@ -15,11 +13,13 @@ MODEL_OUTPUT = ("Eq. 6 compensated torque tau_applied - C^(q, qd) qd - g^(q) = M
 
 def model_metadata(cfg) -> dict:
     """model.npz's robot, joint_names, units and output for the robot of ``cfg``."""
+    from catalyst_cli.configured import cad_model  # not at import: Feedforward loads no Hydra
     from catalyst_cli.sim import column_units
 
     robot = cad_model(cfg)
     return {"robot": cfg.robot.name, "joint_names": robot.joint_names,
             "units": column_units(robot), "output": MODEL_OUTPUT}
+
 
 def metadata_of(arrays: dict) -> dict:
     """The robot, joint_names and units a model.npz's arrays record (those present)."""
