@@ -14,7 +14,10 @@ help:  ## list the targets
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e ".[test]"
+	@# setuptools announces every editable install with an information-only warning that asks
+	@# nothing of the user; silenced so the log shows only what needs attention
+	PYTHONWARNINGS="ignore:Editable installation:UserWarning" \
+	    $(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
 install: $(STAMP)  ## create the virtual environment and install catalyst with its test extra

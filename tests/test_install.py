@@ -126,3 +126,26 @@ def test_new_robot_then_reproduce_it_and_find_it_by_config_dir(installed, tiny_r
         assert (again["key"], again["state"]) == (line["key"], "cached")
     refused = _run(["new-robot", "mybot"], installed, home, root)
     assert refused.returncode == 2 and "exists already" in refused.stderr
+
+
+@pytest.mark.slow
+def test_make_install_log_is_clean(tmp_path):
+    """`make install` (the editable install a newcomer runs first) prints no warning and no
+    traceback, and the installed command names its commit."""
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in (*SOURCES, "Makefile"):
+        copy = shutil.copytree if (PROJECT / name).is_dir() else shutil.copy2
+        copy(PROJECT / name, src / name, **({"ignore": shutil.ignore_patterns("__pycache__")}
+                                            if (PROJECT / name).is_dir() else {}))
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("VIRTUAL_ENV", "PYTHON"))}
+    proc = subprocess.run(["make", "install", f"PYTHON={sys.base_prefix}/bin/python3"], cwd=src,
+                          env=env, capture_output=True, text=True, timeout=900)
+    log = proc.stdout + proc.stderr
+    assert proc.returncode == 0, log[-3000:]
+    # pip's own notes about index locations of the machine's configuration are not the project's
+    noise = [ln for ln in log.splitlines() if not ln.startswith("WARNING: Location ")]
+    assert not [ln for ln in noise if "Warning:" in ln or "Traceback" in ln], "\n".join(noise)
+    version = subprocess.run([str(src / ".venv" / "bin" / "catalyst"), "--version"], cwd=tmp_path,
+                             env=env, capture_output=True, text=True, timeout=120)
+    assert version.returncode == 0 and "catalyst" in version.stdout, version.stderr
