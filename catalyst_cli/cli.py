@@ -222,17 +222,20 @@ def gc(dry_run: bool = typer.Option(False, "--dry-run"), old_code: bool = typer.
 # (catalyst_cli/export.py, stages/imported.py)
 @app.command("export")
 def export(overrides: Optional[List[str]] = OVERRIDES,
-           fmt: str = typer.Option("csv", "--format", help="csv or parquet."),
-           out: Optional[str] = typer.Option(None, "--out", help="File, or folder for the "
+           fmt: Optional[str] = typer.Option(
+               None, "--format", help="csv or parquet (default: --out's suffix, else csv); a "
+               "suffix naming the other format is refused."),
+           out: Optional[str] = typer.Option(None, "--out", help="File, or folder (one that "
+                                             "exists, or DIR/ with a trailing slash) for the "
                                              "default name trajectory-<name>-<key>.<format>."),
            quiet: bool = QUIET, debug: bool = DEBUG) -> None:
     """A training trajectory (Stage 2, built if missing) at its sampling rate, units in the
     column names, for a real robot's controller to play back."""
     from catalyst_cli.commands import validated_job
-    from catalyst_cli.export import check_format, export_trajectory
+    from catalyst_cli.export import choose_format, export_trajectory
     from catalyst_cli.store import Store
 
-    check_format(fmt)
+    fmt = choose_format(fmt, out)
     job = validated_job("stage2", tuple(overrides or ()))
     built, path, info = export_trajectory(Store(), job, fmt, out, Reporter(quiet=quiet))
     typer.echo(f"stage2 {built.meta['key']} {'cached' if built.cached else 'built'} "
@@ -241,22 +244,35 @@ def export(overrides: Optional[List[str]] = OVERRIDES,
                f"{info['rate_hz']:.6g} Hz ({info['duration_s']:.6g} s) -> {path}")
 
 
+IMPORT_OVERRIDES = typer.Argument(
+    None, help="Hydra overrides, carried into the printed train command, e.g. experiment=tiny "
+    "dataset_cutoff_hz=15")
+
+
 @app.command("import-dataset")
-def import_dataset(path: str = typer.Argument(..., help="Parquet file with dataset.parquet's "
-                                              "columns: t, q<j>, qd<j>, qdd<j>, tau<j> and/or "
-                                              "tau_applied<j>."),
+def import_dataset(path: str = typer.Argument(..., help="CSV or Parquet log (told apart by "
+                                              "content) with columns t, q<j>, and tau_applied<j> "
+                                              "and/or tau<j>; qd<j>, qdd<j> optional. Bare names "
+                                              "(q1) or export's (q1 [rad])."),
+                   overrides: Optional[List[str]] = IMPORT_OVERRIDES,
                    robot: Optional[str] = typer.Option(None, "--robot",
                                                        help="conf/robot/<NAME>.yaml."),
                    quiet: bool = QUIET, debug: bool = DEBUG) -> None:
-    """Register logged hardware data as a collect artifact; train on it with dataset=<id>."""
+    """Register logged hardware data as a collect artifact; train on it with dataset=<id> (the
+    printed command carries the overrides forward)."""
     from catalyst_cli.commands import import_dataset as run
     from catalyst_cli.store import Store
 
-    ident, built, overrides = run(Store(), path, robot, Reporter(quiet=quiet))
+    ident, built, given = run(Store(), path, robot, Reporter(quiet=quiet),
+                              tuple(overrides or ()))
     summary = built.meta["summary"]
     typer.echo(f"dataset {ident}: {summary['rows']} rows at {summary['rate_hz']:.6g} Hz from "
                f"{summary['source']}")
-    typer.echo(f"train on it with: catalyst train {' '.join(overrides)}")
+    derived = summary.get("derived") or []
+    if derived:
+        typer.echo(f"derived {' and '.join(derived)} from q (zero-phase low-pass at "
+                   f"{summary['derivative_cutoff_hz']:g} Hz, then differences)")
+    typer.echo(f"train on it with: catalyst train {' '.join(given)}")
     typer.echo(f"collect {built.meta['key']} {'cached' if built.cached else 'built'} "
                f"{built.seconds:.2f}s {built.path}")
 

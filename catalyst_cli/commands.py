@@ -277,19 +277,29 @@ def _input_stage(name: str) -> str | None:
     return stage if stage in STAGES else None
 
 
-def import_dataset(store, path, robot: str | None, reporter):
-    """Check a logged file and store it as a collect artifact: (dataset id, Built, overrides)."""
+def import_dataset(store, path, robot: str | None, reporter, overrides: tuple[str, ...] = ()):
+    """Check a logged file and store it as a collect artifact: (dataset id, Built, overrides),
+    the overrides being what train and evaluate need to find it (those given, robot included)."""
     from catalyst_cli.config import compose
+    from catalyst_cli.config.compose import parse
     from catalyst_cli.stages import imported
 
+    keys = {o.get_key_element().lstrip("+~"): o for o in parse(overrides)}
+    if "dataset" in keys:
+        raise BadInput(f"{keys['dataset'].input_line}: import-dataset sets dataset= itself "
+                       f"(the file's id)")
+    if robot is not None:
+        if "robot" in keys and str(keys["robot"].value()) != robot:
+            raise BadInput(f"--robot {robot} and {keys['robot'].input_line} name two robots")
+        if "robot" not in keys:
+            overrides = (*overrides, f"robot={robot}")
     path = Path(path)
     if not path.is_file():
         raise BadInput(f"{path}: no such file")
-    overrides = (f"robot={robot}",) if robot is not None else ()
-    frame = imported.check_dataset(path, compose(overrides))
+    frame, info = imported.check_dataset(path, compose(overrides))
     ident = imported.dataset_id(path)
     overrides = (f"dataset={ident}", *overrides)
-    with imported.offered(ident, frame, path.name):
+    with imported.offered(ident, frame, path.name, info):
         built = Runner(store, reporter).ensure(Job("collect", overrides))
     return ident, built, overrides
 

@@ -16,6 +16,7 @@ from catalyst_cli.configured import cad_model, joint_columns, read_states
 from catalyst_cli.store.files import write_csv, write_parquet
 
 FORMATS = ("csv", "parquet")
+SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 BLOCKS = ("q", "qd", "qdd")
 
 
@@ -24,13 +25,33 @@ def check_format(fmt: str) -> None:
         raise BadInput(f"--format {fmt!r}: expected one of {', '.join(FORMATS)}")
 
 
-def export_trajectory(store, job, fmt: str, out: str | None, reporter):
+def choose_format(fmt: str | None, out: str | None) -> str:
+    """The format: ``--format`` if given, else the one ``--out``'s suffix names, else csv. A
+    suffix naming the other format is refused, so x.csv never holds Parquet."""
+    named = None
+    if out is not None and not _is_folder(out):
+        named = SUFFIXES.get(Path(out).suffix.lower())
+    if fmt is None:
+        return named or "csv"
+    check_format(fmt)
+    if named is not None and named != fmt:
+        raise BadInput(f"--out {out}: its suffix {Path(out).suffix} says {named}, but --format "
+                       f"is {fmt}; name the file .{fmt} or drop --format")
+    return fmt
+
+
+def _is_folder(out: str) -> bool:
+    """``--out DIR/`` (a trailing separator) or an existing folder: write into it."""
+    return out.endswith(("/", os.sep)) or Path(out).expanduser().is_dir()
+
+
+def export_trajectory(store, job, fmt: str | None, out: str | None, reporter):
     """Build or reuse the Stage 2 artifact of ``job`` (validated) and write its trajectory;
     returns (Built, path, info)."""
     from catalyst_cli.sim import column_units
     from catalyst_cli.pipeline.runner import Runner
 
-    check_format(fmt)
+    fmt = choose_format(fmt, out)
     cfg = job.cfg
     name = cfg.trajectory.name
     runner = Runner(store, reporter)
@@ -52,11 +73,16 @@ def export_trajectory(store, job, fmt: str, out: str | None, reporter):
 
 
 def _target(out: str | None, default: str) -> Path:
-    """The output file: ``out`` (a file, or an existing folder to put the default name in)."""
+    """The output file: ``out`` (a file, or a folder to put the default name in: one that
+    exists, or ``DIR/`` whose parent exists; it is made when the file is written)."""
     if out is None:
         return Path(default).resolve()
     path = Path(out).expanduser()
-    if path.is_dir():
+    if _is_folder(out):
+        if not path.is_dir() and not path.parent.is_dir():
+            raise BadInput(f"--out {out}: folder {path.parent} does not exist")
+        if path.exists() and not path.is_dir():
+            raise BadInput(f"--out {out}: {path} is a file, not a folder")
         return (path / default).resolve()
     if not path.parent.is_dir():
         raise BadInput(f"--out {out}: folder {path.parent} does not exist")
@@ -65,6 +91,7 @@ def _target(out: str | None, default: str) -> Path:
 
 def _write_atomic(frame, path: Path, fmt: str) -> None:
     """Write next to ``path`` and rename, so a reader never sees half a file."""
+    path.parent.mkdir(exist_ok=True)  # --out DIR/ names a folder that may not exist yet
     tmp = path.parent / f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp"
     try:
         (write_csv if fmt == "csv" else write_parquet)(frame, tmp)

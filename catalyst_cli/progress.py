@@ -144,13 +144,19 @@ class Reporter:
 
 def describe(job) -> str:
     """What tells one artifact of a stage from another in a progress line: its trajectory, case
-    and seed, where the stage has them (e.g. ``trajectory=chirp evaluate=case1 seed=0``)."""
+    and seed, where the stage has them (e.g. ``trajectory=chirp evaluate=case1 seed=0``); an
+    imported log is ``dataset=<id>``."""
     if job.stage in ("stage1", "table", "models"):
         return ""
     cfg = job.cfg
-    parts = [f"trajectory={cfg.trajectory.name}"]
-    if cfg.trajectory.family == "opcet":  # Fig. 6's sweep builds several of one name
-        parts.append(f"w_s={cfg.trajectory.w_s:g}")
+    if job.stage != "stage2" and cfg.get("dataset") is not None:  # an imported log: no trajectory
+        parts = [f"dataset={cfg.dataset}"]
+        if job.stage == "collect":  # its key has no seed: one log is one dataset
+            return parts[0]
+    else:
+        parts = [f"trajectory={cfg.trajectory.name}"]
+        if cfg.trajectory.family == "opcet":  # Fig. 6's sweep builds several of one name
+            parts.append(f"w_s={cfg.trajectory.w_s:g}")
     if job.stage == "evaluate":
         parts.append(f"evaluate={cfg.evaluate.name}")
     if job.stage in ("train", "evaluate") and cfg.train.model != "pplm":  # the models beyond the paper's

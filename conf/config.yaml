@@ -21,4 +21,5 @@ seed: 0            # one run: trajectory optimiser starts, baseline draws, plant
 seeds: [0, 1, 2]   # the reproduction (tables, `catalyst reproduce`) runs every seed
 n_jobs: 2          # joblib workers for sweeps, the Stage 1 sweep over C and the reproduction
 dataset: null      # an imported dataset's id (catalyst import-dataset): collect reads it, not the plant
+dataset_cutoff_hz: 20.0  # Hz; an imported log without qd or qdd gets them from q, low-passed here
 report: paper      # what `catalyst reproduce` builds: paper (Tables I, II) | extended (models table)

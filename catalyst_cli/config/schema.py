@@ -226,6 +226,7 @@ class RootConfig:
     seeds: list[int]
     n_jobs: int
     dataset: Optional[str]  # an imported dataset's id (catalyst import-dataset)
+    dataset_cutoff_hz: float  # the low-pass of q before an imported log's missing qd, qdd
     report: str  # what reproduce builds: paper (Tables I/II) | extended (the models table)
 
     def __post_init__(self):
@@ -239,6 +240,8 @@ class RootConfig:
         require(self.dataset is None or re.fullmatch(r"[0-9a-f]{16}", self.dataset) is not None,
                 "dataset", self.dataset, "must be the 16 hex digits import-dataset printed "
                 "(quote it, dataset='...', if the shell or Hydra read it as a number)")
+        require(self.dataset_cutoff_hz > 0, "dataset_cutoff_hz", self.dataset_cutoff_hz,
+                "must be > 0 (Hz)")
 
 
 SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table": TableConfig,

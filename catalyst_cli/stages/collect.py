@@ -16,7 +16,8 @@ class Collect(Stage):
     name = "collect"
     version = 2  # 2: torques clipped at the URDF's effort; a diverged run is published
     reads = ("robot", "plant", "collect", "seed")
-    summary_fields = ("status", "rows", "tracking_rms_max", "tau_range")
+    # an imported log's summary has no status or tracking error, but its dataset id
+    summary_fields = ("dataset", "status", "rows", "tracking_rms_max", "tau_range")
 
     # `dataset=<id>` selects logged data registered by import-dataset (stages/imported.py)
     # instead of a simulated run: no trajectory, plant or seed then enters the key.

@@ -1,12 +1,17 @@
-"""Logged hardware data as a collect artifact (`catalyst import-dataset PATH [--robot NAME]`).
+"""Logged hardware data as a collect artifact (`catalyst import-dataset PATH [OVERRIDES]`).
 
-The file is a Parquet table with the column names of collect's ``dataset.parquet``: ``t``,
-``q<j>``, ``qd<j>``, ``qdd<j>`` and ``tau<j>`` (the compensated torque of Eq. 6) or
-``tau_applied<j>`` (the torque the drives applied; then tau = tau_applied − Ĉ(q, q̇)q̇ − ĝ(q)
-from the robot's URDF), or both; other columns are ignored. It is checked (names, dtypes, NaN,
-a monotone, evenly spaced ``t``, the joint count and range of the robot), then stored as
-``collect/<key>/dataset.parquet`` under the config ``dataset=<first 16 hex digits of the file's
-sha256>``. Train and evaluate then take it with ``dataset=<that id>`` (and the same ``robot=``).
+The file is CSV or Parquet, told apart by its content (Parquet begins with ``PAR1``), not its
+name. Columns are named as in collect's ``dataset.parquet`` (``t``, ``q<j>``, ``qd<j>``,
+``qdd<j>``, ``tau<j>``, ``tau_applied<j>``) or as `catalyst export` names them, with the unit in
+brackets (``t [s]``, ``q1 [rad]``, ``tau1 [N m]``); a bracketed unit other than export's is
+refused. ``tau`` is the compensated torque of Eq. 6, ``tau_applied`` the torque the drives
+applied (then tau = tau_applied − Ĉ(q, q̇)q̇ − ĝ(q) from the robot's URDF); either or both. A log
+without ``qd`` or ``qdd`` gets them from ``q`` by the zero-phase differentiator of
+core/differentiate.py at ``dataset_cutoff_hz``. Other columns are ignored. The table is checked
+(names, units, dtypes, NaN, a monotone ``t`` evenly spaced up to a logger's jitter, the joint
+count and range of the robot), then stored as ``collect/<key>/dataset.parquet`` under the config
+``dataset=<first 16 hex digits of the file's sha256>``. Train and evaluate then take it with
+``dataset=<that id>`` and the same overrides.
 """
 
 from __future__ import annotations
@@ -18,17 +23,29 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from catalyst_cli.core import differentiate
 from catalyst_cli.errors import BadInput
 from catalyst_cli.configured import cad_model, joint_columns, limits, robot_section
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import sha256_file
 
 BLOCKS = ("q", "qd", "qdd")
+DERIVABLE = ("qd", "qdd")  # from q, when the log has none of the block's columns
 TORQUES = ("tau", "tau_applied")
 _JOINT_COLUMN = re.compile(r"^(q|qd|qdd|tau|tau_applied)(\d+)$")
-_TIME_RTOL = 1e-6  # spread of dt allowed, relative to dt (the same test as the stages' reader)
-# id -> (checked frame, file name), offered to `build` while import-dataset runs the stage
-_PENDING: dict[str, tuple[pd.DataFrame, str]] = {}
+# a column as collect names it (``q1``) or as export does (``q1 [rad]``)
+_NAMED = re.compile(r"^\s*(t|(?:q|qd|qdd|tau|tau_applied)\d+)\s*(?:\[\s*(.*?)\s*\])?\s*$")
+# A logger's time stamps: float32 at 1 kHz is off by up to one float32 step (3e-5 s at 256-512 s),
+# and a real-time loop's clock jitters by some 10 us. Each step may differ from the median step by
+# STEP_RTOL of it, and each stamp from the straight line through the first and last by half a
+# step (a dropped sample, a second rate or a drifting clock fails one or the other).
+STEP_RTOL = 0.1
+GRID_ATOL_STEPS = 0.5
+_EVEN_RTOL = 1e-6  # a t this even is stored as logged; a jittery one as its uniform grid
+# id -> (checked frame, file name, what was derived), offered to `build` while import-dataset
+# runs the stage
+_PENDING: dict[str, tuple[pd.DataFrame, str, dict]] = {}
+CUTOFF_KEY = "dataset_cutoff_hz"
 
 
 def dataset_id(path: Path) -> str:
@@ -37,26 +54,80 @@ def dataset_id(path: Path) -> str:
 
 
 def config(cfg) -> dict:
-    """What an imported collect artifact's key covers: the file's id and the robot (its files)."""
-    return {"dataset": cfg.dataset, "robot": robot_section(cfg)}
+    """What an imported collect artifact's key covers: the file's id, the robot (its files) and
+    the cutoff a missing q̇ or q̈ is derived at."""
+    return {"dataset": cfg.dataset, "robot": robot_section(cfg),
+            CUTOFF_KEY: float(cfg[CUTOFF_KEY])}
 
 
-def check_dataset(path: Path, cfg) -> pd.DataFrame:
-    """The checked table as collect's dataset.parquet (t, q, qd, qdd, tau, tau_applied); BadInput
-    naming the file and the first problem."""
+def read_log(path: Path) -> pd.DataFrame:
+    """The log as a frame, Parquet or CSV by its first bytes; BadInput if neither reads."""
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if head == b"PAR1":
+        try:
+            return pd.read_parquet(path, engine="pyarrow")
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            raise BadInput(f"{path}: not a readable Parquet file ({type(exc).__name__})") from exc
     try:
-        frame = pd.read_parquet(path, engine="pyarrow")
-    except Exception as exc:  # pyarrow raises several types for a missing or damaged file
-        raise BadInput(f"{path}: not a readable Parquet file ({type(exc).__name__})") from exc
-    robot, dof = cfg.robot.name, len(cfg.robot.q_min)
-    beyond = sorted({c for c in map(str, frame.columns) if (m := _JOINT_COLUMN.match(c))
+        return pd.read_csv(path)
+    except (UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise BadInput(f"{path}: neither a Parquet file nor readable CSV "
+                       f"({type(exc).__name__})") from exc
+
+
+def _units(nominal) -> dict[str, str]:
+    """Export's unit of every column collect names: t, then q, qd, qdd, tau, tau_applied."""
+    from catalyst_cli.sim import column_units
+
+    dof = nominal.dof
+    units = column_units(nominal)  # [q, qd, qdd, tau], dof entries each
+    out = {"t": "s"}
+    for b, block in enumerate((*BLOCKS, "tau", "tau_applied")):
+        for j, column in enumerate(joint_columns(block, dof)):
+            out[column] = units[min(b, 3) * dof + j]
+    return out
+
+
+def _plain_names(path: Path, frame: pd.DataFrame, robot: str, dof: int, nominal) -> pd.DataFrame:
+    """``frame`` with export's names (``q1 [rad]``) as collect's (``q1``), units checked; columns
+    of no known name are left as they are."""
+    named = {}
+    for column in map(str, frame.columns):
+        m = _NAMED.match(column)
+        if m:
+            named[column] = (m.group(1), m.group(2))
+    beyond = sorted({name for name, _ in named.values() if (m := _JOINT_COLUMN.match(name))
                      and not 1 <= int(m.group(2)) <= dof})
     if beyond:
         raise BadInput(f"{path}: columns {', '.join(beyond)} name joints that robot {robot} "
                        f"(joints 1..{dof}) does not have; pass --robot for another arm")
-    torques = [n for n in TORQUES if any(c in frame.columns for c in joint_columns(n, dof))]
-    needed = ["t"] + [c for n in (*BLOCKS, *(torques or ["tau"])) for c in joint_columns(n, dof)]
-    missing = [c for c in needed if c not in frame.columns]
+    units = _units(nominal)
+    seen: dict[str, str] = {}
+    for column, (name, unit) in named.items():
+        if name in seen:
+            raise BadInput(f"{path}: columns '{seen[name]}' and '{column}' both give {name}")
+        seen[name] = column
+        if unit is not None and unit != units[name]:
+            raise BadInput(f"{path}: column '{column}' is in {unit or 'no unit'}; import takes "
+                           f"{name} in {units[name]} (as export writes it), convert it first")
+    return frame.rename(columns={c: name for c, (name, _) in named.items()})
+
+
+def check_dataset(path: Path, cfg) -> tuple[pd.DataFrame, dict]:
+    """The checked table as collect's dataset.parquet (t, q, qd, qdd, tau, tau_applied), and
+    what was derived (``derived``, ``derivative_cutoff_hz``, ``dt_spread_s``); BadInput naming
+    the file and the first problem."""
+    frame = read_log(path)
+    robot, dof = cfg.robot.name, len(cfg.robot.q_min)
+    nominal = cad_model(cfg)
+    frame = _plain_names(path, frame, robot, dof, nominal)
+    present = set(map(str, frame.columns))
+    torques = [n for n in TORQUES if any(c in present for c in joint_columns(n, dof))]
+    derived = [n for n in DERIVABLE if not any(c in present for c in joint_columns(n, dof))]
+    kept = [n for n in BLOCKS if n not in derived]
+    needed = ["t"] + [c for n in (*kept, *(torques or ["tau"])) for c in joint_columns(n, dof)]
+    missing = [c for c in needed if c not in present]
     if missing:
         raise BadInput(f"{path}: missing columns {', '.join(missing)} (robot {robot} has {dof} "
                        f"joints; give tau<j> or tau_applied<j>)")
@@ -71,18 +142,12 @@ def check_dataset(path: Path, cfg) -> pd.DataFrame:
         raise BadInput(f"{path}: column {needed[j]} holds NaN or infinity (first at row {i})")
     if len(frame) < 2:
         raise BadInput(f"{path}: {len(frame)} row; a time series needs at least 2")
-    t = values[:, 0]
-    dt = np.diff(t)
-    if dt.min() <= 0:
-        k = int(np.argmax(dt <= 0))
-        raise BadInput(f"{path}: column t must increase, but row {k + 1} ({t[k + 1]:.6g} s) "
-                       f"does not follow row {k} ({t[k]:.6g} s)")
-    if dt.max() - dt.min() > _TIME_RTOL * dt.max():
-        raise BadInput(f"{path}: column t is not evenly spaced (dt from {dt.min():.6g} to "
-                       f"{dt.max():.6g} s); resample the log to one rate first")
-    data = {n: frame[joint_columns(n, dof)].to_numpy(dtype=float) for n in (*BLOCKS, *torques)}
+    t, spread = _even_time(path, values[:, 0])
+    data = {n: frame[joint_columns(n, dof)].to_numpy(dtype=float) for n in (*kept, *torques)}
     _check_range(path, cfg, data["q"])
-    nominal = cad_model(cfg)
+    cutoff = float(cfg[CUTOFF_KEY])
+    if derived:
+        data.update(_derive(path, data["q"], t, cutoff, derived))
     if "tau" not in data or "tau_applied" not in data:
         bias = nominal.bias(data["q"], data["qd"])  # Ĉ(q, q̇)q̇ + ĝ(q) of the CAD model
         if "tau" in data:
@@ -93,7 +158,56 @@ def check_dataset(path: Path, cfg) -> pd.DataFrame:
     for name in (*BLOCKS, *TORQUES):
         for j, column in enumerate(joint_columns(name, dof)):
             columns[column] = data[name][:, j]
-    return pd.DataFrame(columns)
+    info = {"derived": derived, "derivative_cutoff_hz": cutoff if derived else None,
+            "derivative": (f"zero-phase Butterworth low-pass (order {differentiate.ORDER}, "
+                           f"forwards and backwards) of q, then central differences"
+                           if derived else None),
+            "dt_spread_s": spread}
+    return pd.DataFrame(columns), info
+
+
+def _even_time(path: Path, t: np.ndarray) -> tuple[np.ndarray, float]:
+    """``t`` checked as increasing and evenly spaced up to a logger's jitter (STEP_RTOL,
+    GRID_ATOL_STEPS), and the spread of its steps; a jittery ``t`` is returned as the uniform
+    grid from its first to its last stamp, which the stages assume."""
+    dt = np.diff(t)
+    if dt.min() <= 0:
+        k = int(np.argmax(dt <= 0))
+        raise BadInput(f"{path}: column t must increase, but row {k + 1} ({t[k + 1]:.6g} s) "
+                       f"does not follow row {k} ({t[k]:.6g} s)")
+    spread = float(dt.max() - dt.min())
+    if spread <= _EVEN_RTOL * dt.max():
+        return t, spread
+    median = float(np.median(dt))
+    if np.abs(dt - median).max() > STEP_RTOL * median:
+        raise BadInput(f"{path}: column t is not evenly spaced (dt from {dt.min():.6g} to "
+                       f"{dt.max():.6g} s, beyond {STEP_RTOL:.0%} of the median "
+                       f"{median:.6g} s); resample the log to one rate first")
+    step = (t[-1] - t[0]) / (len(t) - 1)
+    grid = t[0] + np.arange(len(t)) * step
+    off = np.abs(t - grid)
+    if off.max() > GRID_ATOL_STEPS * step:
+        k = int(np.argmax(off))
+        raise BadInput(f"{path}: column t drifts from one rate: row {k} ({t[k]:.6g} s) is "
+                       f"{off[k]:.3g} s off the even grid of step {step:.6g} s (more than half "
+                       f"a step); resample the log to one rate first")
+    return grid, spread
+
+
+def _derive(path: Path, q: np.ndarray, t: np.ndarray, cutoff: float,
+            derived: list[str]) -> dict[str, np.ndarray]:
+    """The blocks ``derived`` (qd and/or qdd) from q by the zero-phase differentiator."""
+    dt = float(t[1] - t[0])
+    try:
+        differentiate.check_cutoff(cutoff, 1.0 / dt)
+    except ValueError as exc:
+        raise BadInput(f"{CUTOFF_KEY}={cutoff:g}: {exc}; the log's rate is "
+                       f"{1.0 / dt:.6g} Hz") from exc
+    if len(q) < differentiate.min_samples():
+        raise BadInput(f"{path}: {len(q)} rows; deriving {' and '.join(derived)} from q "
+                       f"needs at least {differentiate.min_samples()}")
+    qd, qdd = differentiate.derivatives(q, dt, cutoff)
+    return {name: block for name, block in (("qd", qd), ("qdd", qdd)) if name in derived}
 
 
 def _check_range(path: Path, cfg, q: np.ndarray) -> None:
@@ -110,9 +224,9 @@ def _check_range(path: Path, cfg, q: np.ndarray) -> None:
 
 
 @contextlib.contextmanager
-def offered(ident: str, frame: pd.DataFrame, name: str):
+def offered(ident: str, frame: pd.DataFrame, name: str, info: dict):
     """Offer a checked frame to collect's ``build`` while import-dataset runs the stage."""
-    _PENDING[ident] = (frame, name)
+    _PENDING[ident] = (frame, name, info)
     try:
         yield
     finally:
@@ -124,10 +238,10 @@ def build(ctx) -> dict:
     ident = ctx.cfg.dataset
     pending = _PENDING.get(ident)
     if pending is None:
-        raise BadInput(f"dataset={ident} is not in this store for robot {ctx.cfg.robot.name}; "
-                       f"register the file first with `catalyst import-dataset PATH --robot "
-                       f"{ctx.cfg.robot.name}`")
-    frame, source = pending
+        raise BadInput(f"dataset={ident} is not in this store for robot {ctx.cfg.robot.name} "
+                       f"at {CUTOFF_KEY}={float(ctx.cfg[CUTOFF_KEY]):g}; register the file first "
+                       f"with `catalyst import-dataset PATH --robot {ctx.cfg.robot.name}`")
+    frame, source, info = pending
     catalog.save(ctx.out, "collect.dataset", frame)
     dof = len(ctx.cfg.robot.q_min)
     tau = frame[joint_columns("tau", dof)].to_numpy()
@@ -142,4 +256,5 @@ def build(ctx) -> dict:
         "tau_min": tau.min(axis=0).tolist(),
         "tau_max": tau.max(axis=0).tolist(),
         "tau_range": float(np.ptp(tau, axis=0).max()),
+        **info,
     }
