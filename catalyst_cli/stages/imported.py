@@ -37,8 +37,8 @@ _JOINT_COLUMN = re.compile(r"^(q|qd|qdd|tau|tau_applied)(\d+)$")
 _NAMED = re.compile(r"^\s*(t|(?:q|qd|qdd|tau|tau_applied)\d+)\s*(?:\[\s*(.*?)\s*\])?\s*$")
 # A logger's time stamps: float32 at 1 kHz is off by up to one float32 step (3e-5 s at 256-512 s),
 # and a real-time loop's clock jitters by some 10 us. Each step may differ from the median step by
-# STEP_RTOL of it, and each stamp from the straight line through the first and last by half a
-# step (a dropped sample, a second rate or a drifting clock fails one or the other).
+# STEP_RTOL of it, and each stamp from the least-squares line of t against the row number by half
+# a step (a dropped sample, a second rate or a drifting clock fails one or the other).
 STEP_RTOL = 0.1
 GRID_ATOL_STEPS = 0.5
 _EVEN_RTOL = 1e-6  # a t this even is stored as logged; a jittery one as its uniform grid
@@ -169,7 +169,7 @@ def check_dataset(path: Path, cfg) -> tuple[pd.DataFrame, dict]:
 def _even_time(path: Path, t: np.ndarray) -> tuple[np.ndarray, float]:
     """``t`` checked as increasing and evenly spaced up to a logger's jitter (STEP_RTOL,
     GRID_ATOL_STEPS), and the spread of its steps; a jittery ``t`` is returned as the uniform
-    grid from its first to its last stamp, which the stages assume."""
+    grid fitted to its stamps, which the stages assume."""
     dt = np.diff(t)
     if dt.min() <= 0:
         k = int(np.argmax(dt <= 0))
@@ -183,8 +183,9 @@ def _even_time(path: Path, t: np.ndarray) -> tuple[np.ndarray, float]:
         raise BadInput(f"{path}: column t is not evenly spaced (dt from {dt.min():.6g} to "
                        f"{dt.max():.6g} s, beyond {STEP_RTOL:.0%} of the median "
                        f"{median:.6g} s); resample the log to one rate first")
-    step = (t[-1] - t[0]) / (len(t) - 1)
-    grid = t[0] + np.arange(len(t)) * step
+    k = np.arange(len(t))
+    step, start = np.polyfit(k, t, 1)  # the logger's rate, from every stamp, not two
+    grid = start + k * step
     off = np.abs(t - grid)
     if off.max() > GRID_ATOL_STEPS * step:
         k = int(np.argmax(off))
