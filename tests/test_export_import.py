@@ -139,7 +139,7 @@ def test_import_refuses_bad_files(kind, logged, tmp_path):
     path = tmp_path / "bad.parquet"
     args = []
     if kind == "not parquet":
-        path.write_text("t,q1\n0,0\n")
+        path.write_bytes(b"PAR1" + bytes(range(256)))  # Parquet's magic, then damage
         message = "not a readable Parquet file"
     elif kind == "absent":
         path = tmp_path / "absent.parquet"

@@ -310,3 +310,28 @@ def test_export_out_folder_and_suffix(tmp_path, monkeypatch):
     assert code == 0 and (tmp_path / "x.parquet").read_bytes()[:4] == b"PAR1", err
     code, _, err = in_process(["export", *EXPORT, "--out", "no/such/", "--quiet"], store)
     assert code == 2 and "does not exist" in err, err
+
+
+def test_imported_data_is_labelled_as_its_dataset(played, tmp_path):
+    """A log in collect's own form (which import always read): its progress line and its `ls` row
+    name the dataset, not the default trajectory no one ran."""
+    _, _, recorded = played
+    path = tmp_path / "log.parquet"
+    recorded.to_parquet(path)
+    store = tmp_path / "store"
+    code, out, err = _import(path, store)
+    assert code == 0, err
+    ident = out.split()[1].rstrip(":")
+    key = out.strip().splitlines()[-1].split()[1]
+    assert f"collect {key} dataset={ident}: built" in err and "trajectory=" not in err, err
+    code, out, _ = in_process(["ls"], store)
+    assert code == 0 and f"dataset={ident}" in out, out
+
+
+def test_a_file_neither_csv_nor_parquet_is_refused(tmp_path):
+    path = tmp_path / "log.csv"
+    path.write_bytes(bytes(range(256)) * 4)
+    store = tmp_path / "store"
+    code, _, err = _import(path, store)
+    assert code == 2 and "neither a Parquet file nor readable CSV" in err, err
+    assert len(err.strip().splitlines()) == 1 and not store.exists()
