@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shlex
 import sys
 from pathlib import Path
 from typing import List, Optional
@@ -253,7 +254,7 @@ IMPORT_OVERRIDES = typer.Argument(
 def import_dataset(path: str = typer.Argument(..., help="CSV or Parquet log (told apart by "
                                               "content) with columns t, q<j>, and tau_applied<j> "
                                               "and/or tau<j>; qd<j>, qdd<j> optional. Bare names "
-                                              "(q1) or export's (q1 [rad])."),
+                                              "(q1) or export's, with the unit."),
                    overrides: Optional[List[str]] = IMPORT_OVERRIDES,
                    robot: Optional[str] = typer.Option(None, "--robot",
                                                        help="conf/robot/<NAME>.yaml."),
@@ -272,7 +273,7 @@ def import_dataset(path: str = typer.Argument(..., help="CSV or Parquet log (tol
     if derived:
         typer.echo(f"derived {' and '.join(derived)} from q (zero-phase low-pass at "
                    f"{summary['derivative_cutoff_hz']:g} Hz, then differences)")
-    typer.echo(f"train on it with: catalyst train {' '.join(given)}")
+    typer.echo(f"train on it with: catalyst train {' '.join(map(shlex.quote, given))}")
     typer.echo(f"collect {built.meta['key']} {'cached' if built.cached else 'built'} "
                f"{built.seconds:.2f}s {built.path}")
 

@@ -335,3 +335,12 @@ def test_a_file_neither_csv_nor_parquet_is_refused(tmp_path):
     code, _, err = _import(path, store)
     assert code == 2 and "neither a Parquet file nor readable CSV" in err, err
     assert len(err.strip().splitlines()) == 1 and not store.exists()
+
+
+def test_the_hint_quotes_what_a_shell_would_read(played, tmp_path):
+    _, _, recorded = played
+    path = tmp_path / "log.csv"
+    recorded.to_csv(path, index=False, float_format="%.17g", encoding="utf-8-sig")  # a BOM
+    code, out, err = _import(path, tmp_path / "store", "table.datasets=[cubic]", "--quiet")
+    assert code == 0, err
+    assert out.splitlines()[1].endswith(" 'table.datasets=[cubic]'"), out

@@ -70,7 +70,7 @@ def read_log(path: Path) -> pd.DataFrame:
         except Exception as exc:  # pyarrow raises several types for a damaged file
             raise BadInput(f"{path}: not a readable Parquet file ({type(exc).__name__})") from exc
     try:
-        return pd.read_csv(path)
+        return pd.read_csv(path, encoding="utf-8-sig")  # a spreadsheet's byte-order mark too
     except (UnicodeDecodeError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise BadInput(f"{path}: neither a Parquet file nor readable CSV "
                        f"({type(exc).__name__})") from exc
