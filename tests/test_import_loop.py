@@ -9,6 +9,7 @@ user is told to write), and the store's own meta.json files (what train read).
 from __future__ import annotations
 
 import re
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -114,7 +115,8 @@ def test_round_trip_export_log_import_train(played, tmp_path):
     inner = slice(100, -100)
     qd = recorded[_columns("qd")].to_numpy()[inner]
     assert np.abs(stored[_columns("qd")].to_numpy()[inner] - qd).max() < 0.03 * np.abs(qd).max()
-    code, out, err = in_process(hint.removeprefix("train on it with: catalyst ").split(), store)
+    code, out, err = in_process(shlex.split(hint.removeprefix("train on it with: catalyst ")),
+                                store)
     assert code == 0, err
     train_key = out.strip().splitlines()[-1].split()[1]
     meta = _meta(store, "train", train_key)
