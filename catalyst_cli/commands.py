@@ -93,7 +93,8 @@ def _to_build(runner: Runner, jobs: list[Job], force: bool, upstream: bool) -> i
 
 
 def print_sweep(stage: str, outcomes: list[Outcome]) -> None:
-    fields = STAGES[stage].summary_fields
+    # a field no point has (collect's dataset, on simulated runs) gets no empty column
+    fields = [f for f in STAGES[stage].summary_fields if any(f in o.summary for o in outcomes)]
     header = ["overrides", "key", "state", "seconds", *fields]
     rows = [[" ".join(o.job.overrides) or "(defaults)", o.key, "cached" if o.cached else "built",
              f"{o.seconds:.2f}", *[_fmt(o.summary.get(f)) for f in fields]] for o in outcomes]
