@@ -346,3 +346,16 @@ def test_the_hint_quotes_what_a_shell_would_read(played, tmp_path):
     code, out, err = _import(path, tmp_path / "store", "table.datasets=[cubic]", "--quiet")
     assert code == 0, err
     assert out.splitlines()[1].endswith(" 'table.datasets=[cubic]'"), out
+
+
+def test_the_cutoff_moves_only_imported_keys(tmp_path):
+    """dataset_cutoff_hz enters an imported collect's key, and no simulated artifact's."""
+    def key(*args):
+        code, out, err = in_process(["config", *args], tmp_path / "store")
+        assert code == 0, err
+        return out.strip().splitlines()[-1]
+
+    for stage in ("collect", "train"):
+        assert key(stage, TINY) == key(stage, TINY, "dataset_cutoff_hz=5")
+    imported = (TINY, "dataset=0123456789abcdef")
+    assert key("collect", *imported) != key("collect", *imported, "dataset_cutoff_hz=5")
