@@ -14,6 +14,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from catalyst_cli.config import resolve_path
+from catalyst_cli.config.compose import user_root
 from catalyst_cli.errors import BadInput, CatalystError
 from catalyst_cli.store.files import CorruptArtifact, read_parquet, sha256_file
 
@@ -49,20 +50,43 @@ def robot_section(cfg: DictConfig) -> dict:
     """The robot config plus the sha256 of its files, so editing a URDF changes every key."""
     section = OmegaConf.to_container(cfg.robot, resolve=True)
     for kind in ("urdf", "mjcf"):
-        path = resolve_path(section[kind])
-        if not path.is_file():
-            raise BadInput(f"robot file {path}: no such file (robot.{kind})")
-        section[f"{kind}_sha256"] = sha256_file(path)
+        section[f"{kind}_sha256"] = sha256_file(robot_file(cfg, kind))
     check_robot_limits(cfg)
     return section
 
 
+def robot_file(cfg: DictConfig, kind: str) -> Path:
+    """The robot's ``urdf`` or ``mjcf`` file, resolved; BadInput if it is nowhere.
+
+    A relative path that resolves nowhere is named where the user's own files go (beside their
+    conf/): the last place looked, inside the package, is not where they would put it.
+    """
+    given = str(cfg.robot[kind])
+    path = resolve_path(given)
+    if path.is_file():
+        return path
+    if Path(given).expanduser().is_absolute():
+        raise BadInput(f"robot file {path}: no such file (robot.{kind})")
+    raise BadInput(f"robot file {user_root() / given}: no such file (robot.{kind} = {given}, "
+                   "relative to the folder that holds conf/)")
+
+
+def check_robot_files(cfg: DictConfig) -> None:
+    """Both robot files exist, are physically valid and describe the same robot
+    (``sim.agreement``); BadInput naming the first problem. Cached by the files' contents."""
+    from catalyst_cli.sim.agreement import check_files_agree
+
+    check_files_agree(robot_file(cfg, "urdf"), robot_file(cfg, "mjcf"))
+
+
 def check_robot_limits(cfg: DictConfig) -> None:
-    """The config's range of motion lies inside the joint ranges of both robot files, and its
-    velocity limits inside the URDF's; BadInput naming the joint, the limit and the file value.
+    """The robot files agree (:func:`check_robot_files`); the config's range of motion lies
+    inside the joint ranges of both, and its velocity limits inside the URDF's; BadInput naming
+    the joint, the limit and the file value.
 
     Run when a key is computed, so a command refuses before it builds anything.
     """
+    check_robot_files(cfg)
     r, tol = cfg.robot, 1e-9
     for kind in ("urdf", "mjcf"):
         model = _robot_model(cfg, kind)

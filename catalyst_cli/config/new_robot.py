@@ -42,8 +42,13 @@ def new_robot(name: str, source: str) -> list[Path]:
     for path in (folder, yaml_path):
         if path.exists():
             raise BadInput(f"{path} exists; new-robot does not overwrite it")
-    for path in (urdf, mjcf):
+    mine = len(dirs) > 1 and known[source].is_relative_to(dirs[0])
+    for key, path in (("urdf", urdf), ("mjcf", mjcf)):
         if not path.is_file():
+            if mine and not Path(spec[key]).expanduser().is_absolute():
+                # A user's robot: its files belong beside their conf/, not in the package
+                # (the last place looked).
+                path = root / spec[key]
             raise BadInput(f"robot {source}: file not found: {path}")
     try:
         # The whole folder, so that meshes or included files next to the URDF come along.

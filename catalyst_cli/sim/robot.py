@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from catalyst_cli.errors import BadInput
+from catalyst_cli.sim.inertials import check_inertials
 
 _SUPPORTED_JOINTS = {
     int(mujoco.mjtJoint.mjJNT_HINGE): "hinge",
@@ -126,7 +127,10 @@ def lock_joints(spec: mujoco.MjSpec, locked, path) -> None:
 
 
 def compile_spec(spec: mujoco.MjSpec, path) -> mujoco.MjModel:
-    """Compile an MjSpec and check that it is a physically valid serial robot."""
+    """Compile an MjSpec and check that it is a physically valid serial robot: its stated
+    inertials first (:func:`~catalyst_cli.sim.inertials.check_inertials`, in the robot's terms
+    rather than the compiler's), then the compiled model (:func:`validate_model`)."""
+    check_inertials(spec, path)
     for joint in spec.joints:  # the compiler silently treats min > max as "no limits"
         lo, hi = joint.range
         if (lo, hi) != (0.0, 0.0) and not lo < hi:
