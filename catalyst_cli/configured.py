@@ -80,16 +80,17 @@ def check_robot_files(cfg: DictConfig) -> None:
 
 
 def check_robot_limits(cfg: DictConfig) -> None:
-    """The robot files agree (:func:`check_robot_files`); the config's range of motion lies
-    inside the joint ranges of both, and its velocity limits inside the URDF's; BadInput naming
-    the joint, the limit and the file value.
+    """Each robot file is valid and has the config's joints, the two agree
+    (:func:`check_robot_files`), the config's range of motion lies inside their joint ranges
+    and its velocity limits inside the URDF's; BadInput naming the joint, the limit and the
+    file value.
 
     Run when a key is computed, so a command refuses before it builds anything.
     """
+    models = {kind: _robot_model(cfg, kind) for kind in ("urdf", "mjcf")}  # each valid, dof
     check_robot_files(cfg)
     r, tol = cfg.robot, 1e-9
-    for kind in ("urdf", "mjcf"):
-        model = _robot_model(cfg, kind)
+    for model in models.values():
         for j, joint in enumerate(model.joint_names):
             lo, hi = model.q_range[j]
             for key, value, side, bound, outside in (
@@ -131,8 +132,8 @@ def make_plant(cfg: DictConfig):
     fixed, its motors limited to the URDF's effort."""
     from catalyst_cli.sim import Plant, PlantSpec
 
-    return Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)),
-                 dict(locked_joints(cfg)), effort=effort_limits(str(resolve_path(cfg.robot.urdf))))
+    return Plant(robot_file(cfg, "mjcf"), PlantSpec.from_dict(plain(cfg.plant)),
+                 dict(locked_joints(cfg)), effort=effort_limits(str(robot_file(cfg, "urdf"))))
 
 
 @functools.lru_cache(maxsize=8)
@@ -187,7 +188,7 @@ def cad_model(cfg: DictConfig):
 
 
 def _robot_model(cfg: DictConfig, kind: str):
-    model = _load(str(resolve_path(cfg.robot[kind])), locked_joints(cfg))
+    model = _load(str(robot_file(cfg, kind)), locked_joints(cfg))
     if model.dof != len(cfg.robot.q_min):
         raise BadInput(f"robot.{kind} has {model.dof} joints but robot.q_min lists "
                        f"{len(cfg.robot.q_min)}")
@@ -200,7 +201,7 @@ def check_plant(cfg: DictConfig) -> None:
 
     cad_model(cfg)
     PlantSpec.from_dict(plain(cfg.plant))
-    _load(str(resolve_path(cfg.robot.mjcf)), locked_joints(cfg))
+    _load(str(robot_file(cfg, "mjcf")), locked_joints(cfg))
 
 
 def limits(cfg: DictConfig) -> dict[str, np.ndarray]:

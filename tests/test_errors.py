@@ -95,7 +95,8 @@ def test_a_velocity_beyond_the_urdf_is_refused(tmp_path):
 
 
 def test_a_range_beyond_the_mjcf_is_refused(tmp_path):
-    """A user's robot whose plant (MJCF) is narrower than its CAD model on one joint."""
+    """A user's robot whose plant (MJCF) is narrower than its CAD model on one joint: the files
+    disagree, which is said first (the range is then beyond the MJCF's too)."""
     user = tmp_path / "mine"
     shutil.copytree(CONF_DIR.parent / "robots" / "yaw_pitch_pitch", user / "robots" / "narrow")
     xml = user / "robots" / "narrow" / "robot.xml"
@@ -109,8 +110,8 @@ def test_a_range_beyond_the_mjcf_is_refused(tmp_path):
         .replace("robots/yaw_pitch_pitch/", "robots/narrow/"))
     line = _refused(["--config-dir", str(user / "conf"), "stage1", TINY, "robot=narrow"],
                     tmp_path)
-    assert line.endswith(f"robot.q_min[3] = -1.5 is beyond joint joint3's lower limit -1.2 in "
-                         f"{xml}"), line
+    assert line == (f"error: {xml.parent}: URDF and MJCF disagree: joint3 range (-1.5 1.5) in "
+                    "robot.urdf, (-1.2 1.5) in robot.xml"), line
 
 
 def test_a_missing_config_dir_is_refused(tmp_path):

@@ -122,11 +122,13 @@ BROKEN_MJCF = {
     "malformed": (lambda s: s[:400], "malformed XML"),
     "non_pd_inertia": (lambda s: s.replace('fullinertia="0.060 0.060 0.008 0 0 0"',
                                            'fullinertia="0.060 0.060 0.008 0.1 0 0"'),
-                       "positive eigenvalues"),
+                       r"link2: inertia tensor is not positive definite \(principal moments "
+                       r"-0.04, 0.008, 0.16 kg m\^2\)"),
     "triangle_inequality": (lambda s: s.replace('fullinertia="0.060 0.060 0.008 0 0 0"',
                                                 'fullinertia="0.010 0.010 0.030 0 0 0"'),
-                            "A \\+ B >= C"),
-    "zero_mass": (lambda s: s.replace('mass="4.0"', 'mass="0"'), "mass"),
+                            r"link2: inertia breaks the triangle inequality: Ixx \+ Iyy"),
+    "zero_mass": (lambda s: s.replace('mass="4.0"', 'mass="0"'),
+                  r"link2: mass 0.0 kg must be positive"),
     "no_range": (lambda s: s.replace('<joint name="joint2" axis="0 1 0" range="-1.5 1.5"/>',
                                      '<joint name="joint2" axis="0 1 0"/>'),
                  "joint joint2 has no range"),
@@ -159,7 +161,7 @@ def test_broken_urdf_and_missing_files_are_bad_input(tmp_path):
                                          '<joint name="joint3" type="continuous">'),
                             "joint joint3 has no range"),
         "non_pd.urdf": (text.replace('izz="0.008" ixy="0"', 'izz="0.008" ixy="0.1"'),
-                        "positive eigenvalues"),
+                        "link2: inertia tensor is not positive definite"),
         "robot.txt": (text, "unknown extension"),
     }
     for name, (body, pattern) in cases.items():

@@ -71,11 +71,21 @@ def check_inertials(spec: mujoco.MjSpec, path) -> None:
     """BadInput, one line naming the file, the link and the value, for the first link that moves
     (it or a link it hangs from has a joint) whose stated mass or inertia is invalid
     (:func:`inertial_problem`). Links that never move are left alone: they carry no dynamics."""
+    from_geoms = spec.compiler.inertiafromgeom
     for body in list(spec.bodies)[1:]:
         a, moves = body, False
         while a is not None and a.name != "world" and not moves:
             moves, a = bool(a.joints), a.parent
         if not moves:
+            continue
+        if not body.explicitinertial:
+            # The compiler may take it from the geoms (inertiafromgeom true, or auto with
+            # geoms); robots/README.md asks for false, and then a moving link has none.
+            if body.joints and (from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+                                or (from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO
+                                    and not body.geoms)):
+                raise BadInput(f"robot file {os.fspath(path)}: {body.name} has no inertial; a "
+                               "link that a joint moves needs a positive mass and inertia")
             continue
         problem = inertial_problem(float(body.mass), stated_tensor(body), bool(body.joints))
         if problem:
