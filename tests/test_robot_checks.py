@@ -161,6 +161,15 @@ def test_a_link_fixed_to_a_moving_one_counts_with_it(tmp_path):
                          "robot.urdf, 0.735522 kg in robot.xml"), line
 
 
+def test_a_link_fixed_in_the_mjcf_alone_is_named(tmp_path):
+    folder = _copy(tmp_path)
+    _edit(folder / "robot.xml", '<site name="ee"',
+          '<body name="tool" pos="0 0 0.35"><inertial pos="0 0 0.02" mass="0.5" '
+          'diaginertia="0.001 0.001 0.001"/></body>\n            <site name="ee"')
+    assert _refused_by_agreement(folder).endswith(
+        "link3 (with tool fixed to it) mass 3.0 kg in robot.urdf, 3.5 kg in robot.xml")
+
+
 def test_the_check_follows_the_files_content(tmp_path):
     folder = _copy(tmp_path)
     check_files_agree(folder / "robot.urdf", folder / "robot.xml")

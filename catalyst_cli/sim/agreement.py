@@ -92,9 +92,10 @@ def _first_difference(left: dict, right: dict, a: str, b: str) -> str | None:
             return (f"{name} axis passes through {_vec(u['through'])} m in {a}, "
                     f"{_vec(m['through'])} m in {b}{frame}")
         if u["link"] != m["link"]:
-            return (f"{name} moves link {u['link']} in {a}, link {m['link']} in {b}; link "
-                    f"{u['link']} is not in {b}")
-        link = u["link"] + (f" (with {', '.join(u['fixed'])} fixed to it)" if u["fixed"] else "")
+            absent = "" if u["link"] in right["links"] else f"; link {u['link']} is not in {b}"
+            return f"{name} moves link {u['link']} in {a}, link {m['link']} in {b}{absent}"
+        fixed = u["fixed"] + [f for f in m["fixed"] if f not in u["fixed"]]
+        link = u["link"] + (f" (with {', '.join(fixed)} fixed to it)" if fixed else "")
         if abs(u["mass"] - m["mass"]) > MASS_RTOL * max(abs(u["mass"]), abs(m["mass"])):
             return f"{link} mass {number(u['mass'])} kg in {a}, {number(m['mass'])} kg in {b}"
         if u["mass"] == 0:
@@ -167,7 +168,8 @@ def _urdf_robot(path: str) -> dict:
             "com": np.array(inertia.lever),
             "inertia": np.array(inertia.inertia),
         }
-    return {"joints": joints}
+    names = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    return {"joints": joints, "links": names}
 
 
 def _mjcf_robot(path: str) -> dict:
@@ -201,9 +203,10 @@ def _mjcf_robot(path: str) -> dict:
             "axis": axis,
             "through": _closest_to_origin(data.xanchor[j], axis),
             "link": model.body(int(model.jnt_bodyid[j])).name,
+            "fixed": [model.body(b).name for b in parts if b != int(model.jnt_bodyid[j])],
             "mass": mass, "com": com, "inertia": inertia,
         }
-    return {"joints": joints}
+    return {"joints": joints, "links": {model.body(b).name for b in range(1, model.nbody)}}
 
 
 def _combined(masses, coms, tensors):
