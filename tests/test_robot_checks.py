@@ -170,6 +170,14 @@ def test_a_link_fixed_in_the_mjcf_alone_is_named(tmp_path):
         "link3 (with tool fixed to it) mass 3.0 kg in robot.urdf, 3.5 kg in robot.xml")
 
 
+def test_a_urdf_joint_without_limits_is_named_before_pinocchio_reads_it(tmp_path):
+    folder = _copy(tmp_path)
+    _edit(folder / "robot.urdf", '<joint name="joint3" type="revolute">',
+          '<joint name="joint3" type="continuous">')
+    assert _refused_by_agreement(folder) == (f"robot file {folder / 'robot.urdf'}: joint joint3 "
+                                             "has no range; give it limits")
+
+
 def test_the_check_follows_the_files_content(tmp_path):
     folder = _copy(tmp_path)
     check_files_agree(folder / "robot.urdf", folder / "robot.xml")

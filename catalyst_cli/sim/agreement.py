@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from catalyst_cli.errors import BadInput
-from catalyst_cli.sim.inertials import check_inertials, number
+from catalyst_cli.sim.inertials import number
 from catalyst_cli.sim.robot import compile_spec, load_mujoco_spec
 
 MASS_RTOL = 1e-6
@@ -129,9 +129,10 @@ def _tensor(t: np.ndarray) -> str:
 
 def _urdf_robot(path: str) -> dict:
     """The URDF's joints and the rigid body each moves, at q = 0 in its world frame, as
-    Pinocchio reads them. The links are checked as MuJoCo's would be first, in the project's
-    words (Pinocchio takes a negative mass without a word)."""
-    check_inertials(load_mujoco_spec(path), path)
+    Pinocchio reads them. The file is checked as the MJCF is first (its inertials in the
+    project's words, its joints' types and ranges): Pinocchio takes a negative mass or a joint
+    without limits without a word."""
+    compile_spec(load_mujoco_spec(path), path)
     try:
         model = pin.buildModelFromUrdf(path)
     except Exception as exc:  # Pinocchio raises ValueError/RuntimeError with long text
