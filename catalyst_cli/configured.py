@@ -14,6 +14,7 @@ import pandas as pd
 from omegaconf import DictConfig, OmegaConf
 
 from catalyst_cli.config import resolve_path
+from catalyst_cli.config.compose import user_root
 from catalyst_cli.errors import BadInput, CatalystError
 from catalyst_cli.store.files import CorruptArtifact, read_parquet, sha256_file
 
@@ -49,23 +50,47 @@ def robot_section(cfg: DictConfig) -> dict:
     """The robot config plus the sha256 of its files, so editing a URDF changes every key."""
     section = OmegaConf.to_container(cfg.robot, resolve=True)
     for kind in ("urdf", "mjcf"):
-        path = resolve_path(section[kind])
-        if not path.is_file():
-            raise BadInput(f"robot file {path}: no such file (robot.{kind})")
-        section[f"{kind}_sha256"] = sha256_file(path)
+        section[f"{kind}_sha256"] = sha256_file(robot_file(cfg, kind))
     check_robot_limits(cfg)
     return section
 
 
+def robot_file(cfg: DictConfig, kind: str) -> Path:
+    """The robot's ``urdf`` or ``mjcf`` file, resolved; BadInput if it is nowhere.
+
+    A relative path that resolves nowhere is named where the user's own files go (beside their
+    conf/): the last place looked, inside the package, is not where they would put it.
+    """
+    given = str(cfg.robot[kind])
+    path = resolve_path(given)
+    if path.is_file():
+        return path
+    if Path(given).expanduser().is_absolute():
+        raise BadInput(f"robot file {path}: no such file (robot.{kind})")
+    raise BadInput(f"robot file {user_root() / given}: no such file (robot.{kind} = {given}, "
+                   "relative to the folder that holds conf/)")
+
+
+def check_robot_files(cfg: DictConfig) -> None:
+    """Both robot files exist, are physically valid and describe the same robot
+    (``sim.agreement``); BadInput naming the first problem. Cached by the files' contents."""
+    from catalyst_cli.sim.agreement import check_files_agree
+
+    check_files_agree(robot_file(cfg, "urdf"), robot_file(cfg, "mjcf"))
+
+
 def check_robot_limits(cfg: DictConfig) -> None:
-    """The config's range of motion lies inside the joint ranges of both robot files, and its
-    velocity limits inside the URDF's; BadInput naming the joint, the limit and the file value.
+    """Each robot file is valid and has the config's joints, the two agree
+    (:func:`check_robot_files`), the config's range of motion lies inside their joint ranges
+    and its velocity limits inside the URDF's; BadInput naming the joint, the limit and the
+    file value.
 
     Run when a key is computed, so a command refuses before it builds anything.
     """
+    models = {kind: _robot_model(cfg, kind) for kind in ("urdf", "mjcf")}  # each valid, dof
+    check_robot_files(cfg)
     r, tol = cfg.robot, 1e-9
-    for kind in ("urdf", "mjcf"):
-        model = _robot_model(cfg, kind)
+    for model in models.values():
         for j, joint in enumerate(model.joint_names):
             lo, hi = model.q_range[j]
             for key, value, side, bound, outside in (
@@ -107,8 +132,8 @@ def make_plant(cfg: DictConfig):
     fixed, its motors limited to the URDF's effort."""
     from catalyst_cli.sim import Plant, PlantSpec
 
-    return Plant(resolve_path(cfg.robot.mjcf), PlantSpec.from_dict(plain(cfg.plant)),
-                 dict(locked_joints(cfg)), effort=effort_limits(str(resolve_path(cfg.robot.urdf))))
+    return Plant(robot_file(cfg, "mjcf"), PlantSpec.from_dict(plain(cfg.plant)),
+                 dict(locked_joints(cfg)), effort=effort_limits(str(robot_file(cfg, "urdf"))))
 
 
 @functools.lru_cache(maxsize=8)
@@ -163,7 +188,7 @@ def cad_model(cfg: DictConfig):
 
 
 def _robot_model(cfg: DictConfig, kind: str):
-    model = _load(str(resolve_path(cfg.robot[kind])), locked_joints(cfg))
+    model = _load(str(robot_file(cfg, kind)), locked_joints(cfg))
     if model.dof != len(cfg.robot.q_min):
         raise BadInput(f"robot.{kind} has {model.dof} joints but robot.q_min lists "
                        f"{len(cfg.robot.q_min)}")
@@ -176,7 +201,7 @@ def check_plant(cfg: DictConfig) -> None:
 
     cad_model(cfg)
     PlantSpec.from_dict(plain(cfg.plant))
-    _load(str(resolve_path(cfg.robot.mjcf)), locked_joints(cfg))
+    _load(str(robot_file(cfg, "mjcf")), locked_joints(cfg))
 
 
 def limits(cfg: DictConfig) -> dict[str, np.ndarray]:
