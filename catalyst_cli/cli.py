@@ -141,14 +141,15 @@ def config_(stage: str, overrides: Optional[List[str]] = OVERRIDES,
 def ls(stage: Optional[str] = typer.Argument(None), as_json: bool = typer.Option(
         False, "--json"), debug: bool = DEBUG) -> None:
     """One row per artifact: stage, key, created, summary."""
-    from catalyst_cli.commands import list_rows
+    from catalyst_cli.commands import LIST_HEADER, list_rows, list_table
 
-    rows = list_rows(stage)
     if as_json:
-        typer.echo(json.dumps(rows, indent=2))
+        typer.echo(json.dumps(list_rows(stage), indent=2))
         return
-    for r in rows:
-        typer.echo(f"{r['stage']:<9} {r['key']}  {r['created']:<25}  {r['summary']}")
+    rows = [[r[f] for f in LIST_HEADER] for r in list_table(stage)]
+    widths = [max(len(str(x)) for x in col) for col in zip(LIST_HEADER, *rows)]
+    for row in [list(LIST_HEADER), *rows]:
+        typer.echo("  ".join(str(x).ljust(w) for x, w in zip(row, widths)).rstrip())
 
 
 @app.command()
@@ -176,11 +177,15 @@ def status(stage: Optional[str] = typer.Argument(
         overrides, stage = [stage, *(overrides or [])], None
     rows = artifact_status(stage, tuple(overrides or ()))
     for r in rows:
-        typer.echo(f"{r['stage']:<9} {r['key']}  {r['state']:<24} {r['overrides']}".rstrip())
+        failed = f"  [failed last time: {r['failed']}]" if r["failed"] else ""
+        typer.echo(f"{r['stage']:<9} {r['key']}  {r['state']:<24} {r['overrides']}".rstrip()
+                   + failed)
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["state"]] = counts.get(r["state"], 0) + 1
-    typer.echo(", ".join(f"{n} {state}" for state, n in counts.items()))
+    n_failed = sum(1 for r in rows if r["failed"])
+    typer.echo(", ".join([f"{n} {state}" for state, n in counts.items()]
+                         + ([f"{n_failed} failed last time"] if n_failed else [])))
 
 
 @app.command()
@@ -208,6 +213,8 @@ def gc(dry_run: bool = typer.Option(False, "--dry-run"), old_code: bool = typer.
     from catalyst_cli.commands import collect_garbage
 
     found = collect_garbage(dry_run=dry_run, old_code=old_code)
+    if not any(removed for _, _, removed in found):
+        typer.echo("nothing to remove")
     for path_, why, removed in found:
         if removed:
             typer.echo(f"{'would remove' if dry_run else 'removed'} {path_} ({why})")

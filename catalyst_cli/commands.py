@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import re
 import shutil
 from pathlib import Path
 
@@ -12,7 +14,8 @@ from catalyst_cli.progress import SILENT, Reporter
 from catalyst_cli.stages.registry import STAGES
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.pipeline.runner import Runner, key_libs, stage_code
-from catalyst_cli.store import Store, artifact_key
+from catalyst_cli.store import Store, artifact_key, notes
+from catalyst_cli.store.files import FAILED_STATUSES
 from catalyst_cli.sweep import Outcome, planning_runner, run_many
 
 
@@ -53,7 +56,7 @@ validated_job = _job  # the public name, for the export command (cli.py)
 
 def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: bool,
               reporter: Reporter) -> list[Outcome]:
-    store = Store()
+    store = notes.NotingStore()
     if not multirun:
         runner = planning_runner(store, reporter)
         job = _job(stage, overrides, runner)
@@ -122,7 +125,7 @@ def reproduce(overrides: tuple[str, ...], *, force: bool, reporter: Reporter) ->
     from catalyst_cli.reproduce import reproduce as run
     from catalyst_cli.reproduce import target_job
 
-    store = Store()
+    store = notes.NotingStore()
     runner = planning_runner(store, reporter)
     target = target_job(overrides, runner)
     # bad input anywhere in the graph: exit 2, nothing built (the plan cache answers when warm)
@@ -146,12 +149,87 @@ def list_rows(stage: str | None) -> list[dict]:
     return rows
 
 
-def show_meta(key: str) -> dict:
+LIST_HEADER = ("stage", "key", "created", "dataset", "summary")
+MIN_PREFIX = 4  # hex digits of a key that `show` accepts
+
+
+def list_table(stage: str | None) -> list[dict]:
+    """``ls``'s human rows: list_rows' fields plus ``dataset`` (the training dataset a
+    stage2, collect, train, evaluate or diagnose artifact is of; ``-`` for the others), and a
+    summary without empty fields."""
+    rows = list_rows(stage)
     store = Store()
-    folder = store.find(key)
-    if folder is None:
+    metas = {(m["stage"], m["key"]): m for m in store.metas(stage)}
+    known: dict[tuple[str, str], dict | None] = {}
+
+    def meta_of(st: str, key: str) -> dict | None:
+        if (st, key) in metas:
+            return metas[(st, key)]
+        if (st, key) not in known:
+            recorded = store.path(st, key) / "meta.json"
+            try:
+                known[(st, key)] = json.loads(recorded.read_text())
+            except (OSError, ValueError):
+                known[(st, key)] = None
+        return known[(st, key)]
+
+    out = []
+    for row in rows:
+        meta = metas.get((row["stage"], row["key"]), {})
+        summary = row["summary"]
+        if "error" not in meta:
+            fields = STAGES[meta["stage"]].summary_fields if meta["stage"] in STAGES else ()
+            summary = " ".join(f"{f}={_fmt(meta['summary'][f])}" for f in fields
+                               if _fmt(meta["summary"].get(f)) != "")
+        out.append({**row, "dataset": _dataset(meta, meta_of), "summary": summary})
+    return out
+
+
+# Where a stage's dataset comes from: the input to follow, until a stage2 or imported collect.
+_DATASET_INPUT = {"collect": "stage2", "train": "collect", "evaluate": "train",
+                  "diagnose": "collect"}
+
+
+def _dataset(meta: dict, meta_of) -> str:
+    for _ in range(len(_DATASET_INPUT) + 1):
+        if not meta or "error" in meta or "config" not in meta:
+            return "?" if meta else "-"
+        config = meta["config"]
+        if meta["stage"] == "collect" and config.get("dataset"):
+            return f"dataset={config['dataset']}"  # logged data, as train takes it
+        if meta["stage"] == "stage2":
+            trajectory = config.get("trajectory") or {}
+            name = trajectory.get("name", "?")
+            w_s = trajectory.get("w_s")
+            return name if w_s is None else f"{name}(w_s={_fmt(w_s)})"
+        upstream = _DATASET_INPUT.get(meta["stage"])
+        if upstream is None:
+            return "-"
+        key = next((k for n, k in meta.get("inputs", {}).items()
+                    if n.split(":")[0] == upstream), None)
+        if key is None:
+            return "?"
+        meta = meta_of(upstream, key) or {"stage": upstream, "error": "missing"}
+    return "?"
+
+
+def show_meta(key: str) -> dict:
+    """The meta.json of the artifact whose key is ``key`` or starts with it (at least
+    MIN_PREFIX hex digits, matching one artifact)."""
+    store = Store()
+    if len(key) < MIN_PREFIX:
+        raise BadInput(f"key prefix {key!r} is too short: give at least {MIN_PREFIX} hex digits "
+                       f"of the key")
+    hits = [] if not re.fullmatch(r"[0-9a-f]+", key) else [
+        folder for st in store.stages() for folder in sorted((store.root / st).glob(f"{key}*"))
+        if folder.is_dir() and not folder.name.startswith(".")]
+    if not hits:
         raise BadInput(f"no artifact with key {key!r} under {store.root}")
-    return store.verify(folder.parent.name, key)
+    if len(hits) > 1:
+        names = ", ".join(f"{f.parent.name}/{f.name}" for f in hits)
+        raise BadInput(f"key prefix {key!r} matches {len(hits)} artifacts: {names}; give more "
+                       f"digits")
+    return store.verify(hits[0].parent.name, hits[0].name)
 
 
 def _target(stage: str | None, overrides: tuple[str, ...], runner: Runner) -> Job:
@@ -176,16 +254,62 @@ def artifact_status(stage: str | None, overrides: tuple[str, ...]) -> list[dict]
     runner = planning_runner(store, SILENT)
     target = _target(stage, overrides, runner)
     base = set(target.overrides)
+    read: dict[Job, frozenset[str]] = {}
     with conf_snapshot():
         waves = plan(runner, target)
+        jobs = [(st, key, job) for st in ORDER for key, job in waves[st].items()]
+        paths = {job: _read_paths(runner, job, read) for _, _, job in jobs}
     _save(runner, create_store=False)
     recorded: dict[str, list[dict]] = {}
     rows = []
-    for st in ORDER:
-        for key, job in waves[st].items():
-            rows.append({"stage": st, "key": key, "state": _state(store, runner, job, recorded),
-                         "overrides": " ".join(o for o in job.overrides if o not in base)})
+    for st, key, job in jobs:
+        state = _state(store, runner, job, recorded)
+        rows.append({"stage": st, "key": key, "state": state,
+                     "overrides": " ".join(o for o in job.overrides
+                                           if o not in base and _reads(o, paths[job])),
+                     "failed": _failed(store, st, key, state)})
     return rows
+
+
+def _read_paths(runner: Runner, job: Job, memo: dict) -> frozenset[str]:
+    """The dotted config paths that enter ``job``'s key: its stage's keyed config and, through
+    the input keys, every upstream stage's."""
+    if job not in memo:
+        own = runner.cache.reads(job) if runner.cache is not None else None
+        if own is None:
+            own = frozenset(_flat(STAGES[job.stage].config(job.cfg)))
+            if runner.cache is not None:
+                runner.cache.put_reads(job, own)
+        found = set(own)
+        for upstream in runner.inputs(job).values():
+            found |= _read_paths(runner, upstream, memo)
+        memo[job] = frozenset(found)
+    return memo[job]
+
+
+def _flat(section, prefix: str = ""):
+    if isinstance(section, dict) and section:
+        for k, v in section.items():
+            yield from _flat(v, f"{prefix}{k}.")
+    elif prefix:
+        yield prefix[:-1]
+
+
+def _reads(override: str, paths: frozenset[str]) -> bool:
+    """Whether ``override`` (``a.b=v``, or a group choice ``a=name``) sets a path in ``paths``."""
+    key = override.split("=", 1)[0].lstrip("+~")
+    return key in paths or any(p.startswith(f"{key}.") or key.startswith(f"{p}.")
+                               for p in paths)
+
+
+def _failed(store: Store, stage: str, key: str, state: str) -> str:
+    """How the last run of this artifact failed, or "": a build that raised (its note), or a
+    published artifact whose runs failed (status diverged or not_collected, as the catalogue's
+    metrics record it)."""
+    if state == "cached":
+        status = store.verify(stage, key).get("summary", {}).get("status")
+        return f"status {status}" if status in FAILED_STATUSES else ""
+    return notes.failure(store.root, stage, key) or ""
 
 
 def _state(store: Store, runner: Runner, job: Job, recorded: dict[str, list[dict]]) -> str:
@@ -236,6 +360,11 @@ def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, st
     out += [(p, "temporary leftover") for p in reports]
     metas = store.metas()
     present = {(m["stage"], m["key"]) for m in metas if "error" not in m}
+    # A damaged artifact's key still holds: rebuilt, its payload is bit-identical, so what was
+    # built on it stays valid. Only the damaged one goes (noted, so that a later gc agrees).
+    damaged = {(m["stage"], m["key"]) for m in metas if "error" in m and m["stage"] in STAGES}
+    rebuildable = notes.rebuildable(store.root)
+    reachable = present | damaged | rebuildable
     code = {name: stage_code(spec) for name, spec in STAGES.items()}
     old = []
     for meta in metas:
@@ -256,8 +385,8 @@ def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, st
         elif meta.get("libs") != key_libs(STAGES[meta["stage"]]):
             old.append((folder, f"built by other code or machine: library versions and machine "
                                 f"{meta.get('libs')}"))
-        elif any((_input_stage(name), key) not in present for name, key in meta["inputs"].items()
-                 if _input_stage(name)):
+        elif any((_input_stage(name), key) not in reachable
+                 for name, key in meta["inputs"].items() if _input_stage(name)):
             out.append((folder, "orphan: an input is gone"))
     found = [(p, why, True) for p, why in out] + [(p, why, old_code) for p, why in old]
     if not dry_run:
@@ -268,6 +397,10 @@ def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, st
                 shutil.rmtree(folder, ignore_errors=True)
             else:
                 store.remove(folder)
+            if (folder.parent.name, folder.name) in damaged:
+                notes.mark_rebuildable(store.root, folder.parent.name, folder.name)
+        for stage, key in rebuildable & present:  # rebuilt since: the note is spent
+            notes.built(store.root, stage, key)
     return [(str(p), why, remove) for p, why, remove in found]
 
 

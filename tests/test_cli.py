@@ -75,7 +75,8 @@ def test_ls_lists_every_artifact(chain):
     root = chain[0]
     code, out, err = in_process(["ls"], root)
     assert code == 0 and err == ""
-    rows = [line.split() for line in out.strip().splitlines()]
+    header, *rows = [line.split() for line in out.strip().splitlines()]
+    assert header == ["stage", "key", "created", "dataset", "summary"]
     assert sorted((r[0], r[1]) for r in rows) == artifact_dirs(root)
     code, out, _ = in_process(["ls", "--json"], root)
     listed = json.loads(out)
@@ -150,7 +151,7 @@ def test_gc_dry_run_lists_and_gc_removes_only_what_no_config_reaches(chain, tmp_
     assert set(artifact_dirs(root)) == good and temporaries(root) == []
     assert set(store_state(root).values()) == {"ok"}
     code, out, _ = in_process(["gc", "--dry-run"], root)
-    assert code == 0 and out == ""
+    assert code == 0 and out == "nothing to remove\n"
 
 
 def test_multirun_prints_a_summary_and_runs_every_point(tmp_path):

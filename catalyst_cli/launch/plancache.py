@@ -141,6 +141,11 @@ class PlanCache:
         OmegaConf.set_readonly(cfg, True)
         return cfg
 
+    def reads(self, job: Job) -> frozenset[str] | None:
+        """The dotted paths of the job's keyed config as recorded (``catalyst status``)."""
+        found = self.jobs.get(_name(job), {}).get("reads")
+        return None if found is None else frozenset(found)
+
     def checked(self, job: Job) -> bool:
         """Whether ``job`` and every job upstream of it passed the stages' checks."""
         return bool(self.jobs.get(_name(job), {}).get("checked"))
@@ -166,6 +171,12 @@ class PlanCache:
         entry = self.jobs.setdefault(_name(job), {})
         if "inputs" not in entry:
             entry["inputs"] = {n: [j.stage, list(j.overrides)] for n, j in inputs.items()}
+            self._dirty = True
+
+    def put_reads(self, job: Job, paths) -> None:
+        entry = self.jobs.setdefault(_name(job), {})
+        if entry.get("reads") is None:
+            entry["reads"] = sorted(paths)
             self._dirty = True
 
     def mark_checked(self, job: Job) -> None:

@@ -17,6 +17,7 @@ from catalyst_cli.launch.graph import Node
 from catalyst_cli.progress import Reporter
 from catalyst_cli.pipeline.runner import Runner, key_libs, stage_code
 from catalyst_cli.store import Built, Store, artifact_key
+from catalyst_cli.store.notes import NotingStore
 
 VISIBILITY_WAIT_S = 2.0  # how long a worker looks for an upstream artifact before failing
 
@@ -81,7 +82,7 @@ def run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
         differs = mismatch(expected_env)
         if differs:
             raise RuntimeFailure(f"worker environment differs from the driver's: {differs}")
-        store = Store(root)
+        store = NotingStore(root)  # a failed build leaves a note for `catalyst status`
         inputs = {name: _visible(store, stage, key) for name, (stage, key) in node.inputs.items()}
         runner = Runner(store, Reporter(quiet=quiet), max_threads=1 if single_thread else None)
         spec = runner.stage(node.stage)
