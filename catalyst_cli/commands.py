@@ -217,6 +217,7 @@ def show_meta(key: str) -> dict:
     """The meta.json of the artifact whose key is ``key`` or starts with it (at least
     MIN_PREFIX hex digits, matching one artifact)."""
     store = Store()
+    key = key.strip().lower()  # keys are lower-case hex; a pasted upper-case one still finds it
     if len(key) < MIN_PREFIX:
         raise BadInput(f"key prefix {key!r} is too short: give at least {MIN_PREFIX} hex digits "
                        f"of the key")
