@@ -367,7 +367,7 @@ def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, st
     rebuildable = notes.rebuildable(store.root)
     reachable = present | damaged | rebuildable
     code = {name: stage_code(spec) for name, spec in STAGES.items()}
-    old = []
+    old, live = [], []
     for meta in metas:
         folder = store.path(meta["stage"], meta["key"])
         if "error" in meta:
@@ -386,9 +386,22 @@ def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, st
         elif meta.get("libs") != key_libs(STAGES[meta["stage"]]):
             old.append((folder, f"built by other code or machine: library versions and machine "
                                 f"{meta.get('libs')}"))
-        elif any((_input_stage(name), key) not in reachable
-                 for name, key in meta["inputs"].items() if _input_stage(name)):
-            out.append((folder, "orphan: an input is gone"))
+        else:
+            live.append(meta)
+    # Orphans: an input is gone, or goes in this run (stale, unknown, an orphan itself, or
+    # other code's with --old-code), so the dry run lists all that repeated runs would remove.
+    going = {(p.parent.name, p.name) for p, _ in out} - damaged
+    going |= {(p.parent.name, p.name) for p, _ in old} if old_code else set()
+    while True:
+        orphans = [m for m in live if any(
+            (_input_stage(name), key) not in reachable or (_input_stage(name), key) in going
+            for name, key in m["inputs"].items() if _input_stage(name))]
+        if not orphans:
+            break
+        for meta in orphans:
+            live.remove(meta)
+            going.add((meta["stage"], meta["key"]))
+            out.append((store.path(meta["stage"], meta["key"]), "orphan: an input is gone"))
     found = [(p, why, True) for p, why in out] + [(p, why, old_code) for p, why in old]
     if not dry_run:
         for folder, _, remove in found:

@@ -230,3 +230,23 @@ def test_gc_removes_only_a_damaged_payload_and_it_rebuilds_bit_identically(chain
         assert (root / stage / key / "meta.json").read_bytes() == metas[(stage, key)]
     assert _run(root, "table", *CHEAP, "--quiet")[0].splitlines()[-1].split()[2] == "cached"
     assert _run(root, "gc", "--dry-run")[0] == "nothing to remove\n"
+
+
+def test_gc_dry_run_lists_what_a_stale_artifact_takes_with_it_and_gc_agrees(chain, keys,
+                                                                             tmp_path):
+    """A stale artifact's key follows from no config any more, so what was built on it goes
+    with it: the dry run lists the whole cascade at once, and gc removes just that."""
+    root = copy_store(chain, tmp_path / "store")
+    meta_path = root / "collect" / keys["collect"] / "meta.json"
+    meta = json.loads(meta_path.read_text())
+    meta["config"]["collect"]["kp"] = meta["config"]["collect"]["kp"] * 2  # key no longer follows
+    meta_path.write_text(json.dumps(meta))
+    going = {"collect", "train", "evaluate", "diagnose", "table"}  # collect and all downstream
+    out, _ = _run(root, "gc", "--dry-run")
+    listed = {line.split()[2].rsplit("/", 2)[-2] for line in out.splitlines()}
+    assert listed == going and len(out.splitlines()) == len(going), out
+    assert "stale" in out and out.count("orphan: an input is gone") == len(going) - 1
+    removed, _ = _run(root, "gc")
+    assert removed.replace("removed ", "would remove ") == out  # gc agrees with its dry run
+    assert {s for s, _ in artifact_dirs(root)} == {"stage1", "stage2"}
+    assert _run(root, "gc", "--dry-run")[0] == "nothing to remove\n"
