@@ -347,7 +347,8 @@ def artifact_path(stage: str, overrides: tuple[str, ...]) -> tuple[Path, str]:
 def collect_garbage(dry_run: bool, old_code: bool = False) -> list[tuple[str, str, bool]]:
     """(path, why, removed) for everything gc finds: leftover temporary folders, damaged
     artifacts, stale ones (their key no longer follows from what their meta.json records: the
-    stage's schema changed), orphans (an input is gone), and artifacts built by other code.
+    stage's schema changed), orphans (an input is gone or goes in this run; a damaged input
+    is not gone: rebuilt under its key, it is bit-identical), and artifacts built by other code.
 
     Keys are not recomputed from today's code: each artifact's stored code hash and library
     versions are compared with today's. Artifacts of other code are kept unless ``old_code``
