@@ -177,9 +177,9 @@ def status(stage: Optional[str] = typer.Argument(
         overrides, stage = [stage, *(overrides or [])], None
     rows = artifact_status(stage, tuple(overrides or ()))
     for r in rows:
-        failed = f"  [failed last time: {r['failed']}]" if r["failed"] else ""
-        typer.echo(f"{r['stage']:<9} {r['key']}  {r['state']:<24} {r['overrides']}".rstrip()
-                   + failed)
+        failed = f"[failed last time: {r['failed']}]" if r["failed"] else ""
+        typer.echo(" ".join(x for x in (f"{r['stage']:<9} {r['key']}  {r['state']:<24}",
+                                        r["overrides"], failed) if x).rstrip())
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["state"]] = counts.get(r["state"], 0) + 1
