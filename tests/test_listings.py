@@ -81,6 +81,16 @@ def test_ls_omits_empty_summary_fields(chain, keys):
     assert f"c_star={summary['c_star']}" in line.split()
 
 
+def test_ls_names_imported_data_as_train_takes_it(chain, keys, tmp_path):
+    root = copy_store(chain, tmp_path / "store", [("collect", keys["collect"])])
+    logged = tmp_path / "log.parquet"
+    shutil.copy(chain / "collect" / keys["collect"] / "dataset.parquet", logged)
+    out, _ = _run(root, "import-dataset", str(logged), "--quiet")
+    ident = out.split()[1].rstrip(":")
+    [row] = [line.split() for line in _run(root, "ls", "collect")[0].splitlines()[1:]]
+    assert row[3] == f"dataset={ident}" and f"dataset={ident}" in out  # the hint's words
+
+
 def _old_fmt(value) -> str:
     if isinstance(value, float):
         return f"{value:.4g}"
