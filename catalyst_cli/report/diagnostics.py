@@ -17,7 +17,7 @@ from catalyst_cli.report.figures import MAX_LINE, save, stride
 from catalyst_cli.report.tables import LABELS
 from catalyst_cli.store import catalog
 
-__all__ = ["coverage", "error", "std_beside_error", "correlations", "section"]
+__all__ = ["coverage", "error", "error_figure", "std_beside_error", "correlations", "section"]
 
 _NAMES = {"q": "q [rad]", "qd": "qd [rad/s]", "qdd": "qdd [rad/s²]"}
 
@@ -55,6 +55,14 @@ def error(frames: dict[str, pd.DataFrame], dof: int, path, title: str = "") -> s
     frames : name -> one reference's ``along`` rows (t, tau<j>, tau_pred<j>). The measured torque
     is drawn from the first frame (every dataset's plant run differs slightly; see the caption).
     """
+    fig, caption = error_figure(frames, dof, title)
+    save(fig, path)
+    return caption
+
+
+def error_figure(frames: dict[str, pd.DataFrame], dof: int, title: str = ""
+                 ) -> tuple[Figure, str]:
+    """`error`'s figure (the report's overlay) and caption, unsaved."""
     fig = Figure(figsize=(9, 2.3 * dof), layout="constrained")
     axes = fig.subplots(dof, 1, sharex=True, squeeze=False)[:, 0]
     first = next(iter(frames.values()))
@@ -71,8 +79,7 @@ def error(frames: dict[str, pd.DataFrame], dof: int, path, title: str = "") -> s
     axes[0].legend(fontsize=7, ncol=3)
     if title:
         fig.suptitle(title)
-    save(fig, path)
-    return (f"Error ({title}): predicted against measured compensated torque over time, per "
+    return fig, (f"Error ({title}): predicted against measured compensated torque over time, per "
             "joint (measured: the first model's closed-loop run; each model tracks the same "
             "reference, so the measured states differ slightly between them).")
 

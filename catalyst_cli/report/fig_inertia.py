@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 from catalyst_cli.errors import BadInput
 from catalyst_cli.report.figures import PAPER_FIGURES, as_2d, save, stride
 
-__all__ = ["fig3a"]
+__all__ = ["fig3a", "fig3a_figure"]
 
 MAX_DOTS = 3_000       # sample dots per panel
 MAX_TRIANGULATED = 1_000
@@ -31,7 +31,7 @@ def _nearest(q: np.ndarray, points: np.ndarray) -> np.ndarray:
 
 
 def fig3a(q_samples, M_entries, entry_names: Sequence[str], M_pred, centres, rmse: float,
-          path, *, q_names: Sequence[str] | None = None) -> str:
+          path, *, q_names: Sequence[str] | None = None, paper: bool = True) -> str:
     """Fig. 3(a): each kept inertia entry over the dependent joints, samples, GMR and centres.
 
     q_samples : (N, dq) rad, the Stage 1 configurations. M_entries : (N, m) kg·m², vec_u M^CAD.
@@ -44,7 +44,18 @@ def fig3a(q_samples, M_entries, entry_names: Sequence[str], M_pred, centres, rms
     the samples are projected (their spread shows the other joints' influence) and a callable
     predictor is drawn on the slice where the other joints sit at the samples' median, an array
     prediction as red dots at the projected samples.
+    paper : quote the paper's RMSE (only the paper's arm has one to compare with).
     """
+    fig, caption = fig3a_figure(q_samples, M_entries, entry_names, M_pred, centres, rmse,
+                                q_names=q_names, paper=paper)
+    save(fig, path)
+    return caption
+
+
+def fig3a_figure(q_samples, M_entries, entry_names: Sequence[str], M_pred, centres,
+                 rmse: float, *, q_names: Sequence[str] | None = None, paper: bool = True
+                 ) -> tuple[Figure, str]:
+    """`fig3a`'s figure and caption, unsaved."""
     q = as_2d("q_samples", q_samples, min_rows=3)
     n, dq = q.shape
     M = as_2d("M_entries", M_entries)
@@ -70,10 +81,13 @@ def fig3a(q_samples, M_entries, entry_names: Sequence[str], M_pred, centres, rms
     ncols = min(3, m)
     nrows = -(-m // ncols)
     three_d = dq >= 2
-    # No constrained layout here: it redraws the 3-D panels several times, tripling the cost.
-    fig = Figure(figsize=(4.0 * ncols, 3.6 * nrows + 0.5))
-    fig.subplots_adjust(left=0.03 if three_d else 0.08, right=0.94, bottom=0.06, top=0.9,
-                        wspace=0.25 if three_d else 0.35, hspace=0.3)
+    if three_d:
+        # No constrained layout here: it redraws the 3-D panels several times, tripling the cost.
+        fig = Figure(figsize=(4.0 * ncols, 3.6 * nrows + 0.5))
+        fig.subplots_adjust(left=0.03, right=0.94, bottom=0.06, top=0.9, wspace=0.25,
+                            hspace=0.3)
+    else:  # line plots: fixed margins clip a one-row figure's x labels, so lay them out
+        fig = Figure(figsize=(4.0 * ncols, 3.6 * nrows + 0.5), layout="constrained")
     idx = stride(n, MAX_DOTS)
     for k in range(m):
         ax = fig.add_subplot(nrows, ncols, k + 1, **({"projection": "3d"} if three_d else {}))
@@ -118,11 +132,12 @@ def fig3a(q_samples, M_entries, entry_names: Sequence[str], M_pred, centres, rms
         ax.set_zlabel("kg·m²", fontsize=8)
         ax.set_title(names[k], fontsize=9)
         ax.tick_params(labelsize=6)
-    fig.suptitle(f"Fig. 3(a): Stage 1 GMR of the inertia entries, RMSE {rmse:.3g} "
-                 f"(paper {PAPER_FIGURES['fig3a_rmse']:.3g})", fontsize=10)
-    save(fig, path)
+    theirs = f" (paper {PAPER_FIGURES['fig3a_rmse']:.3g})" if paper else ""
+    fig.suptitle(f"Fig. 3(a): Stage 1 GMR of the inertia entries, RMSE {rmse:.3g}{theirs}",
+                 fontsize=10)
     shown = (f"over ({qn[0]}, {qn[1]})" if dq == 2 else f"over {qn[0]}" if dq == 1 else
              f"projected on ({qn[0]}, {qn[1]}) of {dq} dependent joints")
-    return (f"Fig. 3(a): Stage 1 GMR of {m} inertia entries {shown}: black dots {n} CAD samples, "
-            f"red the GMR prediction, green stars the {len(centres)} centres; RMSE {rmse:.3g} "
-            f"(paper: {PAPER_FIGURES['fig3a_rmse']:.3g}).")
+    theirs = f" (paper: {PAPER_FIGURES['fig3a_rmse']:.3g})" if paper else ""
+    return fig, (f"Fig. 3(a): Stage 1 GMR of {m} inertia entries {shown}: black dots {n} CAD "
+                 f"samples, red the GMR prediction, green stars the {len(centres)} centres; RMSE "
+                 f"{rmse:.3g}{theirs}.")

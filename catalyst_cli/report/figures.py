@@ -1,6 +1,9 @@
 """Figures 3(b), 3(c), 5 and 6 of the paper (Fig. 3(a) is in `report.fig_inertia`).
 
-Each function takes arrays, writes `<path>.png` and `<path>.pdf` and returns a one-line caption.
+Each function takes arrays, writes `<path>.png` and `<path>.pdf` and returns a one-line caption;
+its `*_figure` twin returns the unsaved Figure and the caption (what the layout checks draw).
+`paper=False` (a robot other than the paper's arm) leaves the paper's numbers out of titles and
+captions.
 Figures are built on `matplotlib.figure.Figure` objects, never through pyplot's global state, so
 the functions are safe to call from worker processes and leave no figure open.
 Large point clouds are thinned by an even stride before plotting and drawn rasterized, which keeps
@@ -24,12 +27,14 @@ if "matplotlib.pyplot" not in sys.modules:
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from scipy.optimize import linear_sum_assignment
 
 from catalyst_cli.errors import BadInput
 from catalyst_cli.store.files import write_figure
 
-__all__ = ["PAPER_FIGURES", "fig3b", "fig3c", "fig5", "fig6", "save", "stride"]
+__all__ = ["PAPER_FIGURES", "fig3b", "fig3b_figure", "fig3c", "fig3c_figure", "fig5",
+           "fig5_figure", "fig6", "fig6_figure", "save", "stride"]
 
 PAPER_FIGURES = {
     "fig3a_rmse": 5.64e-8,       # Stage 1 inertia regression RMSE
@@ -96,6 +101,14 @@ def fig3b(t, q, q_min, q_max, path, *, joint_names: Sequence[str] | None = None)
     t : (N,) s. q : (N, dof) rad. q_min, q_max : scalars or (dof,) rad.
     joint_names : labels, default q1..q<dof>.
     """
+    fig, caption = fig3b_figure(t, q, q_min, q_max, joint_names=joint_names)
+    save(fig, path)
+    return caption
+
+
+def fig3b_figure(t, q, q_min, q_max, *, joint_names: Sequence[str] | None = None
+                 ) -> tuple[Figure, str]:
+    """`fig3b`'s figure and caption, unsaved."""
     t = np.asarray(t, dtype=float).ravel()
     q = as_2d("q", q, min_rows=2)
     if t.size != q.shape[0]:
@@ -121,12 +134,11 @@ def fig3b(t, q, q_min, q_max, path, *, joint_names: Sequence[str] | None = None)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("t [s]")
     axes[0].set_title("Fig. 3(b): OPCET joint trajectory (dashed: RoM limits)")
-    save(fig, path)
     over = float(np.max(np.maximum(q - hi, lo - q)))
     inside = (f"all samples inside the RoM (closest approach {-over:.3g} rad)" if over <= 0
               else f"leaves the RoM by up to {over:.3g} rad")
-    return (f"Fig. 3(b): OPCET over {t[-1] - t[0]:.4g} s ({t.size} samples, {dof} joints); "
-            f"dashed lines are the RoM limits; {inside}.")
+    return fig, (f"Fig. 3(b): OPCET over {t[-1] - t[0]:.4g} s ({t.size} samples, {dof} "
+                 f"joints); dashed lines are the RoM limits; {inside}.")
 
 
 def match(targets: np.ndarray, fitted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -183,6 +195,14 @@ def _cluster_panel(ax, q_dep, targets, fitted, *, names, extra=None) -> None:
     ax.grid(alpha=0.3)
 
 
+def settle(fig: Figure) -> Figure:
+    """Lay out a figure with equal-aspect axes once before it is saved: constrained layout
+    places such axes by their size before the aspect shrinks them, and a single draw (what
+    savefig makes) can leave their titles above the canvas; the second layout is right."""
+    fig.draw_without_rendering()
+    return fig
+
+
 def _legend_below(fig: Figure, ax) -> None:
     handles, labels = ax.get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 3), fontsize=8,
@@ -207,7 +227,8 @@ def _names(q_names, dq):
 
 
 def fig3c(q_dep, targets, fitted, rmse: float, path, fitted_target_init=None,
-          rmse_target_init: float | None = None, *, q_names: Sequence[str] | None = None) -> str:
+          rmse_target_init: float | None = None, *, q_names: Sequence[str] | None = None,
+          paper: bool = True) -> str:
     """Fig. 3(c): GMM means of the OPCET against the Stage 1 targets.
 
     q_dep : (N, dq) rad, the trajectory's dependent joints. targets : (C, dq) Stage 1 means.
@@ -215,7 +236,18 @@ def fig3c(q_dep, targets, fitted, rmse: float, path, fitted_target_init=None,
     fitted_target_init, rmse_target_init : optionally the fit with EM started at the targets.
     Gray: trajectory (thinned to 20,000 points), red x: targets, blue o: fitted means, lines:
     the Hungarian matching. For dq > 2 the first two dependent joints are drawn.
+    paper : quote the paper's RMSE (only the paper's arm has one to compare with).
     """
+    fig, caption = fig3c_figure(q_dep, targets, fitted, rmse, fitted_target_init,
+                                rmse_target_init, q_names=q_names, paper=paper)
+    save(fig, path)
+    return caption
+
+
+def fig3c_figure(q_dep, targets, fitted, rmse: float, fitted_target_init=None,
+                 rmse_target_init: float | None = None, *, q_names: Sequence[str] | None = None,
+                 paper: bool = True) -> tuple[Figure, str]:
+    """`fig3c`'s figure and caption, unsaved."""
     q_dep, targets, fitted, extra = _check_clusters(q_dep, targets, fitted, fitted_target_init)
     names = _names(q_names, q_dep.shape[1])
     fig = Figure(figsize=(6.0, 5.6), layout="constrained")
@@ -224,22 +256,32 @@ def fig3c(q_dep, targets, fitted, rmse: float, path, fitted_target_init=None,
     _legend_below(fig, ax)
     both = ("" if rmse_target_init is None
             else f"; EM started at targets: {rmse_target_init:.4g} rad")
-    ax.set_title(f"Fig. 3(c): RMSE {rmse:.4g} rad{both} (paper {PAPER_FIGURES['fig3c_rmse']})",
-                 fontsize=9)
-    save(fig, path)
+    theirs = f" (paper {PAPER_FIGURES['fig3c_rmse']})" if paper else ""
+    ax.set_title(f"Fig. 3(c): RMSE {rmse:.4g} rad{both}{theirs}", fontsize=9)
     proj = "" if q_dep.shape[1] <= 2 else f" (projection on {names[0]}, {names[1]})"
-    return (f"Fig. 3(c): {len(fitted)} GMM means of the OPCET (blue o) against the "
-            f"{len(targets)} Stage 1 targets (red x){proj}; RMSE {rmse:.4g} rad{both} "
-            f"(paper: {PAPER_FIGURES['fig3c_rmse']} rad).")
+    theirs = f" (paper: {PAPER_FIGURES['fig3c_rmse']} rad)" if paper else ""
+    return settle(fig), (f"Fig. 3(c): {len(fitted)} GMM means of the OPCET (blue o) against the "
+                 f"{len(targets)} Stage 1 targets (red x){proj}; RMSE {rmse:.4g} rad{both}"
+                 f"{theirs}.")
 
 
-def fig5(C, aic_joint, aic_regression, criterion: str, c_star: int, path) -> str:
+def fig5(C, aic_joint, aic_regression, criterion: str, c_star: int, path, *,
+         paper: bool = True) -> str:
     """Fig. 5: AIC against the number of components C, C* marked.
 
     C : (k,) candidate counts. aic_joint, aic_regression : (k,) the two AIC curves (their scales
     differ, hence twin y axes). criterion : "joint" or "regression", the curve that chose C*
     (drawn solid and thick, the other dashed and thin). NaN entries are left as gaps.
+    paper : quote the paper's C* (only the paper's arm has one to compare with).
     """
+    fig, caption = fig5_figure(C, aic_joint, aic_regression, criterion, c_star, paper=paper)
+    save(fig, path)
+    return caption
+
+
+def fig5_figure(C, aic_joint, aic_regression, criterion: str, c_star: int, *,
+                paper: bool = True) -> tuple[Figure, str]:
+    """`fig5`'s figure and caption, unsaved."""
     C = np.asarray(C, dtype=float).ravel()
     curves = {"joint": np.asarray(aic_joint, dtype=float).ravel(),
               "regression": np.asarray(aic_regression, dtype=float).ravel()}
@@ -267,21 +309,22 @@ def fig5(C, aic_joint, aic_regression, criterion: str, c_star: int, path) -> str
     main.plot([c_star], [curves[criterion][i]], "*", color="red", ms=14, zorder=5,
               label=f"C* = {int(c_star)}")
     ax1.set_xlabel("number of components C")
+    ax1.xaxis.set_major_locator(MaxNLocator(integer=True))  # C counts components
     ax1.grid(alpha=0.3)
     h1, l1 = ax1.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax1.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center")
-    ax1.set_title(f"Fig. 5: AIC against C (C* = {int(c_star)}; paper: "
-                  f"{PAPER_FIGURES['c_star']} over {list(PAPER_FIGURES['c_range'])})", fontsize=9)
-    save(fig, path)
+    theirs = (f"; paper: {PAPER_FIGURES['c_star']} over {list(PAPER_FIGURES['c_range'])}"
+              if paper else "")
+    ax1.set_title(f"Fig. 5: AIC against C (C* = {int(c_star)}{theirs})", fontsize=9)
     cur = curves[criterion]
     note = ""
     if np.isfinite(cur).any() and C[int(np.nanargmin(cur))] != c_star:
         note = f"; the {criterion} curve's minimum is at C = {int(C[int(np.nanargmin(cur))])}"
     edge = " (on the boundary of the range)" if c_star in (C.min(), C.max()) else ""
-    return (f"Fig. 5: AIC against C over [{int(C.min())}, {int(C.max())}], criterion "
-            f"{criterion} AIC, C* = {int(c_star)}{edge}{note} "
-            f"(paper: C* = {PAPER_FIGURES['c_star']}).")
+    theirs = f" (paper: C* = {PAPER_FIGURES['c_star']})" if paper else ""
+    return fig, (f"Fig. 5: AIC against C over [{int(C.min())}, {int(C.max())}], criterion "
+                 f"{criterion} AIC, C* = {int(c_star)}{edge}{note}{theirs}.")
 
 
 def _paper_rmse(paper_rmse: Mapping[float, float], w_s: float):
@@ -292,13 +335,24 @@ def _paper_rmse(paper_rmse: Mapping[float, float], w_s: float):
 
 
 def fig6(panels: Sequence[Mapping], paper_rmse: Mapping[float, float] | None, path, *,
-         q_names: Sequence[str] | None = None) -> str:
+         q_names: Sequence[str] | None = None, paper: bool = True) -> str:
     """Fig. 6: the influence of w_s (weight of l_s, Eq. 8), one Fig. 3(c)-style panel per w_s.
 
     panels : dicts {w_s, q_dep (N, dq), targets (C, dq), fitted (C', dq), rmse}, in display order.
     paper_rmse : w_s -> the paper's RMSE (None: the paper's 0 -> 0.081, 0.2 -> 0.067,
     2.0 -> 0.144). Panel titles: "w_s = 0: RMSE ours 0.0812 (paper 0.081)". Axes are shared.
+    paper : False leaves the paper's RMSE out (a robot other than the paper's arm): "w_s = 0:
+    RMSE 0.0812".
     """
+    fig, caption = fig6_figure(panels, paper_rmse, q_names=q_names, paper=paper)
+    save(fig, path)
+    return caption
+
+
+def fig6_figure(panels: Sequence[Mapping], paper_rmse: Mapping[float, float] | None, *,
+                q_names: Sequence[str] | None = None, paper: bool = True
+                ) -> tuple[Figure, str]:
+    """`fig6`'s figure and caption, unsaved."""
     if not panels:
         raise BadInput("panels is empty")
     paper_rmse = PAPER_FIGURES["fig6_rmse"] if paper_rmse is None else paper_rmse
@@ -319,10 +373,13 @@ def fig6(panels: Sequence[Mapping], paper_rmse: Mapping[float, float] | None, pa
     parts = []
     for ax, (w_s, q_dep, targets, fitted, rmse) in zip(axes, checked):
         _cluster_panel(ax, q_dep, targets, fitted, names=names)
-        ref = _paper_rmse(paper_rmse, w_s)
-        ref_s = "n/a" if ref is None else f"{ref:g}"
-        ax.set_title(f"w_s = {w_s:g}: RMSE ours {rmse:.3g} (paper {ref_s})", fontsize=9)
-        parts.append(f"w_s = {w_s:g}: {rmse:.3g} rad (paper {ref_s})")
+        if paper:
+            ref = _paper_rmse(paper_rmse, w_s)
+            ref_s = "n/a" if ref is None else f"{ref:g}"
+            ax.set_title(f"w_s = {w_s:g}: RMSE ours {rmse:.3g} (paper {ref_s})", fontsize=9)
+            parts.append(f"w_s = {w_s:g}: {rmse:.3g} rad (paper {ref_s})")
+        else:
+            ax.set_title(f"w_s = {w_s:g}: RMSE {rmse:.3g}", fontsize=9)
+            parts.append(f"w_s = {w_s:g}: {rmse:.3g} rad")
     _legend_below(fig, axes[0])
-    save(fig, path)
-    return "Fig. 6: influence of l_s on the GMM means of the OPCET; RMSE " + "; ".join(parts) + "."
+    return settle(fig), "Fig. 6: influence of l_s on the GMM means of the OPCET; RMSE " + "; ".join(parts) + "."

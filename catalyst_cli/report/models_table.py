@@ -12,7 +12,7 @@ import pandas as pd
 
 from catalyst_cli.report.render import _failed_note
 from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, average_fits,
-                                        paired_comparisons, summarise)
+                                        is_undefined, paired_comparisons, summarise)
 
 MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "cad": "CAD only (floor)",
                 "oracle": "Oracle (the plant's inverse dynamics)"}
@@ -195,8 +195,10 @@ def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
         else:
             what = f"{name(r.baseline, r.baseline)} − {name(r.dataset, r.dataset)}"
         model = "both" if theirs else MODEL_LABELS.get(r.model, r.model)
+        ci = (r.verdict if is_undefined(r.verdict)  # fewer than two seeds: no interval
+              else f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}]")
         lines.append(f"| {r.plant} | {model} | {_case(r.case)} | {what} | {r.mean_diff:+.{decimals}f} | "
-                     f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}] | {r.verdict} | "
+                     f"{ci} | {r.verdict} | "
                      f"{r.n_seeds} | {r.n_diverged_baseline} / {r.n_diverged_dataset} | "
                      f"{r.verdict_rank} |")
     lines += ["", "n: the seeds where neither side had a diverged or untrained run (the t "

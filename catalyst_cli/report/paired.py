@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.errors import BadInput
-from catalyst_cli.report.tables import CASES, LABELS
+from catalyst_cli.report.tables import CASES, LABELS, ONE_SEED, is_undefined
 
 __all__ = ["pairs_markdown", "variance_markdown"]
 
@@ -40,7 +40,9 @@ def pairs_markdown(pairs: pd.DataFrame, case: str, decimals: int = 4) -> str:
     name = CASES[case][0] if case in CASES else case
     failed = ("n_diverged_baseline" in rows.columns
               and bool((rows["n_diverged_baseline"] + rows["n_diverged_dataset"]).any()))
-    count = (f"n = at most {n} seeds without a failed run; each row's n below" if failed
+    one = bool((rows["verdict"] == ONE_SEED).all())
+    count = ("one seed" if one else
+             f"n = at most {n} seeds without a failed run; each row's n below" if failed
              else f"n = {n} seeds")
     lines = [f"Paired comparisons beside {name}: {LABELS.get(base, base)} minus each dataset, per "
              f"seed on the same references ({count})", "",
@@ -50,19 +52,26 @@ def pairs_markdown(pairs: pd.DataFrame, case: str, decimals: int = 4) -> str:
              "|---|---|---:|---:|---:|---:|---|---:|---:|---|"]
     for r in rows.itertuples():
         d = 2 if r.metric == "fb_torque_pct" else decimals
+        # fewer than two paired seeds: no interval, so the verdict's "n/a" stands in every cell
+        na = r.verdict if is_undefined(r.verdict) else None
+        rank = (r.verdict_rank if is_undefined(r.verdict_rank)
+                else f"{r.verdict_rank} (p = {_p(r.rank_p)})")
         lines.append(f"| {LABELS.get(r.dataset, r.dataset)} | "
                      f"{_METRIC_NAMES.get(r.metric, r.metric)} | {_num(r.mean_diff, d)} | "
-                     f"[{_num(r.ci_low, d)}, {_num(r.ci_high, d)}] | "
-                     f"{_num(r.half_width, d).lstrip('+')} | "
-                     f"[{_num(r.boot_low, d)}, {_num(r.boot_high, d)}] | {r.verdict} | "
+                     f"{na or f'[{_num(r.ci_low, d)}, {_num(r.ci_high, d)}]'} | "
+                     f"{na or _num(r.half_width, d).lstrip('+')} | "
+                     f"{na or f'[{_num(r.boot_low, d)}, {_num(r.boot_high, d)}]'} | {r.verdict} | "
                      f"{r.n_seeds} | {r.n_diverged_baseline} / {r.n_diverged_dataset} | "
-                     f"{r.verdict_rank} (p = {_p(r.rank_p)}) |")
+                     f"{rank} |")
     lines += ["", "Negative: CATALYST's error is lower. The verdict reads the Student t interval "
               "over seeds (the paired seeds are the independent units); the bootstrap resamples "
               "seeds, then references within them, as a check. The half-width is what this "
               "design can resolve. n counts the seeds where neither side diverged; the "
               "signed-rank verdict (Wilcoxon, two-sided) uses every seed and ranks a diverged one "
-              "worst, so a model that fails on its hardest seeds cannot read lower."]
+              "worst, so a model that fails on its hardest seeds cannot read lower."
+              + (" With one seed there is no spread across seeds to test against: the intervals, "
+                 "the verdicts and the p-values are n/a, and the mean difference is that seed's."
+                 if one else "")]
     return "\n".join(lines) + "\n"
 
 
@@ -77,7 +86,10 @@ def variance_markdown(variance: pd.DataFrame, n_fits: int, decimals: int = 4) ->
     for r in rows.itertuples():
         within = ("n/a (one fit)" if not np.isfinite(r.within_seed_sd)
                   else f"{r.within_seed_sd:.{decimals}f}")
-        between = "nan" if not np.isfinite(r.between_seeds_sd) else f"{r.between_seeds_sd:.{decimals}f}"
+        between = (f"{r.between_seeds_sd:.{decimals}f}" if np.isfinite(r.between_seeds_sd)
+                   else ONE_SEED if r.n_seeds == 1
+                   else f"n/a ({r.n_seeds} seeds without a failed run)" if r.n_seeds < 2
+                   else "nan")
         lines.append(f"| {r.case} | {LABELS.get(r.dataset, r.dataset)} | {between} | {within} |")
     if n_fits == 1:
         lines += ["", "With one fit per seed the between-seed figure also holds the EM-fit noise; "

@@ -28,8 +28,10 @@ __all__ = [
     "DATASETS",
     "LABELS",
     "METRICS",
+    "ONE_SEED",
     "PAPER",
     "has_std",
+    "is_undefined",
     "main_table",
     "marks",
     "PAIR_COLUMNS",
@@ -39,6 +41,7 @@ __all__ = [
     "per_joint_table",
     "per_seed",
     "summarise",
+    "undefined",
     "variance_table",
 ]
 
@@ -442,7 +445,8 @@ def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
     the per-seed means (`per_seed`), their mean and 95 % Student t interval over seeds, the
     verdict (`core.stats.verdict`), the half-width, and a percentile bootstrap over seeds x
     references (`core.stats.bootstrap_paired`, draws from ``rng``) as a check. Columns:
-    PAIR_COLUMNS. With one seed the intervals are NaN and every verdict "not separated at 95%".
+    PAIR_COLUMNS. With fewer than two paired seeds the intervals are NaN and the verdict reads
+    "n/a (one seed)" (`undefined`); with one seed so do the rank test's p (NaN) and verdict.
     Without the baseline among the datasets there is nothing to pair: no rows.
     """
     ps = per_seed(metrics, targeted_joints)
@@ -483,16 +487,36 @@ def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
                 every = [np.nan if fail_b[s] and fail_d[s] else np.inf if fail_b[s] else
                          -np.inf if fail_d[s] else float(base.at[s, metric] - other.at[s, metric])
                          for s in seeds]
-                rank_p, rank_v = rank_verdict(every, label)
+                # One seed has no spread: the t interval, the bootstrap and the rank test are
+                # undefined, and "not separated" would claim a test that was not made.
+                rank_p, rank_v = (rank_verdict(every, label) if len(seeds) >= 2 else
+                                  (np.nan, undefined(len(seeds), len(seeds))))
                 rows.append({"case": case, "baseline": baseline, "dataset": d, "model": model,
                              "plant": plant, "metric": metric, "mean_diff": mean, "ci_low": lo,
                              "ci_high": hi, "n_seeds": len(clean),
-                             "verdict": verdict(lo, hi, label), "half_width": (hi - lo) / 2,
+                             "verdict": verdict(lo, hi, label) if len(clean) >= 2 else
+                             undefined(len(clean), len(seeds)), "half_width": (hi - lo) / 2,
                              "boot_low": b_lo, "boot_high": b_hi, "n_references": len(refs),
                              "n_diverged_baseline": int(fail_b.sum()),
                              "n_diverged_dataset": int(fail_d.sum()), "rank_p": rank_p,
                              "verdict_rank": rank_v})
     return pd.DataFrame(rows, columns=list(PAIR_COLUMNS))
+
+
+ONE_SEED = "n/a (one seed)"
+"""A statistic across seeds (interval, spread, test) that one seed cannot give."""
+
+
+def undefined(n: int, n_all: int) -> str:
+    """The verdict of a comparison over n paired seeds (of n_all) when n < 2: no interval."""
+    if n_all < 2:
+        return ONE_SEED
+    return f"n/a ({n} of {n_all} seeds without a failed run)"
+
+
+def is_undefined(text) -> bool:
+    """Whether a verdict of pairs.csv is `undefined`'s: fewer than two seeds to test on."""
+    return str(text).startswith("n/a")
 
 
 def _failed(per_seed_rows: pd.DataFrame) -> pd.Series:

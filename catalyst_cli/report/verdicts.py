@@ -7,8 +7,9 @@ and on `PAPER`. A claim the paper's table cannot judge (targeted joints, seed sp
 
 Our side is a paired verdict, not a comparison of means: each claim reads the 95 % Student t
 intervals of the per-seed differences (pairs.csv). "yes" when every interval the claim needs
-lies on its side of 0, "no" when one lies on the other side, else "not separated" (with one
-seed nothing separates). The means stay in the detail.
+lies on its side of 0, "no" when one lies on the other side, else "not separated"; with fewer
+than two paired seeds there is no interval and the claim reads "n/a (one seed)" (pairs.csv's
+verdict). The means stay in the detail.
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ import pandas as pd
 
 from catalyst_cli.core.stats import t_interval
 from catalyst_cli.errors import BadInput
-from catalyst_cli.report.tables import CASES, LABELS, paper_summary, per_seed
+from catalyst_cli.report.tables import (CASES, LABELS, ONE_SEED, is_undefined, paper_summary,
+                                        per_seed)
 
 __all__ = ["c_used_note", "render_verdicts", "verdicts"]
 
@@ -67,13 +69,16 @@ def _margin(summary, case):
         return None, "ours: not computable (fewer than two datasets)"
     w, r = rows.iloc[0], rows.iloc[1]
     margin = float(r["torque_error"] - w["torque_error"])
+    if min(int(w["n_seeds"]), int(r["n_seeds"])) < 2:  # no spread to print as "± 0"
+        return None, (f"ours: winner {LABELS.get(w['dataset'], w['dataset'])} "
+                      f"{_fmt(w['torque_error'])}, runner-up {LABELS.get(r['dataset'], r['dataset'])} "
+                      f"{_fmt(r['torque_error'])}: margin {_fmt(margin)} (one seed: no spread "
+                      "measured)")
     spread = float(np.hypot(w["torque_error_std"], r["torque_error_std"]))
     detail = (f"ours: winner {LABELS.get(w['dataset'], w['dataset'])} "
               f"{_fmt(w['torque_error'])} ± {_fmt(w['torque_error_std'])}, runner-up "
               f"{LABELS.get(r['dataset'], r['dataset'])} {_fmt(r['torque_error'])} ± "
               f"{_fmt(r['torque_error_std'])}: margin {_fmt(margin)} vs spread {_fmt(spread)}")
-    if min(int(w["n_seeds"]), int(r["n_seeds"])) < 2:
-        return None, detail + " (one seed: no spread measured)"
     return bool(margin > spread), detail
 
 
@@ -95,9 +100,13 @@ def _paired_below(pairs, case, metric, than, what: str):
     failed = _failures(rows)
     lower = (rows["ci_high"] < 0) & (~failed | (_rank(rows) == "CATALYST lower"))
     higher = (rows["ci_low"] > 0) & (~failed | (_rank(rows) == "CATALYST higher"))
-    ours = YES if lower.all() else NO if higher.any() else OPEN
+    # fewer than two paired seeds: no interval, so no test was made ("n/a", not "not separated")
+    na = rows["verdict"].map(is_undefined)
+    ours = (YES if lower.all() else NO if higher.any() else
+            rows["verdict"][na].iloc[0] if na.any() else OPEN)
     parts = ", ".join(f"vs {LABELS.get(r.dataset, r.dataset)} {_fmt(r.mean_diff)} "
-                      f"[{_fmt(r.ci_low)}, {_fmt(r.ci_high)}]" + _failed_seeds(r)
+                      + (f"({r.verdict})" if is_undefined(r.verdict)
+                         else f"[{_fmt(r.ci_low)}, {_fmt(r.ci_high)}]") + _failed_seeds(r)
                       for r in rows.itertuples())
     return ours, f"{what} paired CATALYST − dataset (95 % t CI over seeds): {parts}"
 
@@ -139,6 +148,10 @@ def _paired_margin(metrics, targeted, summary, case):
                       "failed runs, so the margin between their usable runs is not a finding")
     ps = per_seed(metrics, targeted)
     ps = ps[ps["case"] == case].pivot(index="seed", columns="dataset", values="torque_error")
+    if len(ps) < 2:
+        return ONE_SEED, (f"ours: winner {LABELS.get(w, w)} minus runner-up {LABELS.get(r, r)}: "
+                          f"{_fmt(float(ps[w].iloc[0] - ps[r].iloc[0]))} on one seed, no "
+                          "interval")
     mean, lo, hi = t_interval((ps[w] - ps[r]).to_numpy(dtype=float))
     ours = YES if hi < 0 else OPEN
     return ours, (f"ours: winner {LABELS.get(w, w)} minus runner-up {LABELS.get(r, r)}, paired "
@@ -150,7 +163,7 @@ def verdicts(summary: pd.DataFrame, targeted_joints: Sequence[int] | None = None
              ) -> list[dict]:
     """Each claim of Sec. IV-C as {claim, ours, paper, detail}.
 
-    ours is "yes", "no" or "not separated" from the paired comparisons ``pairs``
+    ours is "yes", "no", "not separated" or "n/a (one seed)" from the paired comparisons ``pairs``
     (`tables.paired_comparisons`; the winner-vs-runner-up claim needs ``metrics``, the long
     frame), or None when not computable. paper is True, False or None from the paper's table
     (strict inequalities of its means: it gives no seeds). `summary` is `tables.summarise`'s

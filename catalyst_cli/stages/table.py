@@ -135,7 +135,7 @@ class Table(Stage):
         catalog.save(out, "table.verdicts", verdict_md + "\n")
         c_note = report.c_used_note(n_components, s1["c_star"], s1["c_star_on_boundary"],
                                     s1["c_range"])
-        captions = self._figures(ctx, targeted) if cfg.table.figures else []
+        captions = self._figures(ctx, targeted, paper_arm) if cfg.table.figures else []
         text = "\n\n".join([*sections, "Per joint:\n\n" + per_joint_md, c_note,
                             report.variance_markdown(variance, cfg.train.n_fits),
                             "Verdicts:\n\n" + verdict_md])
@@ -163,7 +163,9 @@ class Table(Stage):
               for case in dict.fromkeys(pairs["case"])}
         return pairs, variance, md
 
-    def _figures(self, ctx: BuildContext, targeted: list[int]) -> list[tuple[str, str]]:
+    def _figures(self, ctx: BuildContext, targeted: list[int], paper: bool
+                 ) -> list[tuple[str, str]]:
+        """The figures and their captions; ``paper``: quote the paper's numbers (its arm only)."""
         from catalyst_cli import report
         from catalyst_cli.core.mixture._condition import conditional_mean
 
@@ -181,12 +183,13 @@ class Table(Stage):
 
         captions = [("fig3a", report.fig3a(qs, Ms, entries, predict, psi["means"][:, :dq],
                                            s1.meta["summary"]["rmse"], out / "fig3a",
-                                           q_names=q_cols))]
+                                           q_names=q_cols, paper=paper))]
         aic = catalog.load(s1.path, "stage1.aic")
         captions.append(("fig5", report.fig5(aic.C.to_numpy(), aic.aic_joint.to_numpy(),
                                              aic.aic_regression.to_numpy(),
                                              s1.meta["summary"]["aic_criterion"],
-                                             s1.meta["summary"]["c_star"], out / "fig5")))
+                                             s1.meta["summary"]["c_star"], out / "fig5",
+                                             paper=paper)))
         opcet = inputs["stage2:catalyst"]
         dof = len(ctx.cfg.robot.q_min)
         t, traj = read_states(catalog.path(opcet.path, "stage2.trajectory"), dof, ("q",))
@@ -195,7 +198,8 @@ class Table(Stage):
         al = _alignment(opcet)
         captions.append(("fig3c", report.fig3c(
             traj["q"][:, np.asarray(targeted) - 1], al["targets"], al["fitted"], al["rmse"],
-            out / "fig3c", al["fitted_target_init"], al["rmse_target_init"], q_names=q_cols)))
+            out / "fig3c", al["fitted_target_init"], al["rmse_target_init"], q_names=q_cols,
+            paper=paper)))
         panels = []
         for w in ctx.cfg.table.fig6_w_s:
             built = inputs[f"stage2:w_s={w}"]
@@ -203,7 +207,8 @@ class Table(Stage):
             a = _alignment(built)
             panels.append({"w_s": float(w), "q_dep": tr["q"][:, np.asarray(targeted) - 1],
                            "targets": a["targets"], "fitted": a["fitted"], "rmse": a["rmse"]})
-        captions.append(("fig6", report.fig6(panels, None, out / "fig6", q_names=q_cols)))
+        captions.append(("fig6", report.fig6(panels, None, out / "fig6", q_names=q_cols,
+                                             paper=paper)))
         return captions
 
 
@@ -267,6 +272,14 @@ def machines_markdown(artifacts: list[dict]) -> list[str]:
             for line, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))]
 
 
+def seeds_line(seed_list) -> str:
+    """How many seeds ran, then which: "1 (seed 1)", "3 (0, 1, 2)" (a lone "1" reads as a count
+    whether it is one)."""
+    listed = [str(s) for s in seed_list]
+    which = f"seed {listed[0]}" if len(listed) == 1 else ", ".join(listed)
+    return f"{len(listed)} ({which})"
+
+
 def _provenance(ctx: BuildContext) -> list[str]:
     """What the report came from: the run that built this table artifact."""
     cfg, git = ctx.cfg, git_state()
@@ -275,7 +288,7 @@ def _provenance(ctx: BuildContext) -> list[str]:
     paper = "yes" if cfg.robot.name == PAPER_ROBOT else "no: no paper columns or verdicts"
     return [f"- Experiment: `{experiment_name(ctx.job.overrides)}`",
             f"- Robot: `{cfg.robot.name}` (the paper's arm: {paper})",
-            f"- Seeds: {', '.join(str(s) for s in cfg.seeds)}",
+            f"- Seeds: {seeds_line(cfg.seeds)}",
             f"- Overrides: {' '.join(f'`{o}`' for o in ctx.job.overrides) or '(none)'}",
             f"- Commit: `{git['commit'] or 'unknown'}`; dirty: {dirty}"]
 
