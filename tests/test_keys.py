@@ -217,7 +217,7 @@ def test_force_rebuilds_everything_and_reports_do_not_overwrite_each_other(tmp_p
     head = (first / "REPORT.md").read_text().split("\n\n")[1].splitlines()
     assert head[0] == "- Experiment: `tiny`"
     assert head[1].startswith("- Robot: `yaw_pitch_pitch` (the paper's arm: yes)")
-    assert head[2] == "- Seeds: 0" and all(f"`{o}`" in head[3] for o in CHEAP_REPORT)
+    assert head[2] == "- Seeds: 1 (seed 0)" and all(f"`{o}`" in head[3] for o in CHEAP_REPORT)
     assert head[4].startswith("- Commit: ") and "dirty: " in head[4]
     assert "paper_torque_error" in (first / "table1.csv").read_text().splitlines()[0]
 

@@ -430,7 +430,8 @@ def test_tiny_reproduction_writes_pairs(tiny_reference):
     pairs = pd.read_csv(report / "pairs.csv")
     assert list(pairs.columns[:11]) == ["case", "baseline", "dataset", "model", "plant", "metric",
                                         "mean_diff", "ci_low", "ci_high", "n_seeds", "verdict"]
-    assert set(pairs["verdict"]) <= {"CATALYST lower", "CATALYST higher", "not separated at 95%"}
+    assert set(pairs["verdict"]) <= {"CATALYST lower", "CATALYST higher", "not separated at 95%",
+                                     "n/a (one seed)"}
     assert set(pairs["baseline"]) == {"catalyst"} and set(pairs["model"]) == {"pplm"}
     assert set(pairs["plant"]) == {"default"}
     assert set(pairs["metric"]) == {"torque_error", "torque_error_targeted", "tracking_error",
@@ -454,8 +455,8 @@ def test_tiny_reproduction_writes_pairs(tiny_reference):
                     continue
                 assert row.mean_diff.iloc[0] == pytest.approx(
                     table.at["catalyst", metric] - table.at[d, metric], rel=1e-9, abs=1e-12)
-    # one seed: no interval, nothing separated
-    assert pairs["ci_low"].isna().all() and (pairs["verdict"] == "not separated at 95%").all()
+    # one seed: no interval, so no verdict either
+    assert pairs["ci_low"].isna().all() and (pairs["verdict"] == "n/a (one seed)").all()
     text = (report / "REPORT.md").read_text()
     assert text.index("Table I") < text.index("Paired comparisons beside Table I") < text.index(
         "Table II")

@@ -89,6 +89,16 @@ def fig3a_figure(q_samples, M_entries, entry_names: Sequence[str], M_pred, centr
     else:  # line plots: fixed margins clip a one-row figure's x labels, so lay them out
         fig = Figure(figsize=(4.0 * ncols, 3.6 * nrows + 0.5), layout="constrained")
     idx = stride(n, MAX_DOTS)
+    grid = None  # a callable's prediction on the grid, computed once for every panel
+    if grid_pred and three_d:
+        G0, G1 = np.meshgrid(np.linspace(q[:, 0].min(), q[:, 0].max(), GRID),
+                             np.linspace(q[:, 1].min(), q[:, 1].max(), GRID))
+        Q = np.tile(np.median(q, axis=0), (G0.size, 1))
+        Q[:, 0], Q[:, 1] = G0.ravel(), G1.ravel()
+        grid = _predict(M_pred, Q, m)
+    elif grid_pred:
+        x = np.linspace(q[:, 0].min(), q[:, 0].max(), 200)[:, None]
+        grid = _predict(M_pred, x, m)
     for k in range(m):
         ax = fig.add_subplot(nrows, ncols, k + 1, **({"projection": "3d"} if three_d else {}))
         if not three_d:
@@ -96,8 +106,7 @@ def fig3a_figure(q_samples, M_entries, entry_names: Sequence[str], M_pred, centr
             ax.plot(q[idx, 0], M[idx, k], ".", color="k", ms=2, rasterized=True,
                     label="CAD sample")
             if grid_pred:
-                x = np.linspace(q[:, 0].min(), q[:, 0].max(), 200)[:, None]
-                ax.plot(x[:, 0], _predict(M_pred, x, m)[:, k], color="red", lw=1.5, label="GMR")
+                ax.plot(x[:, 0], grid[:, k], color="red", lw=1.5, label="GMR")
             else:
                 ax.plot(q[order, 0], P[order, k], color="red", lw=1.5, label="GMR")
             ax.plot(centres[:, 0], at_centres[:, k], "*", color="lime", ms=12, mec="k",
@@ -111,13 +120,8 @@ def fig3a_figure(q_samples, M_entries, entry_names: Sequence[str], M_pred, centr
         ax.scatter(q[idx, 0], q[idx, 1], M[idx, k], s=1, color="k", depthshade=False,
                    rasterized=True)
         if grid_pred:
-            g0 = np.linspace(q[:, 0].min(), q[:, 0].max(), GRID)
-            g1 = np.linspace(q[:, 1].min(), q[:, 1].max(), GRID)
-            G0, G1 = np.meshgrid(g0, g1)
-            Q = np.tile(np.median(q, axis=0), (G0.size, 1))
-            Q[:, 0], Q[:, 1] = G0.ravel(), G1.ravel()
-            Z = _predict(M_pred, Q, m)[:, k].reshape(G0.shape)
-            ax.plot_surface(G0, G1, Z, color="red", alpha=0.45, lw=0, rasterized=True)
+            ax.plot_surface(G0, G1, grid[:, k].reshape(G0.shape), color="red", alpha=0.45, lw=0,
+                            rasterized=True)
         elif dq == 2:
             t = stride(n, MAX_TRIANGULATED)
             ax.plot_trisurf(q[t, 0], q[t, 1], P[t, k], color="red", alpha=0.45, lw=0,

@@ -52,12 +52,13 @@ def pairs_markdown(pairs: pd.DataFrame, case: str, decimals: int = 4) -> str:
              "|---|---|---:|---:|---:|---:|---|---:|---:|---|"]
     for r in rows.itertuples():
         d = 2 if r.metric == "fb_torque_pct" else decimals
-        # fewer than two paired seeds: no interval, so the verdict's "n/a" stands in every cell
-        na = r.verdict if is_undefined(r.verdict) else None
+        # fewer than two paired seeds: no interval (the verdict cell says why)
+        na = "n/a" if is_undefined(r.verdict) else None
         rank = (r.verdict_rank if is_undefined(r.verdict_rank)
                 else f"{r.verdict_rank} (p = {_p(r.rank_p)})")
         lines.append(f"| {LABELS.get(r.dataset, r.dataset)} | "
-                     f"{_METRIC_NAMES.get(r.metric, r.metric)} | {_num(r.mean_diff, d)} | "
+                     f"{_METRIC_NAMES.get(r.metric, r.metric)} | "
+                     f"{'n/a' if r.n_seeds == 0 else _num(r.mean_diff, d)} | "
                      f"{na or f'[{_num(r.ci_low, d)}, {_num(r.ci_high, d)}]'} | "
                      f"{na or _num(r.half_width, d).lstrip('+')} | "
                      f"{na or f'[{_num(r.boot_low, d)}, {_num(r.boot_high, d)}]'} | {r.verdict} | "

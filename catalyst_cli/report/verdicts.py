@@ -104,8 +104,10 @@ def _paired_below(pairs, case, metric, than, what: str):
     na = rows["verdict"].map(is_undefined)
     ours = (YES if lower.all() else NO if higher.any() else
             rows["verdict"][na].iloc[0] if na.any() else OPEN)
-    parts = ", ".join(f"vs {LABELS.get(r.dataset, r.dataset)} {_fmt(r.mean_diff)} "
-                      + (f"({r.verdict})" if is_undefined(r.verdict)
+    parts = ", ".join(f"vs {LABELS.get(r.dataset, r.dataset)} "
+                      f"{'n/a' if r.n_seeds == 0 else _fmt(r.mean_diff)} "
+                      + (f"(no interval: {r.verdict.removeprefix('n/a (').rstrip(')')})"
+                         if is_undefined(r.verdict)
                          else f"[{_fmt(r.ci_low)}, {_fmt(r.ci_high)}]") + _failed_seeds(r)
                       for r in rows.itertuples())
     return ours, f"{what} paired CATALYST − dataset (95 % t CI over seeds): {parts}"

@@ -102,7 +102,7 @@ class Table(Stage):
                     else s["n_components"])
         metrics = pd.concat(frames, ignore_index=True)
         catalog.save(out, "table.metrics_all", metrics)
-        paper_arm = cfg.robot.name == PAPER_ROBOT
+        paper_arm = is_paper_arm(cfg)
         summary = report.summarise(metrics, targeted)
         n_seeds = len(cfg.seeds)
         d = cfg.table.decimals
@@ -130,8 +130,9 @@ class Table(Stage):
         catalog.save(out, "table.per_joint_md", per_joint_md + "\n")
         items = report.verdicts(summary, targeted, pairs, metrics) if paper_arm else []
         verdict_md = (report.render_verdicts(items) if paper_arm else
-                      f"None: the paper's claims are about its arm (robot {PAPER_ROBOT}); this "
-                      f"report is for robot {cfg.robot.name}.")
+                      f"None: the paper's claims are about its arm (robot {PAPER_ROBOT}, every "
+                      f"joint free); this report is for robot {cfg.robot.name}"
+                      f"{held_joints(cfg)}.")
         catalog.save(out, "table.verdicts", verdict_md + "\n")
         c_note = report.c_used_note(n_components, s1["c_star"], s1["c_star_on_boundary"],
                                     s1["c_range"])
@@ -272,6 +273,22 @@ def machines_markdown(artifacts: list[dict]) -> list[str]:
             for line, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))]
 
 
+def is_paper_arm(cfg) -> bool:
+    """Whether the report is for the paper's arm, whose numbers the paper prints: the robot of
+    that name with every joint free (a held joint makes another arm of it)."""
+    return cfg.robot.name == PAPER_ROBOT and not cfg.robot.get("locked_joints")
+
+
+def held_joints(cfg) -> str:
+    """What follows the robot's name wherever the report names it: ' with joint 1 held at 0 rad'
+    for a robot with held joints (robot.locked_joints; another arm than its files'), else ''."""
+    held = cfg.robot.get("locked_joints") or {}
+    if not held:
+        return ""
+    joints, angles = ", ".join(map(str, held)), ", ".join(f"{float(a):g}" for a in held.values())
+    return f" with joint{'s' if len(held) > 1 else ''} {joints} held at {angles} rad"
+
+
 def seeds_line(seed_list) -> str:
     """How many seeds ran, then which: "1 (seed 1)", "3 (0, 1, 2)" (a lone "1" reads as a count
     whether it is one)."""
@@ -285,9 +302,10 @@ def _provenance(ctx: BuildContext) -> list[str]:
     cfg, git = ctx.cfg, git_state()
     dirty = {None: "unknown (no git checkout)", True: "yes (uncommitted changes)",
              False: "no"}[git["dirty"]]
-    paper = "yes" if cfg.robot.name == PAPER_ROBOT else "no: no paper columns or verdicts"
+    paper = ("yes" if is_paper_arm(cfg) else
+             "no: no paper columns or verdicts, and no paper numbers in the captions")
     return [f"- Experiment: `{experiment_name(ctx.job.overrides)}`",
-            f"- Robot: `{cfg.robot.name}` (the paper's arm: {paper})",
+            f"- Robot: `{cfg.robot.name}`{held_joints(cfg)} (the paper's arm: {paper})",
             f"- Seeds: {seeds_line(cfg.seeds)}",
             f"- Overrides: {' '.join(f'`{o}`' for o in ctx.job.overrides) or '(none)'}",
             f"- Commit: `{git['commit'] or 'unknown'}`; dirty: {dirty}"]
