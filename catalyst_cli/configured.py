@@ -46,6 +46,15 @@ def core_errors(section: str, error: type[BadInput] = BadInput, keys: str | None
         raise error(f"{section}: {text}") from exc
 
 
+PAPER_ROBOT = "yaw_pitch_pitch"  # the arm the paper's numbers are for
+
+
+def is_paper_arm(cfg) -> bool:
+    """Whether the report is for the paper's arm, whose numbers the paper prints: the robot of
+    that name with every joint free (a held joint makes another arm of it)."""
+    return cfg.robot.name == PAPER_ROBOT and not cfg.robot.get("locked_joints")
+
+
 def robot_section(cfg: DictConfig) -> dict:
     """The robot config plus the sha256 of its files, so editing a URDF changes every key."""
     section = OmegaConf.to_container(cfg.robot, resolve=True)

@@ -4,6 +4,7 @@ of another robot's figures, "n/a (one seed)" where one seed gives no interval, t
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -62,6 +63,9 @@ def test_a_report_for_a_two_joint_arm_quotes_no_paper_number(tmp_path):
     assert not re.search(r"\(paper[ :)]|paper: |\(paper\)", text), [
         line for line in text.splitlines() if "paper" in line]
     assert "paper_" not in (report / "table1.csv").read_text().splitlines()[0]
+    # nor do Stage 2's artifacts, whose log line quoted the paper's alignment RMSE
+    stage2 = [json.loads(m.read_text())["summary"] for m in root.glob("stage2/*/meta.json")]
+    assert stage2 and all(s.get("paper_align_rmse") is None for s in stage2)
 
 
 # --- one seed --------------------------------------------------------------------------------

@@ -11,8 +11,8 @@ from catalyst_cli.core.excitation.targets import align_rmse, density_alignment, 
 from catalyst_cli.core.trajectories import Trajectory, as_limits, time_grid
 from catalyst_cli.errors import BadInput
 from catalyst_cli.pipeline.base import BuildContext
-from catalyst_cli.configured import (cad_model, centred_limits, core_errors, limits, plain,
-                                     rest_pose)
+from catalyst_cli.configured import (cad_model, centred_limits, core_errors, is_paper_arm, limits,
+                                     plain, rest_pose)
 from catalyst_cli.store import catalog
 
 # The paper's alignment RMSE (rad): Fig. 3(c) at w_s = 0.2, Fig. 6 for the w_s sweep.
@@ -99,13 +99,14 @@ def build_opcet(ctx: BuildContext) -> tuple[Trajectory, dict]:
                                     n_samples=settings.align_max_samples,
                                     n_init=settings.align_n_init)
         paper = next((v for k, v in PAPER_ALIGN_RMSE.items() if np.isclose(k, settings.w_s)),
-                     None) if settings.uses_stage1 else None
+                     None) if settings.uses_stage1 and is_paper_arm(ctx.cfg) else None
         summary.update(align_rmse=al["align_rmse"],
                        align_rmse_target_init=al["align_rmse_target_init"],
                        paper_align_rmse=paper, align_rmse_density=density["align_rmse"],
                        align_rmse_density_target_init=density["align_rmse_target_init"])
         ctx.reporter.info(f"stage2: align_rmse {al['align_rmse']:.4f} rad (fresh EM), "
                           f"{al['align_rmse_target_init']:.4f} rad (EM started at the targets); "
-                          f"paper {paper if paper is not None else 'n/a'}; data distributed like the "
-                          f"targets' mixture gives {density['align_rmse']:.4f} rad")
+                          + (f"paper {paper}; " if paper is not None else "")
+                          + f"data distributed like the targets' mixture gives "
+                          f"{density['align_rmse']:.4f} rad")
     return Trajectory(res.t, res_q, res.qd, res.qdd), summary

@@ -15,12 +15,11 @@ from catalyst_cli.core import seeds
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages import diagnose
 from catalyst_cli.pipeline.base import BuildContext, Job, Stage, experiment_name, git_state
-from catalyst_cli.configured import read_states
+from catalyst_cli.configured import PAPER_ROBOT, is_paper_arm, read_states
 from catalyst_cli.store import catalog
 
 # The paper's columns and verdicts are shown only for the paper's arm, recognised by the robot
 # config's `name` (conf/robot/yaw_pitch_pitch.yaml): a robot of one's own has a name of its own.
-PAPER_ROBOT = "yaw_pitch_pitch"
 METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
                   "torque_rmse_nm", "fb_rms_nm")
 
@@ -271,12 +270,6 @@ def machines_markdown(artifacts: list[dict]) -> list[str]:
         counts[a["machine"]] = counts.get(a["machine"], 0) + 1
     return [f"- Machine ({n} of {len(artifacts)} artifacts): {line}"
             for line, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))]
-
-
-def is_paper_arm(cfg) -> bool:
-    """Whether the report is for the paper's arm, whose numbers the paper prints: the robot of
-    that name with every joint free (a held joint makes another arm of it)."""
-    return cfg.robot.name == PAPER_ROBOT and not cfg.robot.get("locked_joints")
 
 
 def held_joints(cfg) -> str:
