@@ -90,14 +90,17 @@ def connect(launcher, n_jobs: int):
 def slurm_cluster(launcher):
     """A dask-jobqueue SLURMCluster: one single-thread worker process per core of each job,
     each retired ``lifetime_margin`` minutes (staggered) before the job's walltime ends, so
-    adaptive scaling replaces it before SLURM kills it mid-task."""
-    jobqueue = _import("dask_jobqueue")
+    adaptive scaling replaces it before SLURM kills it mid-task. Adaptive scaling closes only
+    jobs none of whose workers is busy, and replaces a job that ended outside Dask."""
+    _import("dask_jobqueue")
+    from catalyst_cli.launch.slurm import JobCluster  # scales by whole jobs (see there)
+
     lifetime = walltime_minutes(launcher.walltime) - launcher.lifetime_margin
     if lifetime <= launcher.lifetime_stagger:
         raise BadInput(f"launcher.walltime={launcher.walltime!r} leaves no time to work after "
                        f"launcher.lifetime_margin={launcher.lifetime_margin} min and "
                        f"launcher.lifetime_stagger={launcher.lifetime_stagger} min")
-    return jobqueue.SLURMCluster(
+    return JobCluster(
         queue=launcher.get("queue"), account=launcher.get("account"), cores=launcher.cores,
         processes=launcher.cores, memory=launcher.memory, walltime=launcher.walltime,
         python=sys.executable, job_extra_directives=list(launcher.job_extra),
