@@ -49,7 +49,8 @@ def run_dask(graph: Graph, root: str, launcher, n_jobs: int, env: dict,
                 res = Result(future.key, "failed", error=f"task {future.status}")
             else:  # raised after its retries, or its worker died too often
                 exc = future.exception()
-                why = (f"its worker died {launcher.retries + 1} times"
+                deaths = launcher.retries + 1
+                why = (f"its worker died {deaths} time{'s' if deaths != 1 else ''}"
                        if type(exc).__name__ == "KilledWorker" else f"{type(exc).__name__}: {exc}")
                 res = Result(future.key, "failed", error=why)
             results[future.key] = res
