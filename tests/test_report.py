@@ -485,3 +485,12 @@ def test_several_em_fits_are_evaluated_and_averaged(tmp_path):
     variance = pd.read_csv(folder / "variance.csv")
     assert (variance.n_fits == 2).all() and np.isfinite(variance.within_seed_var).all()
     assert pd.read_csv(folder / "pairs.csv").empty  # no CATALYST row: nothing to pair
+
+
+def test_the_reports_overrides_line_leaves_out_how_the_run_executes():
+    """REPORT.md is one payload per table key; the launcher and n_jobs enter no key, so a run on
+    a cluster must write the report a local run writes."""
+    from catalyst_cli.stages.table import _computing
+
+    given = ("experiment=tiny", "launcher=slurm", "launcher.cores=2", "n_jobs=1", "seeds=[0,1]")
+    assert _computing(given) == ["experiment=tiny", "seeds=[0,1]"]

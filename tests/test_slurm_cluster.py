@@ -84,14 +84,9 @@ def _submitted(log_dir: Path) -> set[str]:
 
 def _timing_free(path: Path, scratch: Path) -> str:
     """sha256 of a payload with what differs between two equal runs by design taken out:
-    aic.parquet's fit_s and REPORT.md's build times (reliability_tools.fingerprint), and
-    REPORT.md's Overrides line (the command's own overrides, launcher included, though the
-    launcher is not in the key)."""
-    if path.name == "REPORT.md":
-        scratch.mkdir(parents=True, exist_ok=True)
-        copy = scratch / "REPORT.md"
-        copy.write_text(re.sub(r"^- Overrides: .*\n", "", path.read_text(), flags=re.M))
-        path = copy
+    aic.parquet's fit_s and REPORT.md's build times (reliability_tools.fingerprint). REPORT.md's
+    Overrides line must match as it is: the launcher's overrides enter no key and stay out of
+    it."""
     return fingerprint(path)
 
 

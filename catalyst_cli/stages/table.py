@@ -14,6 +14,7 @@ import pandas as pd
 from catalyst_cli.core import seeds
 from catalyst_cli.errors import BadInput
 from catalyst_cli.stages import diagnose
+from catalyst_cli.config import parse
 from catalyst_cli.pipeline.base import BuildContext, Job, Stage, experiment_name, git_state
 from catalyst_cli.configured import PAPER_ROBOT, is_paper_arm, read_states
 from catalyst_cli.store import catalog
@@ -290,17 +291,28 @@ def seeds_line(seed_list) -> str:
     return f"{len(listed)} ({which})"
 
 
+# Where and how wide a run executes, not what it computes: no key reads them, so the report (one
+# payload per key) leaves them out, and launcher=slurm writes the REPORT.md launcher=local does.
+RUN_SETTINGS = ("launcher", "n_jobs")
+
+
+def _computing(overrides) -> list[str]:
+    return [o for o, p in zip(overrides, parse(overrides))
+            if p.get_key_element().lstrip("+~").split(".")[0] not in RUN_SETTINGS]
+
+
 def _provenance(ctx: BuildContext) -> list[str]:
     """What the report came from: the run that built this table artifact."""
     cfg, git = ctx.cfg, git_state()
     dirty = {None: "unknown (no git checkout)", True: "yes (uncommitted changes)",
              False: "no"}[git["dirty"]]
+    computing = _computing(ctx.job.overrides)
     paper = ("yes" if is_paper_arm(cfg) else
              "no: no paper columns or verdicts, and no paper numbers in the captions")
     return [f"- Experiment: `{experiment_name(ctx.job.overrides)}`",
             f"- Robot: `{cfg.robot.name}`{held_joints(cfg)} (the paper's arm: {paper})",
             f"- Seeds: {seeds_line(cfg.seeds)}",
-            f"- Overrides: {' '.join(f'`{o}`' for o in ctx.job.overrides) or '(none)'}",
+            f"- Overrides: {' '.join(f'`{o}`' for o in computing) or '(none)'}",
             f"- Commit: `{git['commit'] or 'unknown'}`; dirty: {dirty}"]
 
 
