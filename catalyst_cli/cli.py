@@ -15,7 +15,30 @@ import yaml
 from catalyst_cli.errors import BadInput, CatalystError
 from catalyst_cli.progress import Reporter
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+
+
+def _flags_untyped(command, ctx) -> None:
+    """typer's help prints a value type beside every option, ``<bool>`` beside a flag too,
+    though a flag takes no value: an empty metavar prints nothing there."""
+    for param in command.get_params(ctx):
+        if getattr(param, "is_flag", False) and param.metavar is None:
+            param.metavar = ""
+
+
+class _Command(typer.core.TyperCommand):
+    def format_help(self, ctx, formatter):
+        _flags_untyped(self, ctx)
+        return super().format_help(ctx, formatter)
+
+
+class _Group(typer.core.TyperGroup):
+    def format_help(self, ctx, formatter):
+        _flags_untyped(self, ctx)
+        return super().format_help(ctx, formatter)
+
+
+app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
+                  pretty_exceptions_enable=False,
                   help="CATALYST: physics-guided training data for GMM/GMR robot dynamics models.")
 
 OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. stage1.c_max=30 trajectory=cubic")
@@ -23,6 +46,9 @@ MULTIRUN = typer.Option(False, "-m", "--multirun", help="Sweep: a=1,2,3 runs eve
 FORCE = typer.Option(False, "--force", help="Rebuild this stage even if it is cached.")
 QUIET = typer.Option(False, "--quiet", help="No progress output.")
 DEBUG = typer.Option(False, "--debug", help="Show tracebacks.")
+JSON = typer.Option(False, "--json", help="Print JSON, for scripts.")
+STAGE = typer.Argument(..., help="A stage: stage1, stage2, collect, train, evaluate, "
+                                  "diagnose, table or models.")
 CONFIG_DIR = typer.Option(
     None, "--config-dir", metavar="DIR",
     help="Your config folder, searched before the package's own (default: ./conf if it exists). "
@@ -50,14 +76,29 @@ def interrupted_message(finished: int | None) -> str:
 
 @contextlib.contextmanager
 def _reporting(quiet: bool):
-    """The command's Reporter; its bars are gone before the last line or an error is printed."""
+    """The command's Reporter; its bars are gone before the last line or an error is printed.
+
+    On Ctrl-C the finished artifacts are counted from the store, not from what the driver
+    heard: pool workers finish and publish the builds they hold (a SIGINT to the driver alone
+    leaves them running), and each of those gets its line too."""
     reporter = Reporter(quiet=quiet)
     try:
         with reporter:
             yield reporter
     except KeyboardInterrupt as exc:
         reporter.close()
-        raise Interrupted(interrupted_message(reporter.finished)) from exc
+        raise Interrupted(interrupted_message(reporter.settle(_published))) from exc
+
+
+def _published(stage: str, key: str) -> dict | None:
+    """The meta.json of a whole artifact of the command's store (every file matches its
+    checksum), or None."""
+    from catalyst_cli.store import CorruptArtifact, Store
+
+    try:
+        return Store().verify(stage, key)
+    except (FileNotFoundError, CorruptArtifact):
+        return None
 
 
 def _run_stage(stage: str, overrides, multirun: bool, force: bool, quiet: bool) -> None:
@@ -125,7 +166,7 @@ def reproduce(overrides: Optional[List[str]] = REPRODUCE_OVERRIDES,
 
 
 @app.command("config")
-def config_(stage: str, overrides: Optional[List[str]] = OVERRIDES,
+def config_(stage: str = STAGE, overrides: Optional[List[str]] = OVERRIDES,
             debug: bool = DEBUG) -> None:
     """The resolved config that STAGE reads; the last line is its key."""
     from catalyst_cli.commands import stage_config
@@ -138,8 +179,9 @@ def config_(stage: str, overrides: Optional[List[str]] = OVERRIDES,
 
 
 @app.command("ls")
-def ls(stage: Optional[str] = typer.Argument(None), as_json: bool = typer.Option(
-        False, "--json"), debug: bool = DEBUG) -> None:
+def ls(stage: Optional[str] = typer.Argument(None, help="Only this stage's artifacts "
+                                             "(default: every stage)."),
+       as_json: bool = JSON, debug: bool = DEBUG) -> None:
     """One row per artifact: stage, key, created, summary."""
     from catalyst_cli.commands import list_rows
 
@@ -152,7 +194,10 @@ def ls(stage: Optional[str] = typer.Argument(None), as_json: bool = typer.Option
 
 
 @app.command()
-def show(key: str, as_json: bool = typer.Option(False, "--json"), debug: bool = DEBUG) -> None:
+def show(key: str = typer.Argument(..., help="The artifact's key, as `catalyst ls` "
+                                   "lists it."),
+         as_json: bool = typer.Option(False, "--json", help="Exactly the meta.json, as JSON."),
+         debug: bool = DEBUG) -> None:
     """The artifact's meta.json."""
     from catalyst_cli.commands import show_meta
 
@@ -184,7 +229,8 @@ def status(stage: Optional[str] = typer.Argument(
 
 
 @app.command()
-def path(stage: str, overrides: Optional[List[str]] = OVERRIDES, debug: bool = DEBUG) -> None:
+def path(stage: str = STAGE, overrides: Optional[List[str]] = OVERRIDES,
+         debug: bool = DEBUG) -> None:
     """The folder of STAGE's artifact for these overrides, whether or not it is built yet
     (stdout: the path; stderr says when it is not built or damaged)."""
     from catalyst_cli.commands import artifact_path
@@ -200,7 +246,8 @@ def path(stage: str, overrides: Optional[List[str]] = OVERRIDES, debug: bool = D
 
 
 @app.command()
-def gc(dry_run: bool = typer.Option(False, "--dry-run"), old_code: bool = typer.Option(
+def gc(dry_run: bool = typer.Option(False, "--dry-run", help="List what would be removed; "
+                                    "remove nothing."), old_code: bool = typer.Option(
         False, "--old-code", help="Also remove the artifacts that other code built."),
         debug: bool = DEBUG) -> None:
     """Remove temporary leftovers, damaged, stale and orphaned artifacts. Artifacts that other
@@ -311,6 +358,11 @@ def new_robot(name: str = typer.Argument(..., help="The new robot's name."),
     for path in make(name, source):
         typer.echo(f"wrote {path}")
     typer.echo(f"next: edit them, then `catalyst reproduce experiment=tiny robot={name}`")
+
+
+for _info in app.registered_commands:  # every command's help without <bool> beside its flags
+    if _info.cls in (None, typer.core.TyperCommand):
+        _info.cls = _Command
 
 
 def main(argv: list[str] | None = None) -> int:

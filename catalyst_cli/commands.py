@@ -8,7 +8,7 @@ from pathlib import Path
 from catalyst_cli.config import expand_sweep
 from catalyst_cli.errors import BadInput
 from catalyst_cli.launch.plancache import conf_snapshot
-from catalyst_cli.progress import SILENT, Reporter
+from catalyst_cli.progress import SILENT, Reporter, describe
 from catalyst_cli.stages.registry import STAGES
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.pipeline.runner import Runner, key_libs, stage_code
@@ -58,7 +58,7 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
         runner = planning_runner(store, reporter)
         job = _job(stage, overrides, runner)
         if job.cfg.launcher.name == "local":  # in this process, with progress bars
-            reporter.plan(_to_build(runner, [job], force, upstream=True), stage)
+            reporter.plan(*_to_build(runner, [job], force, upstream=True), description=stage)
             _save(runner)
             outcome = Outcome.of(job, runner.ensure(job, force=force))
         else:
@@ -78,18 +78,20 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
     return outcomes
 
 
-def _to_build(runner: Runner, jobs: list[Job], force: bool, upstream: bool) -> int:
-    """How many artifacts building ``jobs`` will publish (``--force`` rebuilds the jobs)."""
+def _to_build(runner: Runner, jobs: list[Job], force: bool, upstream: bool
+              ) -> tuple[int, dict[tuple[str, str], str]]:
+    """How many artifacts building ``jobs`` will publish (``--force`` rebuilds the jobs), and
+    (stage, key) -> progress label of those the store lacks now."""
     from catalyst_cli.reproduce import plan
 
-    todo = set()
+    missing, forced = {}, set()
     for job in jobs:
         graph = plan(runner, job) if upstream else {job.stage: {runner.key(job): job}}
-        todo |= {(s, k) for s, wave in graph.items() for k in wave
-                 if runner.store.status(s, k) != "ok"}
+        missing.update({(s, k): j for s, wave in graph.items() for k, j in wave.items()
+                        if runner.store.status(s, k) != "ok"})
         if force:
-            todo.add((job.stage, runner.key(job)))
-    return len(todo)
+            forced.add((job.stage, runner.key(job)))
+    return len(set(missing) | forced), {name: describe(j) for name, j in missing.items()}
 
 
 def print_sweep(stage: str, outcomes: list[Outcome]) -> None:

@@ -60,7 +60,10 @@ class Reporter:
         self.mode = mode
         self.quiet = mode == "quiet"
         self.finished = 0  # artifacts this command built so far
+        self.announce = True  # a line per artifact (False in a launcher's task: the driver says)
         self._planned: int | None = None
+        self._missing: dict[tuple[str, str], str] = {}  # planned and missing: (stage, key) -> label
+        self._announced: set[tuple[str, str]] = set()
         self._progress: Progress | None = None
         self._overall = None
         self._open = 0
@@ -81,27 +84,64 @@ class Reporter:
             sys.stderr.write(line + "\n")
             sys.stderr.flush()
 
-    # -- artifacts --------------------------------------------------------------------------------
-    def plan(self, n: int, description: str) -> None:
-        """This command will build ``n`` artifacts: the count behind "N left" and the top bar."""
+    # -- artifacts ---------------------------------------------------------------------------------
+    def plan(self, n: int, description: str,
+             missing: dict[tuple[str, str], str] | None = None) -> None:
+        """This command will build ``n`` artifacts: the count behind "N left" and the top bar.
+
+        ``missing``: (stage, key) -> label of those of them the store lacked when planned (not
+        those rebuilt by --force). Another process may build one of them meanwhile, and a pool
+        worker may publish one after an interruption; the store tells, so each is still
+        announced and counted (``found``, ``settle``).
+        """
         self._planned = n
+        self._missing = dict(missing or {})
         if self.mode == "bars" and n > 0:
             self._start()
             self._overall = self._progress.add_task(f"{description}: built", total=n)
 
     def built(self, stage: str, key: str, label: str, seconds: float) -> None:
         """One artifact was built and published."""
+        self._announce(stage, key, label, f"built in {seconds:.2f}s")
+
+    def expects(self, stage: str, key: str) -> bool:
+        """Whether (stage, key) was planned as missing and is not announced yet."""
+        return (stage, key) in self._missing and (stage, key) not in self._announced
+
+    def found(self, stage: str, key: str, label: str, seconds: float) -> None:
+        """A planned artifact turned out to be in the store when its turn came: another process
+        built it meanwhile (this one waited ``seconds`` for it). Silent for any other."""
+        if self.expects(stage, key):
+            waited = f" (waited {seconds:.2f}s)" if seconds >= 0.005 else ""
+            self._announce(stage, key, label, f"built by another process{waited}")
+
+    def settle(self, published: Callable[[str, str], dict | None]) -> int:
+        """After an interruption: announce every planned artifact that the store now holds
+        whole but that was not announced (a pool worker finishes and publishes the build it
+        holds after the driver stopped listening), and return how many planned artifacts are
+        finished. ``published(stage, key)``: the artifact's meta.json if it is whole, else
+        None."""
+        for (stage, key), label in self._missing.items():
+            if (stage, key) in self._announced:
+                continue
+            meta = published(stage, key)
+            if meta is not None:
+                self.built(stage, key, label, float(meta.get("wall_s") or 0.0))
+        return self.finished
+
+    def _announce(self, stage: str, key: str, label: str, what: str) -> None:
         self.finished += 1
-        if self.quiet:
+        self._announced.add((stage, key))
+        if self._overall is not None:
+            self._progress.advance(self._overall, 1)
+        if self.quiet or not self.announce:
             return
         where = f" {label}" if label else ""
         head, tail = "", ""
         if self._planned is not None:
             head = f"[{self.finished}/{self._planned}] "
             tail = f", {max(self._planned - self.finished, 0)} left"
-        self._print(f"{head}{stage} {key}{where}: built in {seconds:.2f}s{tail}")
-        if self._overall is not None:
-            self._progress.advance(self._overall, 1)
+        self._print(f"{head}{stage} {key}{where}: {what}{tail}")
 
     # -- steps inside one build -------------------------------------------------------------------
     @contextlib.contextmanager
@@ -140,6 +180,11 @@ class Reporter:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def count(n: int, noun: str, plural: str | None = None) -> str:
+    """``1 artifact``, ``2 artifacts``."""
+    return f"{n} {noun if n == 1 else plural or noun + 's'}"
 
 
 def describe(job) -> str:

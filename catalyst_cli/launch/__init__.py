@@ -15,11 +15,11 @@ from catalyst_cli.launch.environment import fingerprint
 from catalyst_cli.launch.graph import Graph, Node, plan
 from catalyst_cli.launch.plancache import conf_snapshot
 from catalyst_cli.launch.task import Outcome, Result
-from catalyst_cli.progress import Reporter, describe
+from catalyst_cli.progress import Reporter, count, describe
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.pipeline.runner import Runner
 
-__all__ = ["Graph", "Node", "Outcome", "Result", "execute", "plan", "run_graph"]
+__all__ = ["Graph", "Node", "Outcome", "Result", "execute", "plan", "plan_line", "run_graph"]
 
 
 def execute(runner: Runner, targets: list[Job], *, force: bool, reporter: Reporter,
@@ -34,14 +34,11 @@ def execute(runner: Runner, targets: list[Job], *, force: bool, reporter: Report
         cfg = runner.cfg(targets[0])
     if runner.cache is not None:
         runner.cache.save()
-    reporter.plan(len(graph.nodes), label or targets[0].stage)
-    stages = {}
-    for node in graph.nodes.values():
-        stages[node.stage] = stages.get(node.stage, 0) + 1
-    reporter.info(f"plan: {len(graph.nodes) + len(graph.present)} artifacts, "
-                  f"{len(graph.present)} cached, building {len(graph.nodes)} "
-                  f"({', '.join(f'{s} {n}' for s, n in stages.items()) or 'nothing'}) on "
-                  f"launcher={cfg.launcher.name} [{time.perf_counter() - start:.2f}s]")
+    reporter.plan(len(graph.nodes), label or targets[0].stage,
+                  missing={(n.stage, n.key): describe(n.job)
+                           for n in graph.nodes.values() if not n.force})
+    reporter.info(f"{plan_line(graph)} launcher={cfg.launcher.name} "
+                  f"[{time.perf_counter() - start:.2f}s]")
     results = run_graph(graph, str(runner.store.root), cfg.launcher, cfg.n_jobs, reporter)
     failed = [r for r in results.values() if r.state == "failed"]
     skipped = [r for r in results.values() if r.state == "skipped"]
@@ -50,16 +47,32 @@ def execute(runner: Runner, targets: list[Job], *, force: bool, reporter: Report
             print(f"failed: {_describe(graph.nodes[r.name])}{_on(r)}: {r.error}", file=sys.stderr)
         for r in skipped:
             print(f"skipped: {_describe(graph.nodes[r.name])}: {r.error}", file=sys.stderr)
+        others = len(results) - len(failed) - len(skipped)
         raise RuntimeFailure(
-            f"{len(failed)} of {len(graph.nodes)} artifacts failed ({', '.join(r.name for r in failed)}) "
-            f"and {len(skipped)} dependants were skipped; the "
-            f"{len(results) - len(failed) - len(skipped)} others were published, and a rerun "
-            f"builds only what is missing")
+            f"{len(failed)} of {count(len(graph.nodes), 'artifact')} failed "
+            f"({', '.join(r.name for r in failed)}) and {count(len(skipped), 'dependant')} "
+            f"{'was' if len(skipped) == 1 else 'were'} skipped; the {others} "
+            f"other{'' if others == 1 else 's'} {'was' if others == 1 else 'were'} published, "
+            f"and a rerun builds only what is missing")
     out = []
     for target in targets:
         res = results.get(f"{target.stage}-{runner.key(target)}")
         out.append(res.outcome if res is not None else Outcome.of(target, runner.ensure(target)))
     return out
+
+
+def plan_line(graph: Graph) -> str:
+    """What the plan holds, each part counted: ``plan: 29 artifacts: 2 to build (stage1 1,
+    table 1), 14 cached, 13 not needed (upstream of cached ones)``. The total is every
+    artifact the command rests on, the pruned ones included."""
+    stages: dict[str, int] = {}
+    for node in graph.nodes.values():
+        stages[node.stage] = stages.get(node.stage, 0) + 1
+    total = len(graph.nodes) + len(graph.present) + len(graph.pruned)
+    which = f" ({', '.join(f'{s} {n}' for s, n in stages.items())})" if stages else ""
+    pruned = " (upstream of cached ones)" if graph.pruned else ""
+    return (f"plan: {count(total, 'artifact')}: {len(graph.nodes)} to build{which}, "
+            f"{len(graph.present)} cached, {len(graph.pruned)} not needed{pruned};")
 
 
 def run_graph(graph: Graph, root: str, launcher, n_jobs: int, reporter: Reporter
@@ -70,8 +83,12 @@ def run_graph(graph: Graph, root: str, launcher, n_jobs: int, reporter: Reporter
     env = fingerprint()
 
     def report(res: Result) -> None:
-        if res.ok and not res.outcome.cached:
-            node = graph.nodes[res.name]
+        if not res.ok:
+            return
+        node = graph.nodes[res.name]
+        if res.outcome.cached:  # another process built it while this one's task waited
+            reporter.found(node.stage, node.key, describe(node.job), res.outcome.seconds)
+        else:
             reporter.built(node.stage, node.key, describe(node.job), res.outcome.seconds)
 
     if launcher.name == "local":

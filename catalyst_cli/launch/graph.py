@@ -14,6 +14,9 @@ from omegaconf import DictConfig
 
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.pipeline.runner import Runner
+from catalyst_cli.store import Store
+from catalyst_cli.store.artifacts import META
+from catalyst_cli.store.files import CorruptArtifact, read_json
 
 
 @dataclass(eq=False)
@@ -41,6 +44,9 @@ class Node:
 class Graph:
     nodes: dict[str, Node] = field(default_factory=dict)  # in topological order
     present: set[str] = field(default_factory=set)  # names of artifacts already in the store
+    # names of the artifacts upstream of present ones: not needed, so never visited (read from
+    # the present artifacts' meta.json, which records their inputs' keys)
+    pruned: set[str] = field(default_factory=set)
 
     def dependants(self, name: str) -> list[str]:
         return [n for n, node in self.nodes.items() if name in node.needs]
@@ -73,4 +79,26 @@ def plan(runner: Runner, targets: list[Job], force: bool = False,
 
     for target in targets:
         visit(target, True)
+    graph.pruned = _upstream_of(runner.store, graph.present) - graph.present - set(graph.nodes)
     return graph
+
+
+def _upstream_of(store: Store, names: set[str]) -> set[str]:
+    """Every artifact upstream of the artifacts ``names`` (``<stage>-<key>``), as their
+    meta.json files record it (one read each: planning stays as fast as the pruning made it).
+    The inputs of an upstream artifact that is no longer in the store cannot be read, so the
+    walk stops there."""
+    seen: set[str] = set()
+    todo = list(names)
+    while todo:
+        stage, _, key = todo.pop().partition("-")
+        try:
+            inputs = read_json(store.path(stage, key) / META).get("inputs", {})
+        except (OSError, CorruptArtifact, AttributeError):
+            continue
+        for label, up in inputs.items():
+            name = f"{label.split(':')[0]}-{up}"  # input names are '<stage>' or '<stage>:<label>'
+            if name not in seen:
+                seen.add(name)
+                todo.append(name)
+    return seen

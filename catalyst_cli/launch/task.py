@@ -83,7 +83,9 @@ def run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
             raise RuntimeFailure(f"worker environment differs from the driver's: {differs}")
         store = Store(root)
         inputs = {name: _visible(store, stage, key) for name, (stage, key) in node.inputs.items()}
-        runner = Runner(store, Reporter(quiet=quiet), max_threads=1 if single_thread else None)
+        reporter = Reporter(quiet=quiet)
+        reporter.announce = False  # the driver announces each node as its result comes back
+        runner = Runner(store, reporter, max_threads=1 if single_thread else None)
         spec = runner.stage(node.stage)
         # The driver planned the key from the config it composed; a robot file edited since
         # would make this build something else, so the key is checked here, without composing.

@@ -129,7 +129,10 @@ class Runner:
         if not force:
             status = self.store.status(stage.name, key)
             if status == "ok":
-                return self.store.build(stage.name, key, _never)
+                built = self.store.build(stage.name, key, _never)
+                if self.reporter.expects(stage.name, key):  # planned, built by another process
+                    self.reporter.found(stage.name, key, describe(job), built.seconds)
+                return built
         inputs = {n: self.ensure(j) for n, j in stage.inputs(job).items()}
         return self.build(job, key, inputs, force=force, keys=keys)
 
@@ -164,7 +167,10 @@ class Runner:
             }
 
         built = self.store.build(stage.name, key, make, on_corrupt=self.reporter.warn, force=force)
-        if not built.cached:
+        if built.cached:  # another process built it while this one waited for its lock
+            if self.reporter.expects(stage.name, key):
+                self.reporter.found(stage.name, key, describe(job), built.seconds)
+        else:
             self.reporter.built(stage.name, key, describe(job), built.seconds)
         return built
 
