@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import difflib
 import json
 import os
 import sys
@@ -118,7 +119,7 @@ def _stage_command(stage: str, doc: str) -> None:
     app.command(stage)(command)
 
 
-for _name, _doc in [
+STAGE_COMMANDS = [  # the commands of one stage each (README's list of commands names each)
     ("stage1", "Stage 1: optimal local-model centres from the CAD inertia matrix (Algorithm 1)."),
     ("stage2", "Stage 2: a training trajectory (OPCET, spread, ill_centered, chirp, cubic)."),
     ("collect", "Run a trajectory on the plant under computed-torque control; record the data."),
@@ -126,7 +127,8 @@ for _name, _doc in [
     ("evaluate", "Use the PPLM as feedforward in joint tracking (Case 1 or 2)."),
     ("table", "Tables I and II, figures and the report, beside the paper's values."),
     ("models", "The models table (experiment=extended): PPLM, LS, CAD only and oracle."),
-]:
+]
+for _name, _doc in STAGE_COMMANDS:
     _stage_command(_name, _doc)
 
 
@@ -392,7 +394,7 @@ def _main(argv: list[str], debug: bool) -> int:
     try:
         code = app(args=argv, prog_name="catalyst", standalone_mode=False)
     except CatalystError as exc:
-        return _fail(_named_syntax_error(argv, exc), exc.exit_code, debug)
+        return _fail(_explained(argv, exc), exc.exit_code, debug)
     except typer.Exit as exc:
         return exc.exit_code
     except typer.Abort:
@@ -410,6 +412,79 @@ def _main(argv: list[str], debug: bool) -> int:
     if code == 130:  # typer turns a KeyboardInterrupt (Ctrl-C) into a silent exit 130
         typer.echo(f"error: {interrupted_message(None)}", err=True)
     return code if isinstance(code, int) else 0
+
+
+# Stage commands whose settings live in a section of another name: Stage 2 builds the trajectory
+# its `trajectory` group describes (one file per trajectory), so `stage2.K` is never a key.
+SECTION_OF = {"stage2": "trajectory"}
+# The forms a list-valued key accepts, where a scalar was given (OmegaConf would say "AnyNode is
+# not a ListConfig"). report_overrides (reproduce.py) reads the sweep forms as lists.
+LIST_FORMS = {"seeds": "seeds=[0,1,2] (reproduce also reads seeds=0,1,2 and "
+                       "'seeds=range(0,10)', and seed=3 as one seed)"}
+
+
+def _explained(argv: list[str], exc: CatalystError) -> CatalystError:
+    """A config error reworded where the project can say more than Hydra or OmegaConf: which
+    override is wrong and what would be accepted. Done here rather than in config/, which
+    every artifact's code hash covers."""
+    exc = _named_syntax_error(argv, exc)
+    if not isinstance(exc, BadInput):
+        return exc
+    for better in (_misplaced_section, _not_a_list):
+        found = better(argv, exc)
+        if found is not None:
+            found.__cause__ = exc  # --debug still shows where it came from
+            return found
+    return exc
+
+
+def _overrides_in(argv: list[str]) -> list[tuple[str, str, str]]:
+    """(argument, key without +/~, value as typed) of each override in ``argv``."""
+    out = []
+    for arg in argv:
+        if arg.startswith("-") or "=" not in arg:
+            continue
+        key, _, value = arg.partition("=")
+        out.append((arg, key.lstrip("+~"), value))
+    return out
+
+
+def _misplaced_section(argv: list[str], exc: BadInput) -> BadInput | None:
+    """``stage2.w_ss=1``: Hydra says only that the root has no ``stage2`` (and that stage1 is
+    close); name the section that holds Stage 2's settings, and the key there if one is close."""
+    text = str(exc)
+    for arg, key, _ in _overrides_in(argv):
+        head, _, leaf = key.partition(".")
+        section = SECTION_OF.get(head)
+        if section is None or not (text.startswith(f"{head}: no such key")
+                                   or text == f"unknown config section {head!r}"):
+            continue
+        near = []
+        if leaf:
+            from catalyst_cli.config import compose
+
+            rest = tuple(a for a, _, _ in _overrides_in(argv) if a != arg)
+            try:
+                keys = [str(k) for k in compose(rest)[section].keys()]
+            except (CatalystError, KeyError):
+                keys = []
+            near = difflib.get_close_matches(leaf.split(".")[0], keys, n=3, cutoff=0.6)
+        guess = f" (did you mean {' or '.join(f'{section}.{k}' for k in near)}?)" if near else ""
+        return BadInput(f"{key}: no such key; Stage 2's settings are under {section}{guess}; "
+                        f"`catalyst config stage2` lists them")
+    return None
+
+
+def _not_a_list(argv: list[str], exc: BadInput) -> BadInput | None:
+    """``seeds=abc``: a scalar where a list belongs; show the forms the key accepts."""
+    cause = exc.__cause__
+    if cause is None or "is not a ListConfig" not in str(cause):
+        return None
+    for arg, key, value in _overrides_in(argv):
+        if str(exc).startswith(f"invalid config {key}: "):
+            forms = LIST_FORMS.get(key, f"{key}=[{value}]")
+            return BadInput(f"{arg}: {key} takes a list: {forms}")
+    return None
 
 
 def _named_syntax_error(argv: list[str], exc: CatalystError) -> CatalystError:
