@@ -119,7 +119,7 @@ def _stage_command(stage: str, doc: str) -> None:
     app.command(stage)(command)
 
 
-STAGE_COMMANDS = [  # the commands of one stage each (README's list of commands names each)
+for _name, _doc in [
     ("stage1", "Stage 1: optimal local-model centres from the CAD inertia matrix (Algorithm 1)."),
     ("stage2", "Stage 2: a training trajectory (OPCET, spread, ill_centered, chirp, cubic)."),
     ("collect", "Run a trajectory on the plant under computed-torque control; record the data."),
@@ -127,8 +127,7 @@ STAGE_COMMANDS = [  # the commands of one stage each (README's list of commands 
     ("evaluate", "Use the PPLM as feedforward in joint tracking (Case 1 or 2)."),
     ("table", "Tables I and II, figures and the report, beside the paper's values."),
     ("models", "The models table (experiment=extended): PPLM, LS, CAD only and oracle."),
-]
-for _name, _doc in STAGE_COMMANDS:
+]:
     _stage_command(_name, _doc)
 
 

@@ -58,7 +58,8 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
         runner = planning_runner(store, reporter)
         job = _job(stage, overrides, runner)
         if job.cfg.launcher.name == "local":  # in this process, with progress bars
-            reporter.plan(*_to_build(runner, [job], force, upstream=True), description=stage)
+            planned, missing = _to_build(runner, [job], force, upstream=True)
+            reporter.plan(planned, stage, missing)
             _save(runner)
             outcome = Outcome.of(job, runner.ensure(job, force=force))
         else:
