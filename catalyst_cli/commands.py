@@ -8,7 +8,7 @@ from pathlib import Path
 from catalyst_cli.config import expand_sweep
 from catalyst_cli.errors import BadInput
 from catalyst_cli.launch.plancache import conf_snapshot
-from catalyst_cli.progress import SILENT, Reporter, describe
+from catalyst_cli.progress import SILENT, Reporter, count, describe
 from catalyst_cli.stages.registry import STAGES
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.pipeline.runner import Runner, key_libs, stage_code
@@ -71,7 +71,7 @@ def run_stage(stage: str, overrides: tuple[str, ...], *, multirun: bool, force: 
         print(outcome.line())
         return [outcome]
     jobs = [_job(stage, tuple(point)) for point in expand_sweep(overrides)]
-    reporter.info(f"sweep: {len(jobs)} points on launcher={jobs[0].cfg.launcher.name}, "
+    reporter.info(f"sweep: {count(len(jobs), 'point')} on launcher={jobs[0].cfg.launcher.name}, "
                   f"n_jobs={jobs[0].cfg.n_jobs}")
     outcomes = run_many(jobs, str(store.root), reporter, force)
     reporter.close()

@@ -13,7 +13,6 @@ import re
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -82,6 +81,7 @@ def test_plan_line_of_one_artifact_says_artifact(cheap_chain, tmp_path):
     m = _plan_line(err)
     assert (m["total"], m["noun"], m["build"], m["cached"], m["pruned"], m["why"]) == \
         ("1", "artifact", "0", "1", "0", None)
+    assert "sweep: 1 point on launcher=" in err, err
 
 
 # -- the progress log under concurrency and Ctrl-C ----------------------------------------------
