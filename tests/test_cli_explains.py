@@ -85,16 +85,18 @@ def test_plan_line_of_one_artifact_says_artifact(cheap_chain, tmp_path):
 
 
 # -- the progress log under concurrency and Ctrl-C ----------------------------------------------
-SPREAD = ("stage2", "-m", TINY, "n_jobs=1", "trajectory=spread", "trajectory.w_s=0,0.1")
+SPREAD = ("stage2", "-m", TINY, "trajectory=spread", "trajectory.w_s=0,0.1")
 
 
 @pytest.mark.slow
-def test_two_runs_at_once_each_log_every_artifact(tmp_path):
+@pytest.mark.parametrize("n_jobs", [1, 2])  # the driver's own process; a pool of workers
+def test_two_runs_at_once_each_log_every_artifact(n_jobs, tmp_path):
     """Two sweeps at once into one empty store: the builds (1-3 s each) overlap, each key is
     built once, and each log still has a line per artifact of its plan, the other's marked
     "built by another process"."""
     root = tmp_path / "out"
-    procs = [subprocess.Popen(command(*SPREAD), env=env_for(root), stdout=subprocess.PIPE,
+    args = (*SPREAD, f"n_jobs={n_jobs}")
+    procs = [subprocess.Popen(command(*args), env=env_for(root), stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True, start_new_session=True)
              for _ in range(2)]
     try:
