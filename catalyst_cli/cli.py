@@ -17,7 +17,6 @@ from catalyst_cli.errors import BadInput, CatalystError
 from catalyst_cli.progress import Reporter
 
 
-
 def _flags_untyped(command, ctx) -> None:
     """typer's help prints a value type beside every option, ``<bool>`` beside a flag too,
     though a flag takes no value: an empty metavar prints nothing there."""
