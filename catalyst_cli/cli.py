@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import difflib
 import json
 import os
 import shlex
@@ -16,7 +17,29 @@ import yaml
 from catalyst_cli.errors import BadInput, CatalystError
 from catalyst_cli.progress import Reporter
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+
+def _flags_untyped(command, ctx) -> None:
+    """typer's help prints a value type beside every option, ``<bool>`` beside a flag too,
+    though a flag takes no value: an empty metavar prints nothing there."""
+    for param in command.get_params(ctx):
+        if getattr(param, "is_flag", False) and param.metavar is None:
+            param.metavar = ""
+
+
+class _Command(typer.core.TyperCommand):
+    def format_help(self, ctx, formatter):
+        _flags_untyped(self, ctx)
+        return super().format_help(ctx, formatter)
+
+
+class _Group(typer.core.TyperGroup):
+    def format_help(self, ctx, formatter):
+        _flags_untyped(self, ctx)
+        return super().format_help(ctx, formatter)
+
+
+app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
+                  pretty_exceptions_enable=False,
                   help="CATALYST: physics-guided training data for GMM/GMR robot dynamics models.")
 
 OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. stage1.c_max=30 trajectory=cubic")
@@ -24,6 +47,9 @@ MULTIRUN = typer.Option(False, "-m", "--multirun", help="Sweep: a=1,2,3 runs eve
 FORCE = typer.Option(False, "--force", help="Rebuild this stage even if it is cached.")
 QUIET = typer.Option(False, "--quiet", help="No progress output.")
 DEBUG = typer.Option(False, "--debug", help="Show tracebacks.")
+JSON = typer.Option(False, "--json", help="Print JSON, for scripts.")
+STAGE = typer.Argument(..., help="A stage: stage1, stage2, collect, train, evaluate, "
+                                  "diagnose, table or models.")
 CONFIG_DIR = typer.Option(
     None, "--config-dir", metavar="DIR",
     help="Your config folder, searched before the package's own (default: ./conf if it exists). "
@@ -51,14 +77,29 @@ def interrupted_message(finished: int | None) -> str:
 
 @contextlib.contextmanager
 def _reporting(quiet: bool):
-    """The command's Reporter; its bars are gone before the last line or an error is printed."""
+    """The command's Reporter; its bars are gone before the last line or an error is printed.
+
+    On Ctrl-C the finished artifacts are counted from the store, not from what the driver
+    heard: pool workers finish and publish the builds they hold (a SIGINT to the driver alone
+    leaves them running), and each of those gets its line too."""
     reporter = Reporter(quiet=quiet)
     try:
         with reporter:
             yield reporter
     except KeyboardInterrupt as exc:
         reporter.close()
-        raise Interrupted(interrupted_message(reporter.finished)) from exc
+        raise Interrupted(interrupted_message(reporter.settle(_published))) from exc
+
+
+def _published(stage: str, key: str) -> dict | None:
+    """The meta.json of a whole artifact of the command's store (every file matches its
+    checksum), or None."""
+    from catalyst_cli.store import CorruptArtifact, Store
+
+    try:
+        return Store().verify(stage, key)
+    except (FileNotFoundError, CorruptArtifact):
+        return None
 
 
 def _run_stage(stage: str, overrides, multirun: bool, force: bool, quiet: bool) -> None:
@@ -126,7 +167,7 @@ def reproduce(overrides: Optional[List[str]] = REPRODUCE_OVERRIDES,
 
 
 @app.command("config")
-def config_(stage: str, overrides: Optional[List[str]] = OVERRIDES,
+def config_(stage: str = STAGE, overrides: Optional[List[str]] = OVERRIDES,
             debug: bool = DEBUG) -> None:
     """The resolved config that STAGE reads; the last line is its key."""
     from catalyst_cli.commands import stage_config
@@ -139,8 +180,9 @@ def config_(stage: str, overrides: Optional[List[str]] = OVERRIDES,
 
 
 @app.command("ls")
-def ls(stage: Optional[str] = typer.Argument(None), as_json: bool = typer.Option(
-        False, "--json"), debug: bool = DEBUG) -> None:
+def ls(stage: Optional[str] = typer.Argument(None, help="Only this stage's artifacts "
+                                             "(default: every stage)."),
+       as_json: bool = JSON, debug: bool = DEBUG) -> None:
     """One row per artifact: stage, key, created, summary."""
     from catalyst_cli.commands import LIST_HEADER, list_rows, list_table
 
@@ -154,7 +196,10 @@ def ls(stage: Optional[str] = typer.Argument(None), as_json: bool = typer.Option
 
 
 @app.command()
-def show(key: str, as_json: bool = typer.Option(False, "--json"), debug: bool = DEBUG) -> None:
+def show(key: str = typer.Argument(..., help="The artifact's key, as `catalyst ls` "
+                                   "lists it."),
+         as_json: bool = typer.Option(False, "--json", help="Exactly the meta.json, as JSON."),
+         debug: bool = DEBUG) -> None:
     """The artifact's meta.json."""
     from catalyst_cli.commands import show_meta
 
@@ -190,7 +235,8 @@ def status(stage: Optional[str] = typer.Argument(
 
 
 @app.command()
-def path(stage: str, overrides: Optional[List[str]] = OVERRIDES, debug: bool = DEBUG) -> None:
+def path(stage: str = STAGE, overrides: Optional[List[str]] = OVERRIDES,
+         debug: bool = DEBUG) -> None:
     """The folder of STAGE's artifact for these overrides, whether or not it is built yet
     (stdout: the path; stderr says when it is not built or damaged)."""
     from catalyst_cli.commands import artifact_path
@@ -206,7 +252,8 @@ def path(stage: str, overrides: Optional[List[str]] = OVERRIDES, debug: bool = D
 
 
 @app.command()
-def gc(dry_run: bool = typer.Option(False, "--dry-run"), old_code: bool = typer.Option(
+def gc(dry_run: bool = typer.Option(False, "--dry-run", help="List what would be removed; "
+                                    "remove nothing."), old_code: bool = typer.Option(
         False, "--old-code", help="Also remove the artifacts that other code built."),
         debug: bool = DEBUG) -> None:
     """Remove temporary leftovers, damaged, stale and orphaned artifacts. Artifacts that other
@@ -337,6 +384,11 @@ def new_robot(name: str = typer.Argument(..., help="The new robot's name."),
     typer.echo(f"next: edit them, then `catalyst reproduce experiment=tiny robot={name}`")
 
 
+for _info in app.registered_commands:  # every command's help without <bool> beside its flags
+    if _info.cls in (None, typer.core.TyperCommand):
+        _info.cls = _Command
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
@@ -364,7 +416,7 @@ def _main(argv: list[str], debug: bool) -> int:
     try:
         code = app(args=argv, prog_name="catalyst", standalone_mode=False)
     except CatalystError as exc:
-        return _fail(_named_syntax_error(argv, exc), exc.exit_code, debug)
+        return _fail(_explained(argv, exc), exc.exit_code, debug)
     except typer.Exit as exc:
         return exc.exit_code
     except typer.Abort:
@@ -382,6 +434,79 @@ def _main(argv: list[str], debug: bool) -> int:
     if code == 130:  # typer turns a KeyboardInterrupt (Ctrl-C) into a silent exit 130
         typer.echo(f"error: {interrupted_message(None)}", err=True)
     return code if isinstance(code, int) else 0
+
+
+# Stage commands whose settings live in a section of another name: Stage 2 builds the trajectory
+# its `trajectory` group describes (one file per trajectory), so `stage2.K` is never a key.
+SECTION_OF = {"stage2": "trajectory"}
+# The forms a list-valued key accepts, where a scalar was given (OmegaConf would say "AnyNode is
+# not a ListConfig"). report_overrides (reproduce.py) reads the sweep forms as lists.
+LIST_FORMS = {"seeds": "seeds=[0,1,2] (reproduce also reads seeds=0,1,2 and "
+                       "'seeds=range(0,10)', and seed=3 as one seed)"}
+
+
+def _explained(argv: list[str], exc: CatalystError) -> CatalystError:
+    """A config error reworded where the project can say more than Hydra or OmegaConf: which
+    override is wrong and what would be accepted. Done here rather than in config/, which
+    every artifact's code hash covers."""
+    exc = _named_syntax_error(argv, exc)
+    if not isinstance(exc, BadInput):
+        return exc
+    for better in (_misplaced_section, _not_a_list):
+        found = better(argv, exc)
+        if found is not None:
+            found.__cause__ = exc  # --debug still shows where it came from
+            return found
+    return exc
+
+
+def _overrides_in(argv: list[str]) -> list[tuple[str, str, str]]:
+    """(argument, key without +/~, value as typed) of each override in ``argv``."""
+    out = []
+    for arg in argv:
+        if arg.startswith("-") or "=" not in arg:
+            continue
+        key, _, value = arg.partition("=")
+        out.append((arg, key.lstrip("+~"), value))
+    return out
+
+
+def _misplaced_section(argv: list[str], exc: BadInput) -> BadInput | None:
+    """``stage2.w_ss=1``: Hydra says only that the root has no ``stage2`` (and that stage1 is
+    close); name the section that holds Stage 2's settings, and the key there if one is close."""
+    text = str(exc)
+    for arg, key, _ in _overrides_in(argv):
+        head, _, leaf = key.partition(".")
+        section = SECTION_OF.get(head)
+        if section is None or not (text.startswith(f"{head}: no such key")
+                                   or text == f"unknown config section {head!r}"):
+            continue
+        near = []
+        if leaf:
+            from catalyst_cli.config import compose
+
+            rest = tuple(a for a, _, _ in _overrides_in(argv) if a != arg)
+            try:
+                keys = [str(k) for k in compose(rest)[section].keys()]
+            except (CatalystError, KeyError):
+                keys = []
+            near = difflib.get_close_matches(leaf.split(".")[0], keys, n=3, cutoff=0.6)
+        guess = f" (did you mean {' or '.join(f'{section}.{k}' for k in near)}?)" if near else ""
+        return BadInput(f"{key}: no such key; Stage 2's settings are under {section}{guess}; "
+                        f"`catalyst config stage2` lists them")
+    return None
+
+
+def _not_a_list(argv: list[str], exc: BadInput) -> BadInput | None:
+    """``seeds=abc``: a scalar where a list belongs; show the forms the key accepts."""
+    cause = exc.__cause__
+    if cause is None or "is not a ListConfig" not in str(cause):
+        return None
+    for arg, key, value in _overrides_in(argv):
+        if str(exc).startswith(f"invalid config {key}: "):
+            forms = LIST_FORMS.get(key, f"{key}=[{value}]")
+            return BadInput(f"{arg}: {key} takes a list: {forms}")
+    return None
 
 
 def _named_syntax_error(argv: list[str], exc: CatalystError) -> CatalystError:
