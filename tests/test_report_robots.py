@@ -142,3 +142,36 @@ def test_the_tiny_report_reads_na_for_its_one_seed(tiny_reference):
     assert pairs["ci_low"].isna().all() and (pairs["verdict"] == ONE).all()
     variance = text[text.index("Variance components"):text.index("Verdicts:")]
     assert "nan" not in variance and ONE in variance
+
+
+# --- what the run and the report say of EM that did not converge -----------------------------
+
+
+def test_unconverged_em_is_said_in_the_log_and_the_report(tiny_reference):
+    """A model whose EM stopped at max_iter is a result (evaluated as it stands), yet the run's
+    log and REPORT.md must say so, not only ls and table1.csv."""
+    root = tiny_reference.root
+    trains = [json.loads(m.read_text()) for m in root.glob("train/*/meta.json")]
+    unconverged = [t for t in trains if t["summary"].get("status") == "not_converged"]
+    said = [ln for ln in tiny_reference.info["stderr"].splitlines() if "EM stopped at" in ln]
+    assert len(said) == len(unconverged), said
+    text = (root / "report" / "latest" / "REPORT.md").read_text()
+    assert ("EM stopped at train.max_iter before converging" in text) == bool(unconverged)
+
+
+def test_the_legend_names_the_rows_whose_em_did_not_converge():
+    from catalyst_cli.report.render import legend
+
+    table = pd.DataFrame({"dataset": ["catalyst", "chirp"], "torque_error": [0.1, 0.2],
+                          "n_runs": [6, 6], "n_diverged": [0, 0], "n_not_collected": [0, 0],
+                          "n_not_converged": [0, 6]})
+    text = legend(table, targeted_joints=[2])
+    assert "for the models of chirp (6 of 6 runs)" in text and "catalyst (" not in text
+    assert "not converge" not in legend(table.assign(n_not_converged=0))
+
+
+def test_one_targeted_joint_reads_joint_not_joints():
+    from catalyst_cli.report.render import _targeted_header
+
+    assert _targeted_header([2]) == "Torque error, joint 2"
+    assert _targeted_header([2, 3]) == "Torque error, joints 2, 3"

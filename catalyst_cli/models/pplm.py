@@ -52,6 +52,13 @@ def fit(ctx) -> dict:
     per_joint = nrmse(s["tau"], model.predict(X))
     for k in getattr(model, "floored_components_", []) or []:
         ctx.reporter.warn(f"train: covariance of component {k} was floored (near-singular)")
+    if not model.converged_:  # a result, not a failure: said here, counted in the tables
+        cfg = ctx.cfg
+        data = (f"dataset={cfg.dataset}" if cfg.get("dataset") is not None else
+                f"trajectory={cfg.trajectory.name}")
+        ctx.reporter.warn(f"train {data} seed {cfg.seed}: EM stopped at train.max_iter = "
+                          f"{p.max_iter} iterations before its log-likelihood gain fell below "
+                          f"train.tol = {p.tol:g}; the model is evaluated as it stands")
     return {
         # EM that stops at max_iter still gives a model; it is evaluated like any other
         "status": "ok" if model.converged_ else "not_converged",

@@ -68,7 +68,8 @@ def _columns(table: pd.DataFrame) -> list[tuple[str, str, bool]]:
 def _targeted_header(targeted_joints) -> str:
     if targeted_joints is None:
         return "Torque error, targeted joints"
-    return "Torque error, joints " + ", ".join(str(int(j)) for j in targeted_joints)
+    joints = [str(int(j)) for j in targeted_joints]
+    return f"Torque error, joint{'s' if len(joints) > 1 else ''} " + ", ".join(joints)
 
 
 def _number(value: float, d: int) -> str:
@@ -112,6 +113,20 @@ def _failed_note(table, i) -> tuple[bool, str] | None:
     return False, ", ".join(parts)
 
 
+def _unconverged_note(table: pd.DataFrame) -> str:
+    """' EM stopped at train.max_iter ... : spread (3 of 3 runs), ...' when some rows' models did
+    not converge: they are evaluated as they stand, so their numbers are results, but a reader
+    should know (the counts are n_not_converged in the CSV)."""
+    if not {"n_not_converged", "n_runs"} <= set(table.columns) or \
+            not (table["n_not_converged"] > 0).any():
+        return ""
+    rows = table[table["n_not_converged"] > 0]
+    which = ", ".join(f"{d} ({int(k)} of {int(n)} runs)" for d, k, n in
+                      zip(rows["dataset"], rows["n_not_converged"], rows["n_runs"]))
+    return (f" EM stopped at train.max_iter before converging for the models of {which}; they "
+            "are evaluated as they stand.")
+
+
 def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=None) -> str:
     """The one-paragraph legend printed under a table: what the numbers are and the marking rule."""
     if has_std(table):
@@ -135,6 +150,7 @@ def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=N
         rule += (" A run is one reference of one seed and fit; '(k of n diverged)': the mean "
                  "covers the runs that did not diverge, and such a row is never marked; "
                  "'not collected': the training run diverged, so no model was trained.")
+    rule += _unconverged_note(table)
     return (f"{what} Lower is better in every column. {rule}{paper} Torque error, targeted "
             f"joints: per-joint torque nRMSE averaged over the joints Stage 1 targets{tj}; the "
             "other columns are the all-joint values (Eq. 15, Eq. 16)." + (
