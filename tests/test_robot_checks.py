@@ -278,3 +278,11 @@ def test_a_users_missing_robot_file_is_named_where_it_belongs(kind, file, tmp_pa
     # new-robot, copying that robot, names the same place.
     line = _refused(["new-robot", "second", "--from", "myarm"], tmp_path, monkeypatch)
     assert line == f"error: robot myarm: file not found: {folder / file}", line
+
+
+def test_new_robot_names_its_copies_after_the_new_arm(tmp_path, monkeypatch):
+    """The copied URDF and MJCF carry the new name in their root element, and still agree."""
+    folder = _user_robot(tmp_path, monkeypatch, name="arm2")
+    assert '<robot name="arm2">' in (folder / "robot.urdf").read_text()
+    assert '<mujoco model="arm2">' in (folder / "robot.xml").read_text()
+    check_files_agree(str(folder / "robot.urdf"), str(folder / "robot.xml"))

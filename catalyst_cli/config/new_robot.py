@@ -55,6 +55,8 @@ def new_robot(name: str, source: str) -> list[Path]:
         shutil.copytree(urdf.parent, folder)
         if mjcf.parent != urdf.parent:
             shutil.copy2(mjcf, folder / mjcf.name)
+        _rename(folder / urdf.name, r'(<robot\s+name=")[^"]*(")', name)
+        _rename(folder / mjcf.name, r'(<mujoco\s+model=")[^"]*(")', name)
         source_readme = folder / "README.md"
         notes = source_readme.read_text() if source_readme.is_file() else ""
         source_readme.write_text(_readme(name, source, notes))
@@ -68,6 +70,13 @@ def new_robot(name: str, source: str) -> list[Path]:
         yaml_path.unlink(missing_ok=True)
         raise
     return [yaml_path, *sorted(p for p in folder.rglob("*") if p.is_file())]
+
+
+def _rename(path: Path, pattern: str, name: str) -> None:
+    """The copy's own name in its root element, so that tools showing a model's name (MuJoCo's
+    viewer, URDF checkers) do not call the user's arm by its source's name."""
+    text = path.read_text()
+    path.write_text(re.sub(pattern, rf"\g<1>{name}\g<2>", text, count=1))
 
 
 _HEADER = """\
