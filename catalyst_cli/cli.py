@@ -280,9 +280,11 @@ def export(overrides: Optional[List[str]] = OVERRIDES,
            fmt: Optional[str] = typer.Option(
                None, "--format", help="csv or parquet (default: --out's suffix, else csv); a "
                "suffix naming the other format is refused."),
-           out: Optional[str] = typer.Option(None, "--out", help="File, or folder (one that "
-                                             "exists, or DIR/ with a trailing slash) for the "
-                                             "default name trajectory-<name>-<key>.<format>."),
+           out: Optional[str] = typer.Option(None, "--out", help="File with a suffix "
+                                             "(x.csv), or folder (one that exists, or DIR/ "
+                                             "with a trailing slash) for the default name "
+                                             "trajectory-<name>-<key>.<format>; a name with "
+                                             "neither is refused."),
            quiet: bool = QUIET, debug: bool = DEBUG) -> None:
     """A training trajectory (Stage 2, built if missing) at its sampling rate, units in the
     column names, for a real robot's controller to play back."""

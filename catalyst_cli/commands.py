@@ -160,7 +160,8 @@ MIN_PREFIX = 4  # hex digits of a key that `show` accepts
 def list_table(stage: str | None) -> list[dict]:
     """``ls``'s human rows: list_rows' fields plus ``dataset`` (the training dataset a
     stage2, collect, train, evaluate or diagnose artifact is of; ``-`` for the others), and a
-    summary without empty fields."""
+    summary without empty fields or the one the dataset column already shows (an imported
+    collect's ``dataset=<id>``)."""
     rows = list_rows(stage)
     store = Store()
     metas = {(m["stage"], m["key"]): m for m in store.metas(stage)}
@@ -180,12 +181,13 @@ def list_table(stage: str | None) -> list[dict]:
     out = []
     for row in rows:
         meta = metas.get((row["stage"], row["key"]), {})
-        summary = row["summary"]
+        summary, dataset = row["summary"], _dataset(meta, meta_of)
         if "error" not in meta:
             fields = STAGES[meta["stage"]].summary_fields if meta["stage"] in STAGES else ()
-            summary = " ".join(f"{f}={_fmt(meta['summary'][f])}" for f in fields
-                               if _fmt(meta["summary"].get(f)) != "")
-        out.append({**row, "dataset": _dataset(meta, meta_of), "summary": summary})
+            parts = (f"{f}={_fmt(meta['summary'].get(f))}" for f in fields
+                     if _fmt(meta["summary"].get(f)) != "")
+            summary = " ".join(p for p in parts if p != dataset)
+        out.append({**row, "dataset": dataset, "summary": summary})
     return out
 
 

@@ -27,17 +27,28 @@ def check_format(fmt: str) -> None:
 
 def choose_format(fmt: str | None, out: str | None) -> str:
     """The format: ``--format`` if given, else the one ``--out``'s suffix names, else csv. A
-    suffix naming the other format is refused, so x.csv never holds Parquet."""
+    suffix naming the other format is refused, so x.csv never holds Parquet, and so is an
+    ``--out`` with no suffix that is not a folder (see `_check_named`)."""
     named = None
     if out is not None and not _is_folder(out):
         named = SUFFIXES.get(Path(out).suffix.lower())
-    if fmt is None:
-        return named or "csv"
-    check_format(fmt)
-    if named is not None and named != fmt:
-        raise BadInput(f"--out {out}: its suffix {Path(out).suffix} says {named}, but --format "
-                       f"is {fmt}; name the file .{fmt} or drop --format")
-    return fmt
+    if fmt is not None:
+        check_format(fmt)
+        if named is not None and named != fmt:
+            raise BadInput(f"--out {out}: its suffix {Path(out).suffix} says {named}, but "
+                           f"--format is {fmt}; name the file .{fmt} or drop --format")
+    chosen = fmt or named or "csv"
+    _check_named(out, chosen)
+    return chosen
+
+
+def _check_named(out: str | None, fmt: str) -> None:
+    """``--out newdir`` (no suffix, no such folder) is refused: the user most likely meant a
+    folder, and a file named ``newdir`` holding CSV would go unnoticed as one."""
+    if out is None or _is_folder(out) or Path(out).suffix:
+        return
+    raise BadInput(f"--out {out}: not a folder and no file suffix; write {out}/ for a folder "
+                   f"or {out}.{fmt} for a file")
 
 
 def _is_folder(out: str) -> bool:

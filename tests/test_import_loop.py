@@ -146,8 +146,8 @@ def test_import_reads_csv_or_parquet_by_content(form, played, tmp_path):
 
 
 @pytest.mark.parametrize("column, unit, expected", [
-    ("q2", "deg", "rad"), ("tau_applied1", "Nm", "N m"), ("t", "ms", "s"), ("qdd3", "rad/s2",
-                                                                            "rad/s^2")])
+    ("q2", "deg", "rad"), ("tau_applied1", "mNm", "N m"), ("t", "ms", "s"), ("qdd3", "rad/s",
+                                                                             "rad/s^2")])
 def test_a_unit_other_than_exports_is_refused(column, unit, expected, played, tmp_path):
     _, _, recorded = played
     log = _export_names(recorded)

@@ -3,15 +3,16 @@
 The file is CSV or Parquet, told apart by its content (Parquet begins with ``PAR1``), not its
 name. Columns are named as in collect's ``dataset.parquet`` (``t``, ``q<j>``, ``qd<j>``,
 ``qdd<j>``, ``tau<j>``, ``tau_applied<j>``) or as `catalyst export` names them, with the unit in
-brackets (``t [s]``, ``q1 [rad]``, ``tau1 [N m]``); a bracketed unit other than export's is
-refused. ``tau`` is the compensated torque of Eq. 6, ``tau_applied`` the torque the drives
-applied (then tau = tau_applied − Ĉ(q, q̇)q̇ − ĝ(q) from the robot's URDF); either or both. A log
-without ``qd`` or ``qdd`` gets them from ``q`` by the zero-phase differentiator of
-core/differentiate.py at ``dataset_cutoff_hz``. Other columns are ignored. The table is checked
-(names, units, dtypes, NaN, a monotone ``t`` evenly spaced up to a logger's jitter, the joint
-count and range of the robot), then stored as ``collect/<key>/dataset.parquet`` under the config
-``dataset=<first 16 hex digits of the file's sha256>``. Train and evaluate then take it with
-``dataset=<that id>`` and the same overrides.
+brackets (``t [s]``, ``q1 [rad]``, ``tau1 [N m]``), in any usual spelling of that unit
+(``Nm``, ``N·m``, ``rad/s²``, ``rad s^-1``: stages/log_units.py); a different unit (``deg``,
+``mNm``) is refused, never converted. ``tau`` is the compensated torque of Eq. 6,
+``tau_applied`` the torque the drives applied (then tau = tau_applied − Ĉ(q, q̇)q̇ − ĝ(q) from
+the robot's URDF); either or both. A log without ``qd`` or ``qdd`` gets them from ``q`` by the
+zero-phase differentiator of core/differentiate.py at ``dataset_cutoff_hz``. Other columns are
+ignored. The table is checked (names, units, dtypes, NaN, a monotone ``t`` evenly spaced up to a
+logger's jitter, the joint count and range of the robot), then stored as
+``collect/<key>/dataset.parquet`` under the config ``dataset=<first 16 hex digits of the file's
+sha256>``. Train and evaluate then take it with ``dataset=<that id>`` and the same overrides.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import pandas as pd
 from catalyst_cli.core import differentiate
 from catalyst_cli.errors import BadInput
 from catalyst_cli.configured import cad_model, joint_columns, limits, robot_section
+from catalyst_cli.stages.log_units import same_unit
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import sha256_file
 
@@ -108,7 +110,7 @@ def _plain_names(path: Path, frame: pd.DataFrame, robot: str, dof: int, nominal)
         if name in seen:
             raise BadInput(f"{path}: columns '{seen[name]}' and '{column}' both give {name}")
         seen[name] = column
-        if unit is not None and unit != units[name]:
+        if unit is not None and not same_unit(unit, units[name]):
             raise BadInput(f"{path}: column '{column}' is in {unit or 'no unit'}; import takes "
                            f"{name} in {units[name]} (as export writes it), convert it first")
     return frame.rename(columns={c: name for c, (name, _) in named.items()})
