@@ -38,9 +38,17 @@ class _Group(typer.core.TyperGroup):
         return super().format_help(ctx, formatter)
 
 
+# Where things are is chosen by the working directory and the environment, not by an option: a
+# sweep's workers and a cluster's jobs inherit the environment, so they find the same store.
+WHERE = ("Where: artifacts go to the store ./outputs of the working directory; set "
+         "CATALYST_OUTPUTS=DIR to use another. Your configs are read from ./conf of the working "
+         "directory, or --config-dir DIR (or CATALYST_CONFIG_DIR=DIR), before the package's "
+         "own.")
 app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
-                  pretty_exceptions_enable=False,
+                  pretty_exceptions_enable=False, epilog=WHERE,
                   help="CATALYST: physics-guided training data for GMM/GMR robot dynamics models.")
+# What a user tries, to choose the store, before finding CATALYST_OUTPUTS.
+STORE_OPTIONS = ("--root", "--out", "--store", "--output", "--outputs", "--output-dir")
 
 OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. stage1.c_max=30 trajectory=cubic")
 MULTIRUN = typer.Option(False, "-m", "--multirun", help="Sweep: a=1,2,3 runs every point.")
@@ -200,7 +208,8 @@ def show(key: str = typer.Argument(..., help="The artifact's key, as `catalyst l
                                    "lists it."),
          as_json: bool = typer.Option(False, "--json", help="Exactly the meta.json, as JSON."),
          debug: bool = DEBUG) -> None:
-    """The artifact's meta.json."""
+    """The artifact's meta.json (its config, inputs, code, summary), printed as YAML; --json
+    prints it as JSON instead."""
     from catalyst_cli.commands import show_meta
 
     meta = show_meta(key)
@@ -425,6 +434,9 @@ def _main(argv: list[str], debug: bool) -> int:
     except typer.TyperException as exc:  # usage errors: an unknown option, a missing argument
         # `catalyst` alone prints the help and raises a usage error with no message
         message = exc.format_message() or "no command given; the commands are listed above"
+        if getattr(exc, "option_name", None) in STORE_OPTIONS:
+            message = (f"no option {exc.option_name}: the store is ./outputs of the working "
+                       f"directory; set CATALYST_OUTPUTS=DIR to choose another")
         return _fail(BadInput(message), 2, debug)
     except KeyboardInterrupt:
         typer.echo(f"error: {interrupted_message(None)}", err=True)

@@ -45,7 +45,7 @@ OVERRIDES = [
     ("range-gain", "collect", ["collect.kp=-1"], "collect.kp"),
     ("range-decimals", "table", ["table.decimals=99"], "table.decimals"),
     ("c-min-above-c-max", "stage1", ["stage1.c_min=5", "stage1.c_max=2"],
-     "c_min (5) must not exceed c_max (2)"),
+     "stage1.c_min=5, stage1.c_max=2: c_min must not exceed c_max"),
     ("q-min-above-q-max", "stage1", ["robot.q_min=[2.0,2.0,2.0]"], "robot.q_min"),
     ("limits-wrong-length", "stage1", ["robot.qd_max=[1.0]"], "robot.qd_max"),
     ("limits-non-positive", "stage2", ["trajectory=cubic", "robot.qd_max=[0,1,1]"],

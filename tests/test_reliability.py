@@ -370,7 +370,7 @@ def test_editing_the_robot_file_changes_every_key_that_reads_it(stage, trajector
 
 
 @pytest.mark.parametrize("args,fragment", [
-    (("stage1", TINY, "stage1.c_min=5", "stage1.c_max=2"), "c_min (5) must not exceed c_max"),
+    (("stage1", TINY, "stage1.c_min=5", "stage1.c_max=2"), "c_min must not exceed c_max"),
     (("collect", TINY, "robot.mjcf=/nonexistent/robot.xml"), "no such file"),
     (("stage2", TINY, "trajectory=cubic", "robot.qd_max=[0.01,0.01,0.01]"), "qd limit"),
 ], ids=["c-min-above-c-max", "missing-robot-file", "rate-limit-too-small"])

@@ -159,7 +159,8 @@ def parse(overrides) -> list:
     try:
         return [_parse_one(line) for line in overrides]
     except HydraException as exc:  # the hint needs the neighbouring arguments
-        raise BadInput(_split_list_hint(list(overrides)) or _hydra_lines(exc)) from exc
+        raise BadInput(_split_list_hint(list(overrides)) or _bare_word_hint(list(overrides))
+                       or _hydra_lines(exc)) from exc
 
 
 @functools.lru_cache(maxsize=8192)
@@ -216,7 +217,7 @@ def _explain(exc: BaseException, overrides: tuple[str, ...], dirs) -> str:
         group, _, name = exc.missing_cfg_file.rpartition("/")
         options = sorted(exc.options)
         return (f"{group}={name}: no such {group} config{did_you_mean(name, options)}; "
-                f"Available options: {' '.join(options)}")
+                f"Available options: {' '.join(options)}; {_searched(group, dirs)}")
     cause = exc.__cause__
     missing = getattr(cause, "full_key", None)
     if "Could not override" in str(exc) and missing and "not in struct" in str(cause):
@@ -226,6 +227,14 @@ def _explain(exc: BaseException, overrides: tuple[str, ...], dirs) -> str:
         where = f" in {parent}" if parent else ""
         return f"{missing}: no such key{where}{did_you_mean(leaf, keys)}"
     return _hydra_lines(exc)
+
+
+def _searched(group: str, dirs) -> str:
+    """Where a group's configs were looked for, and how the user's own folder is chosen: a
+    config of the user's is missed when the command runs from another folder."""
+    where = " and ".join(str(Path(d) / group) for d in dirs)
+    return (f"searched {where}; your own configs are found in ./conf of the working directory, "
+            f"or in --config-dir DIR (CATALYST_CONFIG_DIR)")
 
 
 def _hydra_lines(exc: BaseException) -> str:
@@ -258,4 +267,21 @@ def _split_list_hint(args: list[str]) -> str | None:
         typed, joined = " ".join(parts), "".join(parts)
         return (f"{typed}: the shell split this list into {len(parts)} arguments at its spaces; "
                 f"quote it ('{joined}') or leave out the spaces")
+    return None
+
+
+def _bare_word_hint(args: list[str]) -> str | None:
+    """A word without ``=`` (``tiny``): overrides are KEY=VALUE; when the word names a config
+    of a group (experiment/tiny.yaml), the override that chooses it. None if every argument
+    has its ``=`` (or is a ``~key`` deletion, which needs none)."""
+    for arg in args:
+        if "=" in arg or arg.startswith("~") or not arg.strip():
+            continue
+        word = arg.strip()
+        groups = sorted({f.parent.name for d in config_dirs() for f in d.glob(f"*/{word}.yaml")})
+        if groups:
+            return (f"{arg}: overrides are KEY=VALUE; did you mean "
+                    f"{' or '.join(f'{g}={word}' for g in groups)}?")
+        return (f"{arg}: overrides are KEY=VALUE (e.g. experiment=tiny, stage1.c_max=30); "
+                f"`catalyst config STAGE` lists the keys")
     return None

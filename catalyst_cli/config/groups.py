@@ -14,7 +14,7 @@ from typing import Any, Optional
 
 from omegaconf import DictConfig
 
-from catalyst_cli.config.checks import per_joint, require
+from catalyst_cli.config.checks import per_joint, require, require_pair
 
 
 
@@ -42,15 +42,15 @@ class Stage1Config:
                 "must be 'sobol' or 'lhs'")
         require(self.c_min >= 1, "stage1.c_min", self.c_min, "must be >= 1")
         require(self.c_max >= 1, "stage1.c_max", self.c_max, "must be >= 1")
-        require(self.c_min <= self.c_max, "stage1.c_min", self.c_min,
-                f"c_min ({self.c_min}) must not exceed c_max ({self.c_max})")
+        require_pair(self.c_min <= self.c_max, "stage1.c_min", self.c_min, "stage1.c_max",
+                     self.c_max, "c_min must not exceed c_max")
         if self.c_star is not None:
             require(self.c_star >= 1, "stage1.c_star", self.c_star, "must be >= 1 or null")
         if self.c_grid is not None:
             grid = list(self.c_grid)
             require(len(grid) > 0 and all(self.c_min <= C <= self.c_max for C in grid),
                     "stage1.c_grid", grid, f"must be a non-empty list of C within "
-                    f"[{self.c_min}, {self.c_max}]")
+                    f"[stage1.c_min, stage1.c_max] = [{self.c_min}, {self.c_max}]")
         require(self.refine >= 0, "stage1.refine", self.refine, "must be >= 0")
         require(self.c_grid is not None or self.refine == 0, "stage1.refine", self.refine,
                 "needs stage1.c_grid (null: every C is fitted)")
@@ -77,8 +77,9 @@ class _Baseline:
 
     def __post_init__(self):
         require(self.t_fin > 0, "trajectory.t_fin", self.t_fin, "must be > 0")
-        require(0 < self.dt <= self.t_fin / 4, "trajectory.dt", self.dt,
-                "must be > 0 and allow at least 4 steps")
+        require(self.dt > 0, "trajectory.dt", self.dt, "must be > 0")
+        require_pair(self.dt <= self.t_fin / 4, "trajectory.dt", self.dt, "trajectory.t_fin",
+                     self.t_fin, "dt must allow at least 4 steps (dt <= t_fin / 4)")
         require(not self.uses_stage1, "trajectory.uses_stage1", self.uses_stage1,
                 f"the {self.family} family does not use Stage 1")
 
@@ -94,7 +95,9 @@ class ChirpConfig(_Baseline):
 
     def __post_init__(self):
         super().__post_init__()
-        require(0 < self.f0 < self.f1, "trajectory.f0", self.f0, f"must be in (0, f1={self.f1})")
+        require(self.f0 > 0, "trajectory.f0", self.f0, "must be > 0")
+        require_pair(self.f0 < self.f1, "trajectory.f0", self.f0, "trajectory.f1", self.f1,
+                     "f0 must be below f1")
         require(0 <= self.tukey_alpha <= 1, "trajectory.tukey_alpha", self.tukey_alpha,
                 "must be in [0, 1]")
         require(0 < self.amplitude_fraction <= 1, "trajectory.amplitude_fraction",
@@ -235,7 +238,9 @@ class EvaluateConfig:
         require(self.family in ("cubic", "fourier"), "evaluate.family", self.family,
                 "must be 'cubic' or 'fourier'")
         require(self.t_fin > 0, "evaluate.t_fin", self.t_fin, "must be > 0")
-        require(0 < self.dt <= self.t_fin / 4, "evaluate.dt", self.dt, "must allow 4 steps")
+        require(self.dt > 0, "evaluate.dt", self.dt, "must be > 0")
+        require_pair(self.dt <= self.t_fin / 4, "evaluate.dt", self.dt, "evaluate.t_fin",
+                     self.t_fin, "dt must allow at least 4 steps (dt <= t_fin / 4)")
         require(self.n_references >= 1, "evaluate.n_references", self.n_references, "must be >= 1")
         require(self.amplitude > 0, "evaluate.amplitude", self.amplitude, "must be > 0")
         require(self.split in ("test", "validation"), "evaluate.split", self.split,
@@ -243,12 +248,14 @@ class EvaluateConfig:
         if self.split == "validation":
             require(self.validation_tag is not None and self.validation_tag != self.tag,
                     "evaluate.validation_tag", self.validation_tag,
-                    f"must be set and differ from evaluate.tag ({self.tag}) for the validation split")
+                    f"must be set and differ from evaluate.tag={self.tag} for the validation "
+                    f"split (evaluate.split=validation)")
         if self.family == "fourier":
             for key in ("orders", "base_frequencies"):
                 v = getattr(self, key)
                 require(v is not None and len(v) == self.n_references, f"evaluate.{key}", v,
-                        f"needs one value per reference ({self.n_references})")
+                        f"needs one value per reference (evaluate.n_references="
+                        f"{self.n_references})")
 
 
 @dataclass

@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from catalyst_cli.config import groups  # schemas of the stage-owned groups (groups imports checks only)
-from catalyst_cli.config.checks import per_joint, require
+from catalyst_cli.config.checks import per_joint, require, require_pair
 from catalyst_cli.errors import BadInput
 
 
@@ -115,8 +115,9 @@ class TrainConfig:
         require(self.em in EM_ENGINES, "train.em", self.em,
                 f"must be one of {', '.join(EM_ENGINES)}")
         require(self.n_fits >= 1, "train.n_fits", self.n_fits, "must be >= 1")
-        require(0 <= self.fit < self.n_fits, "train.fit", self.fit,
-                f"must be in 0..n_fits-1 (n_fits={self.n_fits})")
+        require(self.fit >= 0, "train.fit", self.fit, "must be >= 0")
+        require_pair(self.fit < self.n_fits, "train.fit", self.fit, "train.n_fits", self.n_fits,
+                     "fit must be below n_fits (fits are numbered 0..n_fits-1)")
         require(self.select in ("loglik", "validation"), "train.select", self.select,
                 "must be 'loglik' or 'validation'")
         require(self.holdout_s > 0, "train.holdout_s", self.holdout_s, "must be > 0")
