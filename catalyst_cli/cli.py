@@ -14,7 +14,8 @@ from typing import List, Optional
 import typer
 import yaml
 
-from catalyst_cli.errors import BadInput, CatalystError
+from catalyst_cli.errors import (SIGTERM_EXIT, BadInput, CatalystError, sigterm_interrupts,
+                                 sigterm_received)
 from catalyst_cli.progress import Reporter
 
 
@@ -66,9 +67,17 @@ CONFIG_DIR = typer.Option(
 
 # -- progress and interruption -------------------------------------------------------------------
 class Interrupted(CatalystError):
-    """Ctrl-C (SIGINT) during a command."""
+    """Ctrl-C (SIGINT) or SIGTERM during a command."""
 
     exit_code = 130
+
+    def __init__(self, message: str):
+        super().__init__(message)
+        self.exit_code = _interrupted_code()
+
+
+def _interrupted_code() -> int:
+    return SIGTERM_EXIT if sigterm_received() else 130
 
 
 def interrupted_message(finished: int | None) -> str:
@@ -80,7 +89,8 @@ def interrupted_message(finished: int | None) -> str:
         kept = "no artifact had finished"
     else:
         kept = f"{finished} finished artifact{'s are' if finished > 1 else ' is'} kept"
-    return f"interrupted; {kept}; anything still building was discarded"
+    how = " (SIGTERM)" if sigterm_received() else ""
+    return f"interrupted{how}; {kept}; anything still building was discarded"
 
 
 @contextlib.contextmanager
@@ -405,6 +415,11 @@ def main(argv: list[str] | None = None) -> int:
         argv, config_dir = _take_config_dir(argv)
     except BadInput as exc:
         return _fail(exc, exc.exit_code, debug)
+    with sigterm_interrupts():  # SIGTERM takes Ctrl-C's way out
+        return _with_config_dir(argv, config_dir, debug)
+
+
+def _with_config_dir(argv: list[str], config_dir: str | None, debug: bool) -> int:
     if config_dir is None:
         return _main(argv, debug)
     from catalyst_cli.config.compose import CONFIG_DIR_ENV
@@ -430,7 +445,7 @@ def _main(argv: list[str], debug: bool) -> int:
         return exc.exit_code
     except typer.Abort:
         typer.echo(f"error: {interrupted_message(None)}", err=True)
-        return 130
+        return _interrupted_code()
     except typer.TyperException as exc:  # usage errors: an unknown option, a missing argument
         # `catalyst` alone prints the help and raises a usage error with no message
         message = exc.format_message() or "no command given; the commands are listed above"
@@ -440,11 +455,12 @@ def _main(argv: list[str], debug: bool) -> int:
         return _fail(BadInput(message), 2, debug)
     except KeyboardInterrupt:
         typer.echo(f"error: {interrupted_message(None)}", err=True)
-        return 130
+        return _interrupted_code()
     except Exception as exc:  # an unexpected failure still gets one line
         return _fail(exc, 1, debug, prefix=f"{type(exc).__name__}: ")
     if code == 130:  # typer turns a KeyboardInterrupt (Ctrl-C) into a silent exit 130
         typer.echo(f"error: {interrupted_message(None)}", err=True)
+        return _interrupted_code()
     return code if isinstance(code, int) else 0
 
 

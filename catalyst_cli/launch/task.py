@@ -11,7 +11,7 @@ import socket
 import time
 from dataclasses import dataclass
 
-from catalyst_cli.errors import RuntimeFailure
+from catalyst_cli.errors import RuntimeFailure, sigterm_interrupts
 from catalyst_cli.launch.environment import mismatch
 from catalyst_cli.launch.graph import Node
 from catalyst_cli.progress import Reporter
@@ -65,6 +65,17 @@ class Result:
 def run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
              quiet: bool = True, fan_out: str | None = None, single_thread: bool = True
              ) -> Result:
+    """``_run_node`` with SIGTERM raised as KeyboardInterrupt: a pool worker that SLURM's time
+    limit ends (it signals every process of the job) removes its build's temporary folder, as
+    on Ctrl-C. In the driver's own process the CLI has set this already."""
+    with sigterm_interrupts():
+        return _run_node(node, root, expected_env, *upstream, quiet=quiet, fan_out=fan_out,
+                         single_thread=single_thread)
+
+
+def _run_node(node: Node, root: str, expected_env: dict, *upstream: Result,
+              quiet: bool = True, fan_out: str | None = None, single_thread: bool = True
+              ) -> Result:
     """Build ``node`` from its upstream artifacts, once every upstream task is done.
 
     ``upstream`` are the results of the upstream tasks (Dask passes them, so it starts this
