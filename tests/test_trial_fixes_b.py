@@ -48,10 +48,8 @@ def test_a_store_option_points_to_catalyst_outputs(option, args, tmp_path):
     line = _one_error(err)
     assert "CATALYST_OUTPUTS" in line and "./outputs" in line, line
     assert line.startswith(f"error: no option {option}: "), line
-
-
-def test_other_unknown_options_keep_the_usual_message(tmp_path):
-    code, _, err = in_process(["stage1", "--frobnicate", TINY], tmp_path / "out")
+    # any other unknown option keeps click's message
+    code, _, err = in_process(["stage1", "--frobnicate", TINY], root)
     assert code == 2 and "CATALYST_OUTPUTS" not in err and "--frobnicate" in err
 
 
