@@ -217,7 +217,7 @@ def _explain(exc: BaseException, overrides: tuple[str, ...], dirs) -> str:
         group, _, name = exc.missing_cfg_file.rpartition("/")
         options = sorted(exc.options)
         return (f"{group}={name}: no such {group} config{did_you_mean(name, options)}; "
-                f"Available options: {' '.join(options)}; {_searched(group, dirs)}")
+                f"{_searched(group, dirs)}; Available options: {' '.join(options)}")
     cause = exc.__cause__
     missing = getattr(cause, "full_key", None)
     if "Could not override" in str(exc) and missing and "not in struct" in str(cause):
@@ -233,8 +233,8 @@ def _searched(group: str, dirs) -> str:
     """Where a group's configs were looked for, and how the user's own folder is chosen: a
     config of the user's is missed when the command runs from another folder."""
     where = " and ".join(str(Path(d) / group) for d in dirs)
-    return (f"searched {where}; your own configs are found in ./conf of the working directory, "
-            f"or in --config-dir DIR (CATALYST_CONFIG_DIR)")
+    return (f"searched {where} (your own configs are found in ./conf of the working "
+            f"directory, or in --config-dir DIR or CATALYST_CONFIG_DIR)")
 
 
 def _hydra_lines(exc: BaseException) -> str:
