@@ -14,7 +14,8 @@ from typing import List, Optional
 import typer
 import yaml
 
-from catalyst_cli.errors import BadInput, CatalystError
+from catalyst_cli.errors import (SIGTERM_EXIT, BadInput, CatalystError, sigterm_interrupts,
+                                 sigterm_received)
 from catalyst_cli.progress import Reporter
 
 
@@ -38,9 +39,17 @@ class _Group(typer.core.TyperGroup):
         return super().format_help(ctx, formatter)
 
 
+# Where things are is chosen by the working directory and the environment, not by an option: a
+# sweep's workers and a cluster's jobs inherit the environment, so they find the same store.
+WHERE = ("Where: artifacts go to the store ./outputs of the working directory; set "
+         "CATALYST_OUTPUTS=DIR to use another. Your configs are read from ./conf of the working "
+         "directory, or --config-dir DIR (or CATALYST_CONFIG_DIR=DIR), before the package's "
+         "own.")
 app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
-                  pretty_exceptions_enable=False,
+                  pretty_exceptions_enable=False, epilog=WHERE,
                   help="CATALYST: physics-guided training data for GMM/GMR robot dynamics models.")
+# What a user tries, to choose the store, before finding CATALYST_OUTPUTS.
+STORE_OPTIONS = ("--root", "--out", "--store", "--output", "--outputs", "--output-dir")
 
 OVERRIDES = typer.Argument(None, help="Hydra overrides, e.g. stage1.c_max=30 trajectory=cubic")
 MULTIRUN = typer.Option(False, "-m", "--multirun", help="Sweep: a=1,2,3 runs every point.")
@@ -58,9 +67,17 @@ CONFIG_DIR = typer.Option(
 
 # -- progress and interruption -------------------------------------------------------------------
 class Interrupted(CatalystError):
-    """Ctrl-C (SIGINT) during a command."""
+    """Ctrl-C (SIGINT) or SIGTERM during a command."""
 
     exit_code = 130
+
+    def __init__(self, message: str):
+        super().__init__(message)
+        self.exit_code = _interrupted_code()
+
+
+def _interrupted_code() -> int:
+    return SIGTERM_EXIT if sigterm_received() else 130
 
 
 def interrupted_message(finished: int | None) -> str:
@@ -72,7 +89,8 @@ def interrupted_message(finished: int | None) -> str:
         kept = "no artifact had finished"
     else:
         kept = f"{finished} finished artifact{'s are' if finished > 1 else ' is'} kept"
-    return f"interrupted; {kept}; anything still building was discarded"
+    how = " (SIGTERM)" if sigterm_received() else ""
+    return f"interrupted{how}; {kept}; anything still building was discarded"
 
 
 @contextlib.contextmanager
@@ -200,7 +218,8 @@ def show(key: str = typer.Argument(..., help="The artifact's key, as `catalyst l
                                    "lists it."),
          as_json: bool = typer.Option(False, "--json", help="Exactly the meta.json, as JSON."),
          debug: bool = DEBUG) -> None:
-    """The artifact's meta.json."""
+    """The artifact's meta.json (its config, inputs, code, summary), printed as YAML; --json
+    prints it as JSON instead."""
     from catalyst_cli.commands import show_meta
 
     meta = show_meta(key)
@@ -398,6 +417,11 @@ def main(argv: list[str] | None = None) -> int:
         argv, config_dir = _take_config_dir(argv)
     except BadInput as exc:
         return _fail(exc, exc.exit_code, debug)
+    with sigterm_interrupts():  # SIGTERM takes Ctrl-C's way out
+        return _with_config_dir(argv, config_dir, debug)
+
+
+def _with_config_dir(argv: list[str], config_dir: str | None, debug: bool) -> int:
     if config_dir is None:
         return _main(argv, debug)
     from catalyst_cli.config.compose import CONFIG_DIR_ENV
@@ -423,18 +447,22 @@ def _main(argv: list[str], debug: bool) -> int:
         return exc.exit_code
     except typer.Abort:
         typer.echo(f"error: {interrupted_message(None)}", err=True)
-        return 130
+        return _interrupted_code()
     except typer.TyperException as exc:  # usage errors: an unknown option, a missing argument
         # `catalyst` alone prints the help and raises a usage error with no message
         message = exc.format_message() or "no command given; the commands are listed above"
+        if getattr(exc, "option_name", None) in STORE_OPTIONS:
+            message = (f"no option {exc.option_name}: the store is ./outputs of the working "
+                       f"directory; set CATALYST_OUTPUTS=DIR to choose another")
         return _fail(BadInput(message), 2, debug)
     except KeyboardInterrupt:
         typer.echo(f"error: {interrupted_message(None)}", err=True)
-        return 130
+        return _interrupted_code()
     except Exception as exc:  # an unexpected failure still gets one line
         return _fail(exc, 1, debug, prefix=f"{type(exc).__name__}: ")
     if code == 130:  # typer turns a KeyboardInterrupt (Ctrl-C) into a silent exit 130
         typer.echo(f"error: {interrupted_message(None)}", err=True)
+        return _interrupted_code()
     return code if isinstance(code, int) else 0
 
 
