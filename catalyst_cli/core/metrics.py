@@ -1,6 +1,7 @@
 """Evaluation metrics of the tracking experiments (paper Sec. IV-C, Eqs. 15-16).
 
 - nrmse: Eq. 15, per joint, normalised by the min-max range of the true series y.
+- nrmse_over: Eq. 15's RMS error over a range given from outside (the fixed-range torque error).
 - c_fb: Eq. 16, the feedback share of the squared torque, in percent.
 - metrics_rows: the rows of ``metrics.parquet`` (reference, joint, torque_nrmse,
   tracking_nrmse, c_fb_pct), joint 0 being all joints combined.
@@ -87,6 +88,30 @@ def nrmse(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
     span = y.max(axis=0) - y.min(axis=0)
     out = np.full(span.shape, np.nan)
     ok = span > 0.0
+    out[ok] = rmse[ok] / span[ok]
+    return out
+
+
+def value_range(y: np.ndarray) -> np.ndarray:
+    """max y − min y per column, shape (dof,)."""
+    y = _as_2d(y, "y")
+    return y.max(axis=0) - y.min(axis=0)
+
+
+def nrmse_over(y: np.ndarray, y_hat: np.ndarray, span) -> np.ndarray:
+    """sqrt(mean((y − y_hat)²)) / span per column: Eq. 15 with the range ``span`` (dof,) given
+    rather than taken from y, so that every model is scaled by the same figure (the evaluation's
+    fixed range: the plant's noise-free compensated torque along the reference).
+
+    NaN for a column whose span is not positive (or not finite). ValueError if the shapes differ.
+    """
+    y, y_hat = _pair(y, y_hat, ("y", "y_hat"))
+    span = np.asarray(span, dtype=float).reshape(-1)
+    if span.shape != (y.shape[1],):
+        raise ValueError(f"span has {span.size} entries but y has {y.shape[1]} columns")
+    rmse = np.sqrt(np.mean((y - y_hat) ** 2, axis=0))
+    out = np.full(span.shape, np.nan)
+    ok = np.isfinite(span) & (span > 0.0)
     out[ok] = rmse[ok] / span[ok]
     return out
 
@@ -208,6 +233,26 @@ def metrics_rows(series: Mapping[str, Mapping[str, np.ndarray]]) -> list[dict]:
         if missing:
             raise ValueError(f"series of reference {name!r} lacks {missing}")
         rows.extend(reference_metrics(name, **{k: arrays[k] for k in SERIES_KEYS}))
+    return rows
+
+
+def fixed_range_rows(reference: str, *, tau: np.ndarray, tau_pred: np.ndarray,
+                     span) -> list[dict]:
+    """The fixed-range torque error of one reference run: joint 0 (all joints) then 1..dof.
+
+    torque_nrmse_fixed = RMS(tau − tau_pred) / span per joint (`nrmse_over`), joint 0 the mean
+    over the joints whose value is finite, as Eq. 15's all-joints figure. torque_range_fixed is
+    ``span`` per joint, NaN for joint 0 (a mean of ratios has no single denominator).
+
+    Warns DroppedJointWarning when joint 0's mean leaves out NaN joints.
+    """
+    ratio = nrmse_over(tau, tau_pred, span)
+    span = np.asarray(span, dtype=float).reshape(-1)
+    rows = [{"reference": reference, "joint": 0,
+             "torque_nrmse_fixed": _mean(ratio, f"{reference}: fixed-range torque nRMSE"),
+             "torque_range_fixed": float("nan")}]
+    rows += [{"reference": reference, "joint": j + 1, "torque_nrmse_fixed": float(ratio[j]),
+              "torque_range_fixed": float(span[j])} for j in range(span.size)]
     return rows
 
 

@@ -106,7 +106,6 @@ class OracleModel:
         self.plant, self.cad = plant, cad
 
     def predict(self, X) -> np.ndarray:
-        from catalyst_cli.sim.oracle import plant_inverse_dynamics
+        from catalyst_cli.sim.oracle import compensated_inverse_dynamics
 
-        q, qd, qdd = _split(X, self.cad.dof)
-        return plant_inverse_dynamics(self.plant, q, qd, qdd) - self.cad.bias(q, qd)
+        return compensated_inverse_dynamics(self.plant, self.cad, *_split(X, self.cad.dof))

@@ -22,7 +22,7 @@ AGAINST = ("catalyst", "cubic")  # every arm is paired against these two
 # Eq. 15 divides by the range of the measured torque in the model's own closed-loop run, so a
 # feedforward that makes the feedback fight harder can lower it; the RMSE in N·m cannot.
 ABLATION_METRICS = ("torque_error", "torque_error_targeted", "torque_rmse_nm", "fb_torque_pct")
-ABSOLUTE_PAIRED = ("torque_rmse_nm",)  # paired here: the models table's pairs have nRMSE only
+ABSOLUTE_PAIRED = ("torque_rmse_nm",)  # paired here: the models table's pairs have no N·m rows
 _ROW = {**DATASET_LABELS, "catalyst": "CATALYST (paper)"}
 _HEAD = {"torque_error": "torque nRMSE, all joints", "torque_error_targeted":
          "torque nRMSE, targeted joints", "torque_rmse_nm": "torque RMSE [N·m], all joints",
@@ -65,7 +65,8 @@ def ablation_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Genera
         sub = sub[sub["dataset"].isin([*SWITCH_ARMS, PLUS, *AGAINST])]
         present = set(sub["dataset"])
         for arm in (a for a in ("catalyst", *SWITCH_ARMS, PLUS) if a in present):
-            paired = (*PAIR_METRICS, *ABSOLUTE_PAIRED) if arm in SWITCH_ARMS else ABSOLUTE_PAIRED
+            paired = (tuple(dict.fromkeys((*PAIR_METRICS, *ABSOLUTE_PAIRED)))
+                      if arm in SWITCH_ARMS else ABSOLUTE_PAIRED)
             p = paired_comparisons(sub[sub["dataset"].isin([arm, *AGAINST])], targeted_joints,
                                    rng, baseline=arm, model=model, plant=plant, n_boot=n_boot,
                                    metrics_paired=paired)

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.report.render import _failed_note
-from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, average_fits,
+from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, PAIR_METRICS, average_fits,
                                         is_undefined, paired_comparisons, summarise)
 
 MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "cad": "CAD only (floor)",
@@ -25,12 +25,16 @@ DATASET_LABELS = {**LABELS, "fourier_optimal": "Fourier, log det optimal",
                   "catalyst_s2": "CATALYST + S2 (no high harmonics)",
                   "catalyst_s3": "CATALYST + S3 (Stage 1 EM start)"}
 PLUS = "catalyst_plus"  # pairs.csv holds it minus every other row of its plant
-COLUMNS = ("torque_error", "torque_rmse_nm", "fb_torque_pct", "tracking_error")
+COLUMNS = ("torque_error", "torque_rmse_nm", "fb_torque_pct", "tracking_error",
+           "torque_error_fixed")
+# The torque RMSE in N·m of these pairs is the ablation's (report/ablation.py), kept there.
+MODELS_PAIRED = tuple(m for m in PAIR_METRICS if m != "torque_rmse_nm")
 # The run outcomes of each row (report.tables.OUTCOMES and saturated_pct): means are over the runs
 # that did not diverge, and these say how many did.
 OUTCOME_COLUMNS = ("n_runs", "n_diverged", "n_not_collected", "saturated_pct")
 _HEAD = {"torque_error": "torque nRMSE", "torque_rmse_nm": "torque RMSE [N·m]",
-         "fb_torque_pct": "C_FB [%]", "tracking_error": "tracking nRMSE"}
+         "fb_torque_pct": "C_FB [%]", "tracking_error": "tracking nRMSE",
+         "torque_error_fixed": "torque nRMSE, fixed range"}
 
 
 def _cells(metrics: pd.DataFrame) -> pd.DataFrame:
@@ -50,14 +54,16 @@ def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
     """models.csv: per plant, case and row (model x dataset, then the fixed models once), the
     mean and sample std over seeds of the per-seed means over references (report.summarise).
 
-    Columns: plant, case, model, dataset, n_seeds, then each of COLUMNS and its ``_std``.
+    Columns: plant, case, model, dataset, n_seeds, then each of COLUMNS and its ``_std``
+    (torque_error_fixed only when the metrics carry it).
     """
     cells = _cells(metrics)
     frames = []
+    columns = _columns(metrics)
     for plant, g in cells.groupby("plant", sort=False):
         s = summarise(g.drop(columns=["plant", "model", "source"]), targeted_joints)
         label = s["dataset"].str.partition(":")
-        keep = ["case", "n_seeds", *(c for c in COLUMNS), *(f"{c}_std" for c in COLUMNS),
+        keep = ["case", "n_seeds", *columns, *(f"{c}_std" for c in columns),
                 *OUTCOME_COLUMNS]
         frames.append(s[keep].assign(plant=plant, model=label[0], dataset=label[2]))
     out = pd.concat(frames, ignore_index=True)
@@ -72,8 +78,13 @@ def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
         return (first["plant"].index(r.plant), first["case"].index(r.case), *row)
 
     out = out.iloc[sorted(range(len(out)), key=rank)]
-    return out[["plant", "case", "model", "dataset", "n_seeds", *(c for c in COLUMNS),
-                *(f"{c}_std" for c in COLUMNS), *OUTCOME_COLUMNS]].reset_index(drop=True)
+    return out[["plant", "case", "model", "dataset", "n_seeds", *columns,
+                *(f"{c}_std" for c in columns), *OUTCOME_COLUMNS]].reset_index(drop=True)
+
+
+def _columns(metrics: pd.DataFrame) -> list[str]:
+    """COLUMNS, without the fixed-range torque error when the metrics predate it."""
+    return [c for c in COLUMNS if c != "torque_error_fixed" or "torque_nrmse_fixed" in metrics]
 
 
 def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generator, *,
@@ -92,12 +103,12 @@ def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generato
     for (plant, model), g in learned.groupby(["plant", "model"], sort=False):
         sub = g.drop(columns=["plant", "model", "dataset"]).rename(columns={"source": "dataset"})
         rows.append(paired_comparisons(sub, targeted_joints, rng, baseline=baseline, model=model,
-                                       plant=plant, n_boot=n_boot))
+                                       plant=plant, n_boot=n_boot, metrics_paired=MODELS_PAIRED))
     if {"pplm", "ls"} <= set(learned["model"]):
         for (plant, dataset), g in learned.groupby(["plant", "source"], sort=False):
             sub = g.drop(columns=["plant", "dataset", "source"]).rename(columns={"model": "dataset"})
             p = paired_comparisons(sub, targeted_joints, rng, baseline="pplm", model="pplm-ls",
-                                   plant=plant, n_boot=n_boot)
+                                   plant=plant, n_boot=n_boot, metrics_paired=MODELS_PAIRED)
             p["verdict"] = p["verdict"].str.replace("pplm ", "PPLM ", regex=False)
             rows.append(p.assign(baseline=dataset, dataset=dataset))
     rows += [_plus_pairs(g, targeted_joints, rng, plant, n_boot)
@@ -120,7 +131,7 @@ def _plus_pairs(cells: pd.DataFrame, targeted_joints, rng: np.random.Generator, 
     sub = cells.drop(columns=["plant", "model", "source"])  # dataset = "model:dataset"
     for model in plus:
         p = paired_comparisons(sub, targeted_joints, rng, baseline=f"{model}:{PLUS}",
-                               n_boot=n_boot)
+                               n_boot=n_boot, metrics_paired=MODELS_PAIRED)
         if p.empty:
             continue
         other = p["dataset"].str.partition(":")
@@ -153,10 +164,12 @@ def _cell(row, col: str, d: int) -> str:
 
 def models_markdown(summary: pd.DataFrame, plant: str, cases, beyond_paper, decimals: int) -> str:
     """One plant's models table: rows dataset x learned model, then the fixed models; per case
-    torque nRMSE, torque RMSE in N·m and C_FB (mean ± std over seeds)."""
+    torque nRMSE, the fixed-range torque nRMSE (when present), torque RMSE in N·m and C_FB (mean
+    ± std over seeds)."""
     s = summary[summary["plant"] == plant]
     beyond = set(beyond_paper)
-    cols = ("torque_error", "torque_rmse_nm", "fb_torque_pct")
+    cols = tuple(c for c in ("torque_error", "torque_error_fixed", "torque_rmse_nm",
+                             "fb_torque_pct") if c in s.columns)
     head = ["Training data", "Model"] + [f"{_case(c)} {_HEAD[k]}" for c in cases for k in cols]
     n = int(s["n_seeds"].max())
     lines = [f"Models table, plant={plant} (mean ± std over {n} seed{'s' if n > 1 else ''}):",

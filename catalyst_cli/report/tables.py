@@ -7,8 +7,10 @@ The metrics frame has one row per (case, dataset, seed, reference, joint) with t
 `dataset, case, seed, reference, joint, torque_nrmse, tracking_nrmse, c_fb_pct`; `joint` 0 is all
 joints combined, joints 1..dof are the single joints (the evaluate stage's `metrics.parquet`, one
 per dataset, case and seed, stacked). nRMSE is Eq. 15, C_FB is Eq. 16 in percent. Optional
-columns: `torque_rmse_nm` and `fb_rms_nm` (absolute torque error and feedback torque, N m), and
-`fit` (several EM fits per dataset and seed: a cell averages them, reference by reference).
+columns: `torque_rmse_nm` and `fb_rms_nm` (absolute torque error and feedback torque, N m),
+`torque_nrmse_fixed` (the torque error over the reference's fixed range, the same denominator for
+every model; summarised as `torque_error_fixed`), and `fit` (several EM fits per dataset and seed:
+a cell averages them, reference by reference).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from catalyst_cli.errors import BadInput
 
 __all__ = [
     "ABSOLUTE",
+    "FIXED_RANGE",
     "CASES",
     "DATASETS",
     "LABELS",
@@ -68,8 +71,18 @@ ABSOLUTE = ("torque_rmse_nm", "fb_rms_nm")
 """Absolute figures beside C_FB (N m), when the metrics carry them: C_FB alone misleads, since a
 badly wrong feedforward forces an equally large feedback and reads about 50 %."""
 
-PAIR_METRICS = ("torque_error", "torque_error_targeted", "tracking_error", "fb_torque_pct")
-"""The metrics of the paired comparisons (the table's column names)."""
+FIXED_RANGE = {"torque_error_fixed": "torque_nrmse_fixed"}
+"""The torque error over the reference's fixed range (joint 0: mean over joints, as Eq. 15),
+when the metrics carry it: its denominator is the same for every model, so a feedforward that
+makes the loop's torque swing wider does not read smaller."""
+
+PAIR_METRICS = ("torque_error", "torque_error_targeted", "tracking_error", "fb_torque_pct",
+                "torque_error_fixed", "torque_rmse_nm")
+"""The metrics of the paired comparisons (the table's column names); the last two only when the
+metrics carry them (`paired_comparisons` leaves out an optional one that is absent)."""
+
+OPTIONAL_PAIRED = ("torque_error_fixed", "torque_rmse_nm", "fb_rms_nm")
+"""Paired metrics that older metrics frames lack."""
 
 PAIR_COLUMNS = ("case", "baseline", "dataset", "model", "plant", "metric", "mean_diff", "ci_low",
                 "ci_high", "n_seeds", "verdict", "half_width", "boot_low", "boot_high",
@@ -122,7 +135,7 @@ def _check_metrics(metrics) -> pd.DataFrame:
         raise BadInput(f"metrics lacks the columns {missing} (has {list(metrics.columns)})")
     if metrics.empty:
         raise BadInput("metrics is empty")
-    optional = [c for c in (*ABSOLUTE, "fit") if c in metrics.columns]
+    optional = [c for c in (*ABSOLUTE, *FIXED_RANGE.values(), "fit") if c in metrics.columns]
     m = metrics.loc[:, [*_REQUIRED, *optional]].copy()
     for c, v in outcome_counts(metrics).items():
         m[c] = v
@@ -232,7 +245,7 @@ def per_seed(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataFr
     """One row per (case, dataset, seed): the means over the case's references.
 
     Columns: case, dataset, seed, torque_error, tracking_error, fb_torque_pct (joint-0 values),
-    [torque_rmse_nm, fb_rms_nm when present], torque_error_targeted (the per-joint torque nRMSE
+    [torque_rmse_nm, fb_rms_nm, torque_error_fixed when present], torque_error_targeted (the per-joint torque nRMSE
     averaged over `targeted_joints`, 1-based, for each reference, then over references).
     Several EM fits of a cell are averaged first (`average_fits`).
     """
@@ -248,8 +261,9 @@ def per_reference(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.D
 def _per_seed(metrics, targeted_joints, groups: list[str]) -> pd.DataFrame:
     m = _check_metrics(metrics)
     tj = _check_targeted(targeted_joints, set(m["joint"]) - {0})
-    j0 = m[m["joint"] == 0].rename(columns={v: k for k, v in _SOURCE.items()})
-    cols = list(METRICS) + [c for c in ABSOLUTE if c in m.columns]
+    j0 = m[m["joint"] == 0].rename(columns={v: k for k, v in {**_SOURCE, **FIXED_RANGE}.items()})
+    cols = (list(METRICS) + [c for c in ABSOLUTE if c in m.columns]
+            + [k for k, v in FIXED_RANGE.items() if v in m.columns])
     out = usable_mean(j0, groups, cols)
     tgt = m[m["joint"].isin(tj)]
     ref_groups = list(dict.fromkeys([*groups, "reference"]))
@@ -311,11 +325,12 @@ def summarise(metrics: pd.DataFrame, targeted_joints: Sequence[int]) -> pd.DataF
     Per seed, each value is the mean over the case's test references (`per_seed`); across seeds
     the mean, the sample std (ddof=1; 0 with a single seed) and the 95 % Student t interval of
     the mean (NaN with a single seed). Columns: case, dataset, n_seeds, torque_error,
-    tracking_error, fb_torque_pct, [torque_rmse_nm, fb_rms_nm], torque_error_targeted, then each
-    with `_std`, then each with `_ci_low` and `_ci_high`.
+    tracking_error, fb_torque_pct, [torque_rmse_nm, fb_rms_nm, torque_error_fixed],
+    torque_error_targeted, then each with `_std`, then each with `_ci_low` and `_ci_high`.
     """
     ps = per_seed(metrics, targeted_joints)
-    cols = [*METRICS, *(c for c in ABSOLUTE if c in ps.columns), "torque_error_targeted"]
+    cols = [*METRICS, *(c for c in (*ABSOLUTE, *FIXED_RANGE) if c in ps.columns),
+            "torque_error_targeted"]
     return _across_seeds(ps, ["case", "dataset"], cols, ci=True)
 
 
@@ -361,7 +376,7 @@ def main_table(summary: pd.DataFrame, case: str) -> pd.DataFrame:
     # absolute figures.
     extra = ["n_seeds", "n_runs", "n_diverged", "n_not_collected", "saturated_pct",
              "n_not_converged"]
-    absolute = [c for c in ABSOLUTE if c in rows.columns]
+    absolute = [c for c in (*FIXED_RANGE, *ABSOLUTE) if c in rows.columns]
     for c in [*METRICS, "torque_error_targeted", *absolute]:
         if f"{c}_ci_low" in rows.columns and several:
             extra += [f"{c}_ci_low", f"{c}_ci_high"]
@@ -388,8 +403,8 @@ def marks(table: pd.DataFrame) -> pd.DataFrame:
     are our cells of a row with a diverged or untrained run: its mean covers the runs that
     survived, which is no basis for "best".
     """
-    columns = [c for c in [*METRICS, "torque_error_targeted", *(f"paper_{m}" for m in METRICS)]
-               if c in table.columns]
+    columns = [c for c in [*METRICS, "torque_error_targeted", *FIXED_RANGE,
+                           *(f"paper_{m}" for m in METRICS)] if c in table.columns]
     out = pd.DataFrame("", index=table.index, columns=columns)
     failed = np.zeros(len(table), bool)
     if "n_diverged" in table.columns:
@@ -451,6 +466,7 @@ def paired_comparisons(metrics: pd.DataFrame, targeted_joints: Sequence[int],
     """
     ps = per_seed(metrics, targeted_joints)
     pr = per_reference(metrics, targeted_joints)
+    metrics_paired = [c for c in metrics_paired if c in ps.columns or c not in OPTIONAL_PAIRED]
     if baseline not in set(ps["dataset"]):
         return pd.DataFrame(columns=list(PAIR_COLUMNS))
     label = LABELS.get(baseline, baseline).replace("(Proposed) ", "")

@@ -28,10 +28,20 @@ def plant_inverse_dynamics(plant: Plant, q, qd, qdd) -> np.ndarray:
     spec = plant.spec
     if not spec.has_effects:
         return tau
-    zero, one = np.zeros(plant.dof), np.ones(plant.dof)
-    for i in range(len(q)):
-        e0 = spec.effect_torque(q[i], qd[i], zero)
-        mu_s = spec.effect_torque(q[i], qd[i], one) - e0  # the load term per N·m of |τ_motor|
-        a = tau[i] + e0
-        tau[i] = a / (1.0 - mu_s * np.sign(a))
+    # every state at once: the effects are elementwise in (q, q̇, τ_motor)
+    e0 = spec.effect_torque(q, qd, np.zeros_like(tau))
+    mu_s = spec.effect_torque(q, qd, np.ones_like(tau)) - e0  # the load term per N·m of |τ_motor|
+    a = tau + e0
+    tau = a / (1.0 - mu_s * np.sign(a))
     return tau
+
+
+def compensated_inverse_dynamics(plant: Plant, nominal, q, qd, qdd) -> np.ndarray:
+    """The plant's noise-free compensated torque τ*(q, q̇, q̈) − Ĉ(q, q̇)q̇ − ĝ(q), (n, dof).
+
+    τ* is `plant_inverse_dynamics` (every deterministic effect of the plant, no measurement
+    noise); Ĉq̇ + ĝ is ``nominal``'s (a RobotModel of the CAD URDF), the terms the loop adds
+    itself. What a perfect feedforward predicts along a motion: the oracle's prediction, and,
+    along a reference, the fixed range of the torque error (stages/evaluate.py).
+    """
+    return plant_inverse_dynamics(plant, q, qd, qdd) - nominal.bias(q, qd)

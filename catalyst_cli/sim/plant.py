@@ -140,17 +140,19 @@ class PlantSpec:
         return any(getattr(self, n) is not None for n in EFFECT_KEYS[:-1])
 
     def effect_torque(self, q, qd, tau_motor) -> np.ndarray:
-        """The torque the realistic effects take from the joints at one state, shape (dof,):
-        sigmoid friction (Gaz et al. 2019) + position ripple + load-dependent friction."""
-        dof = len(q)
-        out = np.zeros(dof)
+        """The torque the realistic effects take from the joints at one state, shape (dof,), or
+        at n states, arrays (n, dof) -> (n, dof): sigmoid friction (Gaz et al. 2019) + position
+        ripple + load-dependent friction."""
+        q = np.asarray(q, dtype=float)
+        dof = q.shape[-1]
+        out = np.zeros(q.shape)
         if self.sigmoid_phi1 is not None:
             p1, p2, p3 = (self.per_joint(f"sigmoid_phi{i}", dof) for i in (1, 2, 3))
             out += p1 / (1 + np.exp(-p2 * (qd + p3))) - p1 / (1 + np.exp(-p2 * p3))
         if self.ripple_amplitude is not None:
             k = np.asarray(self.ripple_harmonics, dtype=float)
             amp = np.broadcast_to(np.asarray(self.ripple_amplitude, dtype=float), (dof, k.size))
-            out += np.sum(amp * np.sin(np.multiply.outer(q, k)), axis=1)
+            out += np.sum(amp * np.sin(np.multiply.outer(q, k)), axis=-1)
         if self.load_friction is not None:
             mu = self.per_joint("load_friction", dof)
             out += mu * np.abs(tau_motor) * np.tanh(qd / self.load_friction_velocity)

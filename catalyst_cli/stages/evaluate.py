@@ -24,13 +24,17 @@ SERIES = ("q_ref", "qd_ref", "qdd_ref", "q", "qd", "qdd", "tau_ff", "tau_fb", "t
 # The metrics of a run, and their partial_* twins: a diverged run's values up to the divergence,
 # kept for the reader and never averaged into a table cell.
 NON_FINITE_FF = "the model's feedforward is NaN or inf"
-RUN_METRICS = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "fb_rms_nm")
+RUN_METRICS = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "fb_rms_nm",
+               "torque_nrmse_fixed")
+# The fixed range's column: the reference's, never the run's, so it is not NaN when a run fails.
+FIXED_RANGE = "torque_range_fixed"
 NOT_COLLECTED = "not_collected"
 
 
 class Evaluate(Stage):
     name = "evaluate"
-    version = 3  # 3: clipped torques, diverged references published (status, partial_*)
+    version = 4  # 3: clipped torques, diverged references published (status, partial_*);
+    # 4: the fixed-range torque error (torque_nrmse_fixed, torque_range_fixed)
     reads = ("robot", "plant", "collect", "evaluate", "seed")
     machine_factors = ("blas",)  # the model's predictions round by the kernel (docs/machines.md)
     summary_fields = ("case", "status", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
@@ -96,12 +100,18 @@ def _not_collected(ctx: BuildContext, case: dict) -> dict:
 
     dof = len(ctx.cfg.robot.q_min)
     with core_errors(f"evaluate={case['name']}", keys="evaluate"):
-        names = [r[0] for r in references(case, centred_limits(ctx.cfg), ctx.cfg.seed)]
+        refs = [(name, q + rest_pose(ctx.cfg), qd, qdd)
+                for name, _, q, qd, qdd in references(case, centred_limits(ctx.cfg), ctx.cfg.seed)]
+    names = [r[0] for r in refs]
+    # the fixed range is the reference's: known without a model
+    plant, nominal = make_plant(ctx.cfg), cad_model(ctx.cfg)
+    spans = {name: fixed_range(plant, nominal, q, qd, qdd) for name, q, qd, qdd in refs}
     empty = np.empty((0, dof))
     frame = state_frame(np.empty(0), **{k: empty for k in SERIES})
     frame.insert(0, "reference", pd.Series(dtype=str))
     catalog.save(ctx.out, "evaluate.series", frame)
     rows = [{"reference": n, "joint": j, **{m: np.nan for m in RUN_METRICS},
+             FIXED_RANGE: float(spans[n][j - 1]) if j else np.nan,
              **{f"partial_{m}": np.nan for m in RUN_METRICS}, "status": NOT_COLLECTED,
              "saturation": np.nan} for n in names for j in range(dof + 1)]
     catalog.save(ctx.out, "evaluate.metrics", pd.DataFrame(rows))
@@ -115,8 +125,9 @@ def track_references(cfg, model, advance=lambda n: None):
     """Track each of the case's references with ``model`` as feedforward.
 
     Returns (series, runs): name -> arrays (cut at a divergence), and name -> the run's outcome
-    {clipped (n, dof) bool, divergence (None or sim.Divergence), why}. The same true plant as
-    `collect` (its unmodeled effects and noise, seeded per reference, its effort limits).
+    {clipped (n, dof) bool, divergence (None or sim.Divergence), why, torque_range_fixed (dof,):
+    `fixed_range` of the whole reference}. The same true plant as `collect` (its unmodeled
+    effects and noise, seeded per reference, its effort limits).
     """
     from catalyst_cli.core.trajectories import reference_tag, references
     from catalyst_cli.sim import Divergence, run_feedforward_tracking
@@ -163,9 +174,24 @@ def track_references(cfg, model, advance=lambda n: None):
         series[name] = dict(t=t[:n], q_ref=q_ref[:n], qd_ref=qd_ref[:n], qdd_ref=qdd_ref[:n],
                             q=out["q"], qd=out["qd"], qdd=out["qdd"], tau_ff=tau_ff[:n],
                             tau_fb=out["tau_fb"], tau=out["tau"], tau_pred=tau_pred)
-        runs[name] = {"clipped": out["clipped"], "divergence": d, "why": why}
+        runs[name] = {"clipped": out["clipped"], "divergence": d, "why": why,
+                      FIXED_RANGE: fixed_range(plant, nominal, q_ref, qd_ref, qdd_ref)}
         advance(1)
     return series, runs
+
+
+def fixed_range(plant, nominal, q_ref, qd_ref, qdd_ref) -> np.ndarray:
+    """Per joint, the range along the whole reference of the plant's noise-free compensated
+    torque τ*(ref) − Ĉ(q_ref, q̇_ref)q̇_ref − ĝ(q_ref): the denominator of torque_nrmse_fixed.
+
+    It reads the reference, the plant and the CAD model only, so every model evaluated on the
+    reference is scaled by the same figure (Eq. 15's own-run range is the measured torque's, which
+    a bad feedforward widens). ``plant`` is `make_plant`'s, ``nominal`` the loop's CAD model.
+    """
+    from catalyst_cli.core.metrics import value_range
+    from catalyst_cli.sim.oracle import compensated_inverse_dynamics
+
+    return value_range(compensated_inverse_dynamics(plant, nominal, q_ref, qd_ref, qdd_ref))
 
 
 def metrics_from_series(series: dict[str, dict[str, np.ndarray]],
@@ -178,12 +204,17 @@ def metrics_from_series(series: dict[str, dict[str, np.ndarray]],
     torque_rmse_nm = RMS(tau - tau_pred) and fb_rms_nm = RMS(tau_fb), per joint, and for joint 0
     pooled over every joint and sample.
 
+    With each run's ``torque_range_fixed`` (``runs``, as `track_references` gives it; stored in
+    metrics.parquet, so a reader recomputes from the rows' values) the rows also carry
+    torque_nrmse_fixed = RMS(tau - tau_pred) / that range, joint 0 the mean over joints
+    (`core.metrics.fixed_range_rows`), and the range itself (NaN for joint 0).
+
     ``runs`` (name -> {clipped, divergence}, as `track_references` returns) adds per row the
     ``status`` and the ``saturation`` (fraction of control steps clipped on that joint; joint 0:
     on any joint). A diverged reference's metrics are NaN; its values up to the divergence
     (NaN below two samples) go in the ``partial_*`` columns, which are NaN for every other run.
     """
-    from catalyst_cli.core.metrics import metrics_rows
+    from catalyst_cli.core.metrics import fixed_range_rows, metrics_rows
 
     keys = ("q_ref", "q", "tau", "tau_pred", "tau_ff", "tau_fb")
     runs = runs or {}
@@ -191,15 +222,23 @@ def metrics_from_series(series: dict[str, dict[str, np.ndarray]],
     for name, s in series.items():
         run = runs.get(name, {})
         diverged = run.get("divergence") is not None
+        span = run.get(FIXED_RANGE)
         if len(s["q"]) >= 2:
             own = metrics_rows({name: {k: s[k] for k in keys}})
             _add_absolute(own, s)
+            if span is not None:
+                for row, fixed in zip(own, fixed_range_rows(name, tau=s["tau"],
+                                                            tau_pred=s["tau_pred"], span=span)):
+                    row.update(fixed)
         else:
             own = [{"reference": name, "joint": j, **{m: np.nan for m in RUN_METRICS}}
                    for j in range(s["q"].shape[1] + 1)]
+            if span is not None:
+                for row in own:
+                    row[FIXED_RANGE] = float(span[row["joint"] - 1]) if row["joint"] else np.nan
         clipped = run.get("clipped")
         for row in own:
-            for m in RUN_METRICS:
+            for m in (m for m in RUN_METRICS if m in row):
                 row[f"partial_{m}"] = row[m] if diverged else np.nan
                 if diverged:
                     row[m] = np.nan

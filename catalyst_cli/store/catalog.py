@@ -42,10 +42,11 @@ METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_
 # A diverged or never-trained run's metrics are NaN, and every partial_* twin of a run that did
 # not diverge (or the joint-0 C_FB of a run with no torque at all).
 OUTCOME_NAN = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "fb_rms_nm",
-               "saturation")
+               "saturation", "torque_nrmse_fixed", "torque_range_fixed")
 # NaN in these marks a failed run only: in a run that finished it is damage. (C_FB stays free:
-# a run with no torque at all has none.)
-FAILED_ONLY = ("torque_nrmse", "tracking_nrmse", "torque_rmse_nm", "fb_rms_nm")
+# a run with no torque at all has none; nor the fixed range, NaN for joint 0 by definition.)
+FAILED_ONLY = ("torque_nrmse", "tracking_nrmse", "torque_rmse_nm", "fb_rms_nm",
+               "torque_nrmse_fixed")
 
 CATALOG: dict[str, Dataset] = {
     "stage1.psi": Dataset("stage1", "psi.npz", "npz",
@@ -74,7 +75,8 @@ CATALOG: dict[str, Dataset] = {
                                empty_ok=True),
     "evaluate.metrics": Dataset("evaluate", "metrics.parquet", "parquet",
                                 ", ".join(METRIC_COLUMNS) + " (joint 0 = all joints combined), "
-                                "torque_rmse_nm, fb_rms_nm, status, saturation, partial_*",
+                                "torque_rmse_nm, fb_rms_nm, torque_nrmse_fixed, "
+                                "torque_range_fixed, status, saturation, partial_*",
                                 METRIC_COLUMNS, nan_ok=OUTCOME_NAN, nan_failed_only=FAILED_ONLY),
     "diagnose.diagnostics": Dataset("diagnose", "diagnostics.parquet", "parquet",
                                     "reference, joint (0 = all 9-D), oos_fraction, oos_fraction_9d, "
