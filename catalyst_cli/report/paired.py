@@ -11,7 +11,9 @@ from catalyst_cli.report.tables import CASES, LABELS, ONE_SEED, is_undefined
 __all__ = ["pairs_markdown", "variance_markdown"]
 
 _METRIC_NAMES = {"torque_error": "Torque error", "torque_error_targeted": "Torque error, targeted",
-                 "tracking_error": "Tracking error", "fb_torque_pct": "FB torque [%]"}
+                 "tracking_error": "Tracking error", "fb_torque_pct": "FB torque [%]",
+                 "torque_error_fixed": "Torque error, fixed range",
+                 "torque_rmse_nm": "Torque RMSE [N·m]"}
 
 
 def _num(x: float, d: int) -> str:

@@ -21,6 +21,9 @@ _HEADERS = {"torque_error": "Torque error", "tracking_error": "Tracking error",
             "fb_torque_pct": "FB torque [%]"}
 # Beside C_FB when present: the absolute figures that C_FB alone hides (see tables.ABSOLUTE).
 _ABSOLUTE = (("torque_rmse_nm", "Torque RMSE [N·m]"), ("fb_rms_nm", "RMS FB torque [N·m]"))
+# Beside Eq. 15's torque error: the same error over the reference's fixed range, and in N·m.
+_TORQUE_BESIDE = (("torque_error_fixed", "Torque error, fixed range"),
+                  ("torque_rmse_nm", "Torque RMSE [N·m]"))
 
 _LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
                   "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
@@ -59,7 +62,10 @@ def _columns(table: pd.DataFrame) -> list[tuple[str, str, bool]]:
         cols.append((m, _HEADERS[m], False))
         if f"paper_{m}" in table.columns:
             cols.append((f"paper_{m}", f"{_HEADERS[m]} (paper)", True))
-    cols += [(c, h, False) for c, h in _ABSOLUTE if c in table.columns]
+        if m == "torque_error":  # Eq. 15 first, then the readings that do not depend on the run
+            cols += [(c, h, False) for c, h in _TORQUE_BESIDE if c in table.columns]
+    cols += [(c, h, False) for c, h in _ABSOLUTE if c in table.columns
+             and c not in dict(_TORQUE_BESIDE)]
     if "saturated_pct" in table.columns and (table["saturated_pct"] > 0).any():
         cols.append(("saturated_pct", "Runs with a clipped torque [%]", False))
     return cols
@@ -156,7 +162,12 @@ def legend(table: pd.DataFrame, *, n_seeds: int | None = None, targeted_joints=N
             "other columns are the all-joint values (Eq. 15, Eq. 16)." + (
                 " Torque RMSE and RMS FB torque (N·m, pooled over joints) stand beside C_FB "
                 "because C_FB alone misleads: a badly wrong feedforward forces an equally large "
-                "feedback and still reads about 50 %." if "fb_rms_nm" in table.columns else ""))
+                "feedback and still reads about 50 %." if "fb_rms_nm" in table.columns else "")
+            + (" Torque error (Eq. 15) divides by the range of the torque measured in each "
+               "model's own run; torque error, fixed range divides the same RMS error by the range "
+               "of the plant's noise-free compensated torque along the reference, the same for "
+               "every model, so a feedforward that makes the loop's torque swing wider cannot "
+               "read smaller." if "torque_error_fixed" in table.columns else ""))
 
 
 def to_markdown(table: pd.DataFrame, case: str, decimals: int = 4, *, pct_decimals: int = 2,

@@ -83,6 +83,8 @@ def _margin(summary, case):
 
 
 YES, NO, OPEN = "yes", "no", "not separated"
+# The torque error's readings beside Eq. 15's own-run nRMSE (docs/statistics.md).
+_READINGS = (("torque_error_fixed", "fixed-range nRMSE"), ("torque_rmse_nm", "RMSE in N·m"))
 
 
 def _paired_below(pairs, case, metric, than, what: str):
@@ -190,11 +192,20 @@ def verdicts(summary: pd.DataFrame, targeted_joints: Sequence[int] | None = None
         return ours[0], ours[1] + "; " + means[1]
 
     cases = list(CASES)
+    # The torque error's other readings (fixed range, N·m), where the comparisons carry them:
+    # the paper's table gives Eq. 15 only, so its side is n/a.
+    readings = [(m, label) for m, label in _READINGS
+                if m in summary.columns and pairs is not None and (pairs["metric"] == m).any()]
     for c in cases:
         ours = paired(_paired_below, c, "torque_error", None, "torque error",
                          _lowest(summary, c, "torque_error", "ours means"))
         add(f"CATALYST has the lowest torque error in {_CASE_NAME[c]}", ours,
             _lowest(paper, c, "torque_error", "paper torque error"))
+    for m, label in readings:
+        for c in cases:
+            ours = paired(_paired_below, c, m, None, f"torque error ({label})",
+                          _lowest(summary, c, m, "ours means"))
+            add(f"CATALYST has the lowest torque error in {_CASE_NAME[c]} ({label})", ours, None)
     for c in cases:
         ours = paired(_paired_below, c, "fb_torque_pct", None, "FB torque [%]",
                          _lowest(summary, c, "fb_torque_pct", "ours means"))
@@ -213,6 +224,14 @@ def verdicts(summary: pd.DataFrame, targeted_joints: Sequence[int] | None = None
             f"{_CASE_NAME[c]}", ours,
             _below(paper, c, "torque_error", "catalyst", ["spread", "ill_centered"],
                    "paper torque error"))
+    for m, label in readings:
+        for c in cases:
+            ours = paired(_paired_below, c, m, ["spread", "ill_centered"],
+                          f"torque error ({label})",
+                          _below(summary, c, m, "catalyst", ["spread", "ill_centered"],
+                                 "ours means"))
+            add(f"CATALYST has a lower torque error than Spread / RoM covering and ill-centered "
+                f"in {_CASE_NAME[c]} ({label})", ours, None)
     for c in cases:
         if "torque_error_targeted" in summary.columns:
             ours = paired(_paired_below, c, "torque_error_targeted", None,

@@ -21,7 +21,7 @@ from catalyst_cli.store import catalog
 
 class Models(Stage):
     name = "models"
-    version = 1
+    version = 2  # 2: the fixed-range torque error in models.csv and pairs.csv
     reads = ("models", "seeds")
     summary_fields = ("n_rows", "n_pairs")
     printed = "models.md"

@@ -22,7 +22,7 @@ from catalyst_cli.store import catalog
 # The paper's columns and verdicts are shown only for the paper's arm, recognised by the robot
 # config's `name` (conf/robot/yaw_pitch_pitch.yaml): a robot of one's own has a name of its own.
 METRIC_COLUMNS = ("reference", "joint", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
-                  "torque_rmse_nm", "fb_rms_nm")
+                  "torque_rmse_nm", "fb_rms_nm", "torque_nrmse_fixed", "torque_range_fixed")
 
 
 def not_converged(evaluate) -> bool:
@@ -32,7 +32,7 @@ def not_converged(evaluate) -> bool:
 
 class Table(Stage):
     name = "table"
-    version = 1
+    version = 2  # 2: the fixed-range torque error and the N·m error in the tables and pairs
     reads = ("table", "seeds")
     summary_fields = ("catalyst_case1_torque", "catalyst_case2_torque", "c_star")
     printed = "tables.md"
