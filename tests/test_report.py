@@ -435,15 +435,15 @@ def test_tiny_reproduction_writes_pairs(tiny_reference):
     assert set(pairs["baseline"]) == {"catalyst"} and set(pairs["model"]) == {"pplm"}
     assert set(pairs["plant"]) == {"default"}
     assert set(pairs["metric"]) == {"torque_error", "torque_error_targeted", "tracking_error",
-                                    "fb_torque_pct"}
+                                    "fb_torque_pct", "torque_error_fixed", "torque_rmse_nm"}
     others = [d for d in DATASETS if d != "catalyst"]
-    assert len(pairs) == 2 * len(others) * 4
+    assert len(pairs) == 2 * len(others) * 6
     # mean_diff is baseline minus dataset: with the tiny run's one seed, the table's difference
     for n, case in ((1, "case1"), (2, "case2")):
         table = pd.read_csv(report / f"table{n}.csv").set_index("dataset")
         for d in others:
             for metric in ("torque_error", "tracking_error", "fb_torque_pct",
-                           "torque_error_targeted"):
+                           "torque_error_targeted", "torque_error_fixed", "torque_rmse_nm"):
                 row = pairs[(pairs.case == case) & (pairs.dataset == d) & (pairs.metric == metric)]
                 # A seed with a diverged run on either side pairs nothing (which runs diverge
                 # depends on the machine's rounding): the table still averages the usable runs.

@@ -184,7 +184,11 @@ def models_markdown(summary: pd.DataFrame, plant: str, cases, beyond_paper, deci
     lines += ["", "CAD only fills the learned model's slot with M̂_CAD(q) q̈: a learned model above "
               "it has learnt less than the URDF knows. The oracle fills it with the plant's own "
               "inverse dynamics at the reference: what is left is the feedback's share and the "
-              "noise. Neither needs training data, so each shows once per plant."]
+              "noise. Neither needs training data, so each shows once per plant."
+              + (" Torque nRMSE, fixed range: the RMS error over the range of the plant's "
+                 "noise-free compensated torque along the reference, the same for every row "
+                 "(torque nRMSE divides by the range measured in the row's own run)."
+                 if "torque_error_fixed" in cols else "")]
     return "\n".join(lines) + "\n"
 
 

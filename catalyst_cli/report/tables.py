@@ -361,7 +361,9 @@ def main_table(summary: pd.DataFrame, case: str) -> pd.DataFrame:
 
     Columns: dataset, torque_error, tracking_error, fb_torque_pct, then `<metric>_std` only when
     several seeds ran, then torque_error_targeted (+ `_std` likewise), then paper_torque_error,
-    paper_tracking_error, paper_fb_torque_pct (NaN for a dataset the paper does not have).
+    paper_tracking_error, paper_fb_torque_pct (NaN for a dataset the paper does not have), then
+    the outcome counts, the intervals, torque_error_fixed and the N·m figures (+ `_std`) when the
+    metrics carry them.
     """
     rows = _check_summary(summary, case)
     rows = rows.set_index("dataset").loc[_dataset_order(rows["dataset"])]

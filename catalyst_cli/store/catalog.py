@@ -96,7 +96,7 @@ CATALOG: dict[str, Dataset] = {
                                "then paper_torque_error, paper_tracking_error, "
                                "paper_fb_torque_pct (the paper's arm only), then n_seeds, n_runs, "
                                "n_diverged, n_not_collected, saturated_pct, n_not_converged, the 95 % intervals, "
-                               "the N·m figures",
+                               "torque_error_fixed (+ _std), the N·m figures",
                                ("dataset", "torque_error", "tracking_error", "fb_torque_pct")),
     "table.table_md": Dataset("table", "table{n}.md", "text", "Table n as Markdown"),
     "table.table_tex": Dataset("table", "table{n}.tex", "text", "Table n as a LaTeX tabular"),
@@ -132,8 +132,8 @@ CATALOG: dict[str, Dataset] = {
                                   nan_ok=OUTCOME_NAN, nan_failed_only=FAILED_ONLY),
     "models.table": Dataset("models", "models.csv", "csv",
                             "plant, case, model, dataset (- for cad/oracle), n_seeds, "
-                            "torque_error, torque_rmse_nm, fb_torque_pct, tracking_error, each "
-                            "with _std", ("plant", "case", "model", "dataset", "torque_error")),
+                            "torque_error, torque_rmse_nm, fb_torque_pct, tracking_error, "
+                            "torque_error_fixed, each with _std", ("plant", "case", "model", "dataset", "torque_error")),
     "models.pairs": Dataset("models", "pairs.csv", "csv",
                             "table.pairs' columns; model pplm | ls, or pplm-ls for PPLM minus LS "
                             "on one dataset", ("case", "baseline", "dataset", "model", "plant",
