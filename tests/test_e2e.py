@@ -148,8 +148,19 @@ def test_metrics_recomputed_from_stored_series_equal_stored_metrics(ref, waves):
         assert set(stored.loc[diverged, "status"]) <= {"diverged"}
         assert not set(stored.loc[~diverged, "status"]) & {"diverged"}
         for m in RUN_METRICS:
+            if m == "torque_nrmse_fixed":  # its range is the reference's, not in the series
+                continue
             expected = np.where(diverged, stored[f"partial_{m}"], stored[m])
             np.testing.assert_array_equal(recomputed[m].to_numpy(), expected, err_msg=m)
+        # the fixed-range error by hand: RMS(tau - tau_pred) over the stored range, per joint
+        for name, part in frame.groupby("reference", sort=False):
+            rows = stored[(stored["reference"] == name) & (stored["joint"] > 0)]
+            err = part[[f"tau{j}" for j in range(1, dof + 1)]].to_numpy() - \
+                part[[f"tau_pred{j}" for j in range(1, dof + 1)]].to_numpy()
+            by_hand = np.sqrt(np.mean(err ** 2, axis=0)) / rows["torque_range_fixed"].to_numpy()
+            column = "partial_torque_nrmse_fixed" if rows["status"].eq("diverged").any() \
+                else "torque_nrmse_fixed"
+            np.testing.assert_allclose(rows[column].to_numpy(), by_hand, rtol=1e-12)
         pd.testing.assert_frame_equal(recomputed[["reference", "joint"]],
                                       stored[["reference", "joint"]])
 

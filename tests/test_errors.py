@@ -129,7 +129,9 @@ def test_new_robot_refuses_to_overwrite_or_guess(tmp_path, monkeypatch):
                        "robots/arm/robot.xml"]
     source = CONF_DIR.parent / "robots" / "yaw_pitch_pitch"
     for name in ("robot.urdf", "robot.xml"):
-        assert (tmp_path / "robots" / "arm" / name).read_bytes() == (source / name).read_bytes()
+        # a copy but for its own name in the root element (<robot name>, <mujoco model>)
+        copied = (tmp_path / "robots" / "arm" / name).read_text()
+        assert copied.replace('"arm"', '"yaw_pitch_pitch"', 1) == (source / name).read_text()
     before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
     for args, fragment in ((["new-robot", "arm"], "exists already"),
                            (["new-robot", "yaw_pitch_pitch"], "exists already"),

@@ -104,7 +104,9 @@ def test_new_robot_then_reproduce_it_and_find_it_by_config_dir(installed, tiny_r
     assert (home / "conf" / "robot" / "mybot.yaml").is_file()
     shipped = installed / "catalyst_cli" / "robots" / "yaw_pitch_pitch"
     for name in ("robot.urdf", "robot.xml"):
-        assert (home / "robots" / "mybot" / name).read_bytes() == (shipped / name).read_bytes()
+        # a copy but for its own name in the root element (<robot name>, <mujoco model>)
+        copied = (home / "robots" / "mybot" / name).read_text()
+        assert copied.replace('"mybot"', '"yaw_pitch_pitch"', 1) == (shipped / name).read_text()
     line = _last(_run(["reproduce", TINY, "robot=mybot"], installed, home, root))
     assert line["state"] == "built"
     table = Path(line["path"])

@@ -111,7 +111,7 @@ def test_stage_search_matches_the_full_sweep_and_leaves_default_keys_alone(tmp_p
 
 @pytest.mark.parametrize("override, said", [
     ("stage1.c_grid=[1,4]", "error: invalid config stage1.c_grid=[1, 4]: must be a non-empty list of C within "
-                            "[2, 6]"),
+                            "[stage1.c_min, stage1.c_max] = [2, 6]"),
     ("stage1.refine=2", "error: invalid config stage1.refine=2: needs stage1.c_grid"),
 ])
 def test_stage_refuses_a_grid_outside_the_range(tmp_path, override, said):

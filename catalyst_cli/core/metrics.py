@@ -93,7 +93,16 @@ def nrmse(y: np.ndarray, y_hat: np.ndarray) -> np.ndarray:
 
 
 def value_range(y: np.ndarray) -> np.ndarray:
-    """max y − min y per column, shape (dof,)."""
+    """max y − min y per column.
+
+    Parameters
+    ----------
+    y : array, shape (n_samples,) or (n_samples, dof)
+
+    Returns
+    -------
+    range : array, shape (dof,)
+    """
     y = _as_2d(y, "y")
     return y.max(axis=0) - y.min(axis=0)
 
@@ -103,7 +112,22 @@ def nrmse_over(y: np.ndarray, y_hat: np.ndarray, span) -> np.ndarray:
     rather than taken from y, so that every model is scaled by the same figure (the evaluation's
     fixed range: the plant's noise-free compensated torque along the reference).
 
-    NaN for a column whose span is not positive (or not finite). ValueError if the shapes differ.
+    Parameters
+    ----------
+    y, y_hat : array, shape (n_samples,) or (n_samples, dof)
+        The true series and the estimate.
+    span : array, shape (dof,)
+        The range each column's RMSE is divided by.
+
+    Returns
+    -------
+    nrmse : array, shape (dof,)
+        NaN for a column whose span is not positive (or not finite).
+
+    Raises
+    ------
+    ValueError
+        If the shapes differ.
     """
     y, y_hat = _pair(y, y_hat, ("y", "y_hat"))
     span = np.asarray(span, dtype=float).reshape(-1)
@@ -243,6 +267,20 @@ def fixed_range_rows(reference: str, *, tau: np.ndarray, tau_pred: np.ndarray,
     torque_nrmse_fixed = RMS(tau − tau_pred) / span per joint (`nrmse_over`), joint 0 the mean
     over the joints whose value is finite, as Eq. 15's all-joints figure. torque_range_fixed is
     ``span`` per joint, NaN for joint 0 (a mean of ratios has no single denominator).
+
+    Parameters
+    ----------
+    reference : str
+        The reference's name.
+    tau, tau_pred : array, shape (n_samples, dof)
+        The measured torque and the model's prediction along the run.
+    span : array, shape (dof,)
+        The reference's fixed range per joint.
+
+    Returns
+    -------
+    rows : list of dict
+        reference, joint, torque_nrmse_fixed, torque_range_fixed; joint 0 first.
 
     Warns DroppedJointWarning when joint 0's mean leaves out NaN joints.
     """
