@@ -90,7 +90,8 @@ class TrainConfig:
     fit: int  # which of the n_fits this train artifact is (set by the table for each fit)
     select: str  # loglik | validation: how the best of the n_init restarts is chosen
     holdout_s: float  # select=validation: the held-out contiguous block of training data, s
-    model: str  # pplm (the paper's) | ls (parametric least squares) | cad | oracle
+    model: str  # pplm (the paper's) | ls (parametric least squares) | ls_pplm | cad | oracle
+    target: str  # pplm: paper (learns tau) | residual (learns tau - M_cad(q) qdd)
     rank_tol: float  # ls: relative pivot / singular-value tolerance of the base set
     n_base_states: int  # ls: random states whose regressor defines the base set
     init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition)
@@ -99,8 +100,10 @@ class TrainConfig:
     coarse_rows_per_parameter: float  # the fewest subsample rows per mixture parameter for s > 1
 
     def __post_init__(self):
-        require(self.model in ("pplm", "ls", "cad", "oracle"), "train.model", self.model,
-                "is not a known model (pplm | ls | cad | oracle)")
+        require(self.model in ("pplm", "ls", "ls_pplm", "cad", "oracle"), "train.model",
+                self.model, "is not a known model (pplm | ls | ls_pplm | cad | oracle)")
+        require(self.target in ("paper", "residual"), "train.target", self.target,
+                "must be paper or residual")
         require(0 < self.rank_tol < 1, "train.rank_tol", self.rank_tol, "must lie in (0, 1)")
         require(self.n_base_states >= 1, "train.n_base_states", self.n_base_states, "must be >= 1")
         if self.n_components is not None:
@@ -177,8 +180,8 @@ class ModelsConfig:
             require(len(set(value)) == len(value), f"models.{key}", value, "has duplicates")
         require(set(self.beyond_paper) <= set(self.datasets), "models.beyond_paper",
                 self.beyond_paper, "must be datasets of models.datasets")
-        require(set(self.models) <= {"pplm", "ls"}, "models.models", self.models,
-                "learned models are pplm | ls")
+        require(set(self.models) <= {"pplm", "ls", "ls_pplm"}, "models.models", self.models,
+                "learned models are pplm | ls | ls_pplm")
         require(set(self.fixed) <= {"cad", "oracle"}, "models.fixed", self.fixed,
                 "fixed feedforwards are cad | oracle")
         require(0 <= self.decimals <= 12, "models.decimals", self.decimals, "must be in 0..12")

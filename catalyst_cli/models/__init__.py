@@ -10,14 +10,19 @@ kind       what it is                                   module
 =========  ===========================================  =======================
 pplm       the paper's GMM/GMR model (Sec. II-B)        models/pplm.py
 ls         least squares on the base parameters          models/ls.py
+ls_pplm    LS, then a PPLM on its residual              models/ls_pplm.py
 cad        M̂_CAD(q) q̈: the CAD model alone (the floor)  models/fixed.py
 oracle     the plant's own inverse dynamics (the bound)  models/fixed.py
 =========  ===========================================  =======================
+
+model.npz also names its ``target``, what its GMR learns: ``paper`` (the compensated torque
+itself) or ``residual`` (what a prior leaves: M̂(q)q̈ for train.target=residual, the LS model for
+ls_pplm; models/residual.py). A residual model still predicts the compensated torque.
 """
 
 from __future__ import annotations
 
-KINDS = ("pplm", "ls", "cad", "oracle")
+KINDS = ("pplm", "ls", "ls_pplm", "cad", "oracle")
 FIXED = ("cad", "oracle")  # fitted to no data: the same model for every seed and dataset
 
 
@@ -32,6 +37,10 @@ def module(kind: str):
         from catalyst_cli.models import ls
 
         return ls
+    if kind == "ls_pplm":
+        from catalyst_cli.models import ls_pplm
+
+        return ls_pplm
     if kind in FIXED:
         from catalyst_cli.models import fixed
 

@@ -23,11 +23,11 @@ from catalyst_cli.errors import BadInput
 
 class Feedforward:
     """τ_FF(q, q̇, q̈) = model([q, q̇, q̈]) + Ĉ(q, q̇)q̇ + ĝ(q) for one robot: any model kind
-    (PPLM, LS, CAD-only, oracle) composed with its robot's prior.
+    (PPLM of either target, LS, LS + PPLM, CAD-only, oracle) composed with its robot's prior.
 
     Parameters
     ----------
-    model : PPLM, ParametricModel or a fixed model
+    model : PPLM, ParametricModel, a residual model (models/residual.py) or a fixed model
         Predicts the Eq. 6 torque from [q, q̇, q̈] (3·dof inputs, dof outputs).
     robot_model : sim.RobotModel
         The robot's CAD (URDF) model.
@@ -103,7 +103,10 @@ class Feedforward:
             kind = models.kind_of(model_path)
         except ValueError:
             kind = "pplm"  # PPLM.load names what is wrong with the file, as it always has
-        if kind == "pplm":
+        # A PPLM of the paper's target is its GMR alone; any other model (a residual PPLM adds
+        # the CAD model's M̂(q)q̈ to its GMR) needs the robot's files to be built.
+        alone = kind == "pplm" and _target_of(model_path) == "paper"
+        if alone:
             model = PPLM.load(model_path)
             named = model.metadata_.get("robot")
         else:
@@ -112,7 +115,7 @@ class Feedforward:
         if name is None:
             raise BadInput(f"model file {model_path} names no robot; pass robot=NAME")
         cfg = compose((f"robot={name}",))
-        if kind != "pplm":
+        if not alone:
             model = models.module(kind).load(model_path, cfg)
         robot_model = RobotModel.from_file(resolve_path(cfg.robot.urdf), cfg.robot.locked_joints)
         if robot_model.dof != len(cfg.robot.q_min):
@@ -197,4 +200,14 @@ class Feedforward:
 def _robot_of(path) -> str | None:
     with np.load(path, allow_pickle=False) as f:
         return str(f["robot"]) if "robot" in f.files else None
+
+
+def _target_of(path) -> str:
+    """The target a model file names (files without one: the paper's); a file numpy cannot read
+    is left to `PPLM.load`, which names what is wrong with it."""
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            return str(f["target"]) if "target" in f.files else "paper"
+    except Exception:
+        return "paper"
 

@@ -47,6 +47,17 @@ def load(path, cfg):
 def fit(ctx) -> dict:
     """Fit the LS model: writes model.npz, returns the summary (identification quality:
     scaled condition number, relative standard deviations, friction terms)."""
+    from catalyst_cli.store import catalog
+
+    model, summary, _, _ = identify_dataset(ctx)
+    catalog.save(ctx.out, "train.model", {k: np.asarray(v) for k, v in model.arrays.items()})
+    return summary
+
+
+def identify_dataset(ctx):
+    """The LS model fitted on ``ctx``'s collected dataset: (model, summary, states, tau_ls) with
+    the dataset's states (q, qd, qdd, tau, tau_applied) and the model's compensated torque on
+    them."""
     from catalyst_cli.base_set import base_set, full_regressor, regressor
     from catalyst_cli.configured import core_errors, read_states
     from catalyst_cli.core.identification import identify, joint_column_names
@@ -96,9 +107,9 @@ def fit(ctx) -> dict:
                   output=np.array("tau_applied - C_cad(q, qd) qd - g_cad(q): the compensated "
                                   "torque of Eq. 6"))
     model = ParametricModel(arrays, reg, reg.bias)
-    catalog.save(ctx.out, "train.model", {k: np.asarray(v) for k, v in model.arrays.items()})
-    per_joint = nrmse(s["tau"], W @ fit.beta - reg.bias(s["q"], s["qd"]))
-    return {
+    tau_ls = W @ fit.beta - reg.bias(s["q"], s["qd"])
+    per_joint = nrmse(s["tau"], tau_ls)
+    return model, {
         "model": "ls",
         "n_components": None,
         "n_parameters": len(names),
@@ -114,7 +125,7 @@ def fit(ctx) -> dict:
         "train_nrmse": float(np.mean(per_joint)),
         "train_nrmse_per_joint": [float(v) for v in per_joint],
         "n_rows": int(len(s["q"])),
-    }
+    }, s, tau_ls
 
 
 def _base_name(names, i, bm) -> str:
@@ -161,10 +172,31 @@ class ParametricModel(_Parametric):
         BadInput
             If the file is not an LS-parametric model (no robot_urdf).
         """
-        arrays = cls.read_arrays(path)
+        return cls.from_arrays(cls.read_arrays(path), os.fspath(path))
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, source: str) -> ParametricModel:
+        """The model of an LS model.npz's arrays (train.model=ls_pplm stores them with the
+        prefix ``ls_``).
+
+        Parameters
+        ----------
+        arrays : dict of str to array
+            As `load` reads them.
+        source : str
+            How messages name the file.
+
+        Returns
+        -------
+        model : ParametricModel
+
+        Raises
+        ------
+        BadInput
+            If the arrays hold no robot_urdf.
+        """
         if "robot_urdf" not in arrays:
-            raise BadInput(f"{os.fspath(path)}: not an LS-parametric model (no robot_urdf)")
+            raise BadInput(f"{source}: not an LS-parametric model (no robot_urdf)")
         locked = {int(j): a for j, a in arrays.get("locked_joints", [])}  # files of arms with no locked joint have none
-        reg = InertialRegressor(str(arrays["robot_urdf"]), arrays["gravity"], os.fspath(path),
-                                locked)
+        reg = InertialRegressor(str(arrays["robot_urdf"]), arrays["gravity"], source, locked)
         return cls(arrays, reg, reg.bias)

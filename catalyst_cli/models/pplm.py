@@ -1,5 +1,6 @@
 """train.model=pplm: the paper's GMM/GMR model [q, q̇, q̈] -> τ (Sec. II-B, IV-B.2): EM on the
-collected dataset with C from Stage 1, its restarts, starts and held-out selection."""
+collected dataset with C from Stage 1, its restarts, starts and held-out selection. With
+train.target=residual its GMR learns what the CAD model's M̂(q)q̈ leaves (models/residual.py)."""
 
 from __future__ import annotations
 
@@ -15,21 +16,48 @@ from catalyst_cli.pipeline.base import ALWAYS, Unused, drop_unused
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
-# What the PPLM learns: Eq. 6's compensated torque (the paper's target).
-TARGET = "paper"
+# What the PPLM's GMR learns (train.target): Eq. 6's compensated torque (the paper's), or the
+# residual r = τ − M̂(q)q̈ the CAD model leaves (models/residual.py); both predict the former.
+TARGETS = ("paper", "residual")
 
 
 def fit(ctx) -> dict:
     """Fit the PPLM on ``ctx``'s collected dataset; writes model.npz, returns the summary."""
-    from catalyst_cli.core.metrics import nrmse
+    from catalyst_cli.configured import cad_model
 
     p = ctx.cfg.train
+    t, X, tau = training_data(ctx)
+    prior = None
+    if p.target == "residual":  # the loop's own nominal model, for imported data too
+        from catalyst_cli.models.residual import CAD_OUTPUT, CadInertia
+
+        prior = CadInertia(cad_model(ctx.cfg)).predict(X)
+    model, summary = fit_mixture(ctx, t, X, tau, prior)
+    meta = {**model_metadata(ctx.cfg), "kind": "pplm", "target": p.target}
+    if prior is not None:
+        meta["output"] = CAD_OUTPUT
+    catalog.save(ctx.out, "train.model", model.to_arrays(meta))
+    return summary
+
+
+def training_data(ctx):
+    """(t, X = [q, q̇, q̈], τ) of ``ctx``'s collected dataset."""
     dof = len(ctx.cfg.robot.q_min)
     dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
     t, s = read_states(dataset, dof, ("q", "qd", "qdd", "tau"))
-    X = np.hstack([s["q"], s["qd"], s["qdd"]])
+    return t, np.hstack([s["q"], s["qd"], s["qdd"]]), s["tau"]
+
+
+def fit_mixture(ctx, t, X, tau, prior=None):
+    """The GMR of train's config fitted to τ (prior None) or to τ − prior: (model, summary).
+    The summary's train_nrmse is the whole model's (prior + GMR) against τ."""
+    from catalyst_cli.core.metrics import nrmse
+
+    p = ctx.cfg.train
+    y = tau if prior is None else tau - prior
     C = p.n_components if p.n_components is not None else stage1_c_star(ctx.inputs["stage1"])
     if len(X) < C:
+        dataset = catalog.path(ctx.inputs["collect"].path, "collect.dataset")
         raise CorruptArtifact(f"{dataset}: {len(X)} rows cannot carry {C} components")
     state = fit_state(ctx.cfg.seed, p.fit)
     start, cpu = time.perf_counter(), time.process_time()
@@ -37,19 +65,18 @@ def fit(ctx) -> dict:
             core_errors("train"):
         if p.select == "validation":
             n_block = holdout_rows(p.holdout_s, float(t[1] - t[0]), len(X))
-            model, chosen = select_on_holdout(p, C, state, X, s["tau"], n_block)
+            model, chosen = select_on_holdout(p, C, state, X, y, n_block, prior)
         else:
-            em_start = stage1_start_of(p, ctx.inputs, X, s["tau"], C) \
+            em_start = stage1_start_of(p, ctx.inputs, X, y, C) \
                 if p.init == "stage1" else {}
             model = pplm_from_config(p, C, random_state=state, n_rows=len(X),
-                                     dim=X.shape[1] + s["tau"].shape[1])
-            model.fit(X, s["tau"], **em_start)
+                                     dim=X.shape[1] + y.shape[1])
+            model.fit(X, y, **em_start)
             chosen = {}
     fit_s = time.perf_counter() - start
     fit_cpu_s = time.process_time() - cpu
-    meta = {**model_metadata(ctx.cfg), "kind": "pplm", "target": TARGET}
-    catalog.save(ctx.out, "train.model", model.to_arrays(meta))
-    per_joint = nrmse(s["tau"], model.predict(X))
+    pred = model.predict(X)
+    per_joint = nrmse(tau, pred if prior is None else prior + pred)
     for k in getattr(model, "floored_components_", []) or []:
         ctx.reporter.warn(f"train: covariance of component {k} was floored (near-singular)")
     if not model.converged_:  # a result, not a failure: said here, counted in the tables
@@ -59,7 +86,7 @@ def fit(ctx) -> dict:
         ctx.reporter.warn(f"train {data} seed {cfg.seed}: EM stopped at train.max_iter = "
                           f"{p.max_iter} iterations before its log-likelihood gain fell below "
                           f"train.tol = {p.tol:g}; the model is evaluated as it stands")
-    return {
+    return model, {
         # EM that stops at max_iter still gives a model; it is evaluated like any other
         "status": "ok" if model.converged_ else "not_converged",
         "n_components": int(C),
@@ -84,8 +111,10 @@ def fit(ctx) -> dict:
 # Train keys the PPLM does not read, or whose option is off (pipeline.base.Unused): n_fits is
 # how many fits the table asks for (fit i is its own artifact), the LS model's keys, the
 # held-out block of select=validation, the options of the stage1 start, and the coarse start's
-# keys where it changes nothing (coarse_stride 1, or init=stage1).
+# keys where it changes nothing (coarse_stride 1, or init=stage1); the paper's target, so that
+# its key reads as before train.target existed.
 UNUSED = (Unused("n_fits", ALWAYS, ("n_fits",)),
+          Unused("target", "paper", ("target",)),
           Unused("model", ALWAYS, ("model", "rank_tol", "n_base_states")),
           Unused("select", "loglik", ("holdout_s",)),
           Unused("init", "kmeans", ("init", "init_min_count")),
@@ -94,8 +123,14 @@ UNUSED = (Unused("n_fits", ALWAYS, ("n_fits",)),
 
 
 def train_config(keyed: dict, cfg) -> dict:
-    """Train's keyed config for the PPLM."""
-    return {**keyed, "train": drop_unused(dict(keyed["train"]), UNUSED)}
+    """Train's keyed config for the PPLM; the residual target's prior is the robot's URDF, so
+    its key holds the robot (with the files' hashes) as the LS model's does."""
+    out = {**keyed, "train": drop_unused(dict(keyed["train"]), UNUSED)}
+    if cfg.train.target == "residual":
+        from catalyst_cli.configured import robot_section
+
+        out["robot"] = robot_section(cfg)
+    return out
 
 
 def inputs(job) -> dict:
@@ -116,10 +151,23 @@ def check(cfg) -> None:
 
 
 def load(path, cfg):
-    """The PPLM of a model.npz (its prediction is already the compensated torque)."""
+    """The PPLM of a model.npz, its prediction the compensated torque: the GMR itself for the
+    paper's target, M̂(q)q̈ of ``cfg``'s URDF plus the GMR for the residual target."""
     from catalyst_cli.core.mixture.gmr import PPLM
+    from catalyst_cli.models import residual
 
-    return PPLM.load(path)
+    arrays = residual.read_arrays(path)
+    target = str(arrays["target"]) if "target" in arrays else "paper"
+    if target == "paper":
+        return PPLM.load(path)
+    if target != "residual":
+        raise ValueError(f"model file {path}: target {target!r} is none of {', '.join(TARGETS)}")
+    from catalyst_cli.configured import cad_model
+
+    source = f"model file {path}"
+    gmr = residual.gmr_of(arrays, source)
+    return residual.PriorPlusGMR(residual.CadInertia(cad_model(cfg)), gmr, "pplm", target,
+                                 gmr.metadata_)
 
 
 def pplm_from_config(p, n_components: int, *, random_state: int, n_rows: int, dim: int,
@@ -189,18 +237,24 @@ def restart_states(state: int, n_init: int) -> list[int]:
 
 
 def select_on_holdout(p, n_components: int, state: int, X: np.ndarray, tau: np.ndarray,
-                      n_block: int):
+                      n_block: int, prior: np.ndarray | None = None):
     """Fit p.n_init single-restart PPLMs without the held-out block; keep the one with the lowest
-    torque nRMSE (mean over joints) on the block. Returns (model, summary entries)."""
+    torque nRMSE (mean over joints) on the block. ``tau`` is what the GMR learns; with a
+    ``prior`` the nRMSE is the whole model's on the compensated torque, prior + tau, which it
+    predicts. Returns (model, summary entries)."""
     from catalyst_cli.core.metrics import nrmse
 
     keep, block = holdout_block(len(X), n_block)
+    offset = 0.0 if prior is None else prior[block]
     errors, best = [], None
     for r_state in restart_states(state, p.n_init):
         model = pplm_from_config(p, n_components, random_state=r_state, n_init=1,
                                  n_rows=int(keep.sum()), dim=X.shape[1] + tau.shape[1])
         model.fit(X[keep], tau[keep])
-        err = float(np.mean(nrmse(tau[block], model.predict(X[block]))))
+        if prior is None:
+            err = float(np.mean(nrmse(tau[block], model.predict(X[block]))))
+        else:
+            err = float(np.mean(nrmse(tau[block] + offset, model.predict(X[block]) + offset)))
         if best is None or err < min(errors):
             best = model
         errors.append(err)

@@ -45,7 +45,7 @@ class Diagnose(Stage):
                 "evaluate": job.upstream("evaluate")}
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.core.mixture.gmr import PPLM
+        from catalyst_cli import models
 
         p = plain(ctx.cfg.diagnose)
         dof = len(ctx.cfg.robot.q_min)
@@ -59,7 +59,8 @@ class Diagnose(Stage):
         _, train = read_states(catalog.path(ctx.inputs["collect"].path, "collect.dataset"), dof,
                                ("q", "qd", "qdd"))
         with core_errors("train", CorruptArtifact):
-            model = PPLM.load(catalog.path(ctx.inputs["train"].path, "train.model"))
+            # a residual PPLM too: its std is its GMR's, its mean the compensated torque
+            model = models.load(catalog.path(ctx.inputs["train"].path, "train.model"), ctx.cfg)
         ev = ctx.inputs["evaluate"].path
         names = ("q", "qd", "qdd", "tau", "tau_pred")
         cols = ["reference", "t"] + [c for n in names for c in joint_columns(n, dof)]

@@ -4,12 +4,16 @@
 # (and the experiments' sizes) must compose whichever kind is chosen (docs/choices.md).
 model: pplm          # pplm (the paper's PPLM) | ls (least squares on base inertial parameters plus
                      # per-joint armature, viscous and Coulomb friction; docs/identification.md)
+                     # | ls_pplm (ls, then a PPLM on its residual tau - tau_ls)
                      # | cad (the CAD model alone) | oracle (the plant's inverse dynamics)
 n_fits: 3            # independent EM fits per dataset and seed, each evaluated; the table averages them
                      # (measured: the narrowest paired CI per CPU-second, docs/statistics.md)
 fit: 0               # which fit this is (0..n_fits-1; fit i > 0 seeds EM from SeedSequence([seed, 501, i]))
 
 # --- model: pplm, the GMM/GMR fit [q, qd, qdd] -> tau (paper Sec. II-B, Eqs. 1-4) -------------
+target: paper        # what its GMR learns: paper (the compensated torque tau, the paper's) |
+                     # residual (r = tau - M_cad(q) qdd, the CAD model's inverse dynamics removed;
+                     # it predicts M_cad(q) qdd + r^, the same tau). ls_pplm's GMR learns tau - tau_ls
 n_components: null   # null: C* from Stage 1 (or stage1.c_star when pinned); e.g. 27 overrides
 reg_covar: 1.0e-06   # added to covariance diagonals, in the z-scored space
 n_init: 1            # EM restarts per fit (select picks one); 1 with n_fits 3: see docs/statistics.md
