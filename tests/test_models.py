@@ -77,8 +77,8 @@ def test_extended_report_has_every_model_once_per_plant(extended):
     assert set(table["plant"]) == {"default", "realistic"}
     assert set(table["case"]) == {"case1", "case2"}
     rows = set(zip(table["model"], table["dataset"]))
-    assert rows == {("pplm", "cubic"), ("ls", "cubic"), ("pplm", "chirp"), ("ls", "chirp"),
-                    ("cad", "-"), ("oracle", "-")}
+    assert rows == {("pplm", "cubic"), ("ls", "cubic"), ("ls_pplm", "cubic"), ("pplm", "chirp"),
+                    ("ls", "chirp"), ("ls_pplm", "chirp"), ("cad", "-"), ("oracle", "-")}
     assert len(table) == 2 * 2 * len(rows)  # each row once per plant and case
     # The oracle is the plant's own inverse dynamics, the CAD-only row lacks the plant's heavier
     # links, payload, armature and friction: on plant=default its torque error must be lower.
@@ -98,7 +98,7 @@ def test_extended_pairs_fill_model_and_plant(extended):
     _, report, _ = extended
     pairs = pd.read_csv(report / "pairs.csv")
     assert not pairs[["model", "plant"]].isna().any().any()
-    assert set(pairs["model"]) == {"pplm", "ls", "pplm-ls"}
+    assert set(pairs["model"]) == {"pplm", "ls", "ls_pplm", "pplm-ls"}
     assert set(pairs["plant"]) == {"default", "realistic"}
     within = pairs[pairs["model"] != "pplm-ls"]
     assert set(zip(within["baseline"], within["dataset"])) == {("cubic", "chirp")}

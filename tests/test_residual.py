@@ -100,7 +100,8 @@ def test_the_paper_target_leaves_the_default_train_key_as_it_was():
 
 def test_an_unknown_target_is_one_error_line(tmp_path):
     code, out, err = in_process(["train", *CUBIC, "train.target=cad"], tmp_path / "out")
-    assert code == 2 and len(error_lines(err)) == 1 and "train.target" in err, err
+    assert code == 2 and len(error_lines(err)) == 1, err
+    assert "train.target" in err and "must be paper or residual" in err, err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").rglob("meta.json"))
 
 

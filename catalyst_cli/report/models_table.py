@@ -14,7 +14,8 @@ from catalyst_cli.report.render import _failed_note
 from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, average_fits,
                                         is_undefined, paired_comparisons, summarise)
 
-MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "cad": "CAD only (floor)",
+MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "ls_pplm": "LS + PPLM on its residual",
+                "cad": "CAD only (floor)",
                 "oracle": "Oracle (the plant's inverse dynamics)"}
 FIXED = ("cad", "oracle")
 NO_DATASET = "-"  # the dataset column of a fixed model: it needs no training data

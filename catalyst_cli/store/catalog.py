@@ -133,8 +133,8 @@ CATALOG: dict[str, Dataset] = {
                             "torque_error, torque_rmse_nm, fb_torque_pct, tracking_error, each "
                             "with _std", ("plant", "case", "model", "dataset", "torque_error")),
     "models.pairs": Dataset("models", "pairs.csv", "csv",
-                            "table.pairs' columns; model pplm | ls, or pplm-ls for PPLM minus LS "
-                            "on one dataset", ("case", "baseline", "dataset", "model", "plant",
+                            "table.pairs' columns; model pplm | ls | ls_pplm, or pplm-ls for "
+                            "PPLM minus LS on one dataset", ("case", "baseline", "dataset", "model", "plant",
                                                "metric", "mean_diff", "ci_low", "ci_high")),
     "models.identification": Dataset("models", "identification.csv", "csv",
                                      "plant, dataset, seed, parameter, rel_std_pct, condition, "
