@@ -206,7 +206,7 @@ def test_a_file_of_no_known_kind_is_one_clear_error(tmp_path):
     from catalyst_cli import models
 
     np.savez(tmp_path / "m.npz", kind=np.array("spline"))
-    with pytest.raises(ValueError, match="kind .*spline.* is none of pplm, ls, cad, oracle"):
+    with pytest.raises(ValueError, match="kind .*spline.* is none of pplm, ls, ls_pplm, cad, oracle"):
         models.kind_of(tmp_path / "m.npz")
     (tmp_path / "x.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="cannot read model file"):
