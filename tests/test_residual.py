@@ -222,3 +222,24 @@ def test_ls_pplm_trains_and_evaluates_end_to_end_as_ls_plus_its_gmr(store):
     ff = Feedforward.load(path)
     q, qd, qdd = Xs[:20, :DOF], Xs[:20, DOF:2 * DOF], Xs[:20, 2 * DOF:]
     np.testing.assert_allclose(ff(q, qd, qdd), by_hand[:20] + _rnea(q, qd, 0 * qdd), atol=1e-8)
+
+
+# -- the keys cover what the builds load ----------------------------------------------------------
+RESIDUAL_JOBS = [("train", ("trajectory=chirp", "train.target=residual")),
+                 ("train", ("trajectory=chirp", "train.model=ls_pplm")),
+                 ("evaluate", ("trajectory=chirp", "train.target=residual")),
+                 ("evaluate", ("trajectory=chirp", "train.model=ls_pplm")),
+                 ("diagnose", ("trajectory=chirp", "train.target=residual"))]
+
+
+@pytest.mark.slow
+def test_residual_builds_load_only_modules_in_their_keys(tmp_path):
+    from test_code_coverage import _lines, _loaded, _prepare, _uncovered
+
+    root = tmp_path / "store"
+    _prepare(root, RESIDUAL_JOBS)
+    builds = _loaded(root, RESIDUAL_JOBS)
+    for line in _lines(RESIDUAL_JOBS):
+        assert builds[line]["loaded"], line
+        assert not _uncovered(builds[line]), f"{line}: loads modules its key does not cover"
+    assert "catalyst_cli.models.residual" in builds[_lines(RESIDUAL_JOBS)[0]]["loaded"]
