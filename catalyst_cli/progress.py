@@ -206,6 +206,8 @@ def describe(job) -> str:
         parts.append(f"evaluate={cfg.evaluate.name}")
     if job.stage in ("train", "evaluate") and cfg.train.model != "pplm":  # the models beyond the paper's
         parts.append(f"train.model={cfg.train.model}")
+    elif job.stage in ("train", "evaluate") and cfg.train.target != "paper":  # a residual PPLM
+        parts.append(f"train.target={cfg.train.target}")
     parts.append(f"seed={cfg.seed}")
     return " ".join(parts)
 

@@ -178,8 +178,9 @@ def test_residual_pplm_fits_its_data_at_least_as_well_as_cad_and_evaluates(store
     np.testing.assert_allclose(pred, inertial + _gmr(path).predict(X), atol=1e-8)
     assert _rms(tau - pred) <= _rms(tau - inertial)
     # evaluate: tau_pred and tau_ff are that compensated torque, M̂q̈ + r̂, for this target too
-    code, out, err = in_process(["evaluate", *CUBIC, "train.target=residual", "--quiet"], store)
+    code, out, err = in_process(["evaluate", *CUBIC, "train.target=residual"], store)
     assert code == 0, err
+    assert "evaluate=case1 train.target=residual seed=0: built" in err  # the log names it
     series = pd.read_parquet(Path(out.split()[-1]) / "series.parquet")
     Xs = np.hstack([_columns(series, n) for n in ("q", "qd", "qdd")])
     np.testing.assert_allclose(_columns(series, "tau_pred"),
