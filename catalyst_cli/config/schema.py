@@ -93,14 +93,21 @@ class TrainConfig:
     model: str  # pplm (the paper's) | ls (parametric least squares) | cad | oracle
     rank_tol: float  # ls: relative pivot / singular-value tolerance of the base set
     n_base_states: int  # ls: random states whose regressor defines the base set
+    consistent_weights: list[float]  # ls_consistent: candidate weights of the pull to CAD
+    consistent_holdout: float  # ls_consistent: the held-out middle fraction that picks one
     init: str  # kmeans (the paper's EM start) | stage1 (Stage 1's partition)
     init_min_count: int  # init=stage1: the fewest training states a start component gets
     coarse_stride: int  # init=kmeans: 1, EM starts from k-means | s > 1, from a fit on every s-th row
     coarse_rows_per_parameter: float  # the fewest subsample rows per mixture parameter for s > 1
 
     def __post_init__(self):
-        require(self.model in ("pplm", "ls", "cad", "oracle"), "train.model", self.model,
-                "is not a known model (pplm | ls | cad | oracle)")
+        require(self.model in ("pplm", "ls", "ls_consistent", "cad", "oracle"), "train.model",
+                self.model, "is not a known model (pplm | ls | ls_consistent | cad | oracle)")
+        require(len(self.consistent_weights) > 0 and all(w > 0 for w in self.consistent_weights),
+                "train.consistent_weights", self.consistent_weights,
+                "must be a non-empty list of weights > 0")
+        require(0 < self.consistent_holdout < 1, "train.consistent_holdout",
+                self.consistent_holdout, "must lie in (0, 1)")
         require(0 < self.rank_tol < 1, "train.rank_tol", self.rank_tol, "must lie in (0, 1)")
         require(self.n_base_states >= 1, "train.n_base_states", self.n_base_states, "must be >= 1")
         if self.n_components is not None:
@@ -177,8 +184,8 @@ class ModelsConfig:
             require(len(set(value)) == len(value), f"models.{key}", value, "has duplicates")
         require(set(self.beyond_paper) <= set(self.datasets), "models.beyond_paper",
                 self.beyond_paper, "must be datasets of models.datasets")
-        require(set(self.models) <= {"pplm", "ls"}, "models.models", self.models,
-                "learned models are pplm | ls")
+        require(set(self.models) <= {"pplm", "ls", "ls_consistent"}, "models.models",
+                self.models, "learned models are pplm | ls | ls_consistent")
         require(set(self.fixed) <= {"cad", "oracle"}, "models.fixed", self.fixed,
                 "fixed feedforwards are cad | oracle")
         require(0 <= self.decimals <= 12, "models.decimals", self.decimals, "must be in 0..12")

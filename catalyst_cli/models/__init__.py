@@ -10,6 +10,8 @@ kind       what it is                                   module
 =========  ===========================================  =======================
 pplm       the paper's GMM/GMR model (Sec. II-B)        models/pplm.py
 ls         least squares on the base parameters          models/ls.py
+ls_consistent  LS over physically consistent standard     models/ls_consistent.py
+           parameters (pseudo-inertias PSD)
 cad        M̂_CAD(q) q̈: the CAD model alone (the floor)  models/fixed.py
 oracle     the plant's own inverse dynamics (the bound)  models/fixed.py
 =========  ===========================================  =======================
@@ -17,7 +19,7 @@ oracle     the plant's own inverse dynamics (the bound)  models/fixed.py
 
 from __future__ import annotations
 
-KINDS = ("pplm", "ls", "cad", "oracle")
+KINDS = ("pplm", "ls", "ls_consistent", "cad", "oracle")
 FIXED = ("cad", "oracle")  # fitted to no data: the same model for every seed and dataset
 
 
@@ -32,6 +34,10 @@ def module(kind: str):
         from catalyst_cli.models import ls
 
         return ls
+    if kind == "ls_consistent":
+        from catalyst_cli.models import ls_consistent
+
+        return ls_consistent
     if kind in FIXED:
         from catalyst_cli.models import fixed
 

@@ -49,7 +49,7 @@ def fit(ctx) -> dict:
     scaled condition number, relative standard deviations, friction terms)."""
     from catalyst_cli.base_set import base_set, full_regressor, regressor
     from catalyst_cli.configured import core_errors, read_states
-    from catalyst_cli.core.identification import identify, joint_column_names
+    from catalyst_cli.core.identification import feasibility, identify, joint_column_names
     from catalyst_cli.core.metrics import nrmse
     from catalyst_cli.store import catalog
 
@@ -98,8 +98,10 @@ def fit(ctx) -> dict:
     model = ParametricModel(arrays, reg, reg.bias)
     catalog.save(ctx.out, "train.model", {k: np.asarray(v) for k, v in model.arrays.items()})
     per_joint = nrmse(s["tau"], W @ fit.beta - reg.bias(s["q"], s["qd"]))
+    check_ = feasibility(bm, fit.beta, theta_cad, reg.theta.size // 10, dof)
     return {
         "model": "ls",
+        **feasibility_summary(check_),
         "n_components": None,
         "n_parameters": len(names),
         "n_base": bm.rank,
@@ -115,6 +117,16 @@ def fit(ctx) -> dict:
         "train_nrmse_per_joint": [float(v) for v in per_joint],
         "n_rows": int(len(s["q"])),
     }
+
+
+def feasibility_summary(check) -> dict:
+    """The train summary's account of the plain LS estimate's physical consistency: whether any
+    standard vector with its base parameters has every pseudo-inertia PSD and friction ≥ 0 (an
+    SDP feasibility problem), and the links (and joint terms) that break it in the CAD-closest
+    such vector."""
+    return {"ls_feasible": bool(check.feasible), "ls_feasibility_status": check.status,
+            "ls_infeasible_links_closest": int(check.n_links_infeasible_closest),
+            "ls_negative_joint_terms_closest": int(check.n_negative_joint_terms_closest)}
 
 
 def _base_name(names, i, bm) -> str:

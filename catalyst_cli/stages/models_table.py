@@ -1,6 +1,6 @@
 """Models: the models table of experiment=extended, a report of its own.
 
-Every learned model of ``models.models`` (PPLM, LS) on every dataset of ``models.datasets``, and
+Every learned model of ``models.models`` (PPLM, LS, consistent LS) on every dataset of ``models.datasets``, and
 the fixed feedforwards of ``models.fixed`` (CAD only, oracle) once, in evaluate's slot with the
 same Cases 1/2 and metrics, on every plant of ``models.plants`` and every seed; the LS model's
 identification quality; paired comparisons with ``model`` and ``plant`` filled in.
@@ -43,7 +43,7 @@ class Models(Stage):
                     at = (f"plant={p}", f"evaluate={c}", f"seed={s}")
                     for d in m.datasets:
                         for model in m.models:
-                            # the LS fit is deterministic: one fit; the PPLM averages n_fits
+                            # the LS fits are deterministic: one fit; the PPLM averages n_fits
                             for f in range(n_fits[d] if model == "pplm" else 1):
                                 deps[f"evaluate:{p}:{model}:{d}:{c}:{s}:{f}"], _ = job.on_dataset(
                                     "evaluate", d, *at, f"train.model={model}", f"train.fit={f}")

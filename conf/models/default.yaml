@@ -2,7 +2,7 @@
 # on every dataset, and the feedforwards that need no data, in evaluate's slot on each plant.
 datasets: [catalyst, spread, ill_centered, chirp, cubic, fourier_optimal]
 beyond_paper: [fourier_optimal]   # marked "beyond the paper" in the table
-models: [pplm, ls]                # trained on each dataset (train.model=...)
+models: [pplm, ls, ls_consistent]  # trained on each dataset (train.model=...)
 fixed: [cad, oracle]              # M_cad(q) qdd (the floor) and the plant's own inverse dynamics
 plants: [default, realistic]
 cases: [case1, case2]

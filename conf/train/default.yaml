@@ -4,6 +4,7 @@
 # (and the experiments' sizes) must compose whichever kind is chosen (docs/choices.md).
 model: pplm          # pplm (the paper's PPLM) | ls (least squares on base inertial parameters plus
                      # per-joint armature, viscous and Coulomb friction; docs/identification.md)
+                     # | ls_consistent (LS with every link's pseudo-inertia PSD, friction >= 0)
                      # | cad (the CAD model alone) | oracle (the plant's inverse dynamics)
 n_fits: 3            # independent EM fits per dataset and seed, each evaluated; the table averages them
                      # (measured: the narrowest paired CI per CPU-second, docs/statistics.md)
@@ -37,3 +38,9 @@ coarse_rows_per_parameter: 5
 # --- model: ls, least squares on the base parameters ------------------------------------------
 rank_tol: 1.0e-08    # |R_ii| / |R_00| below this in the pivoted QR is a dependent column
 n_base_states: 1000  # random states (within the robot limits) whose regressor gives the base set
+
+# --- model: ls_consistent, LS over physically consistent standard parameters (and the ls keys) --
+# The weight of the log-det pull toward CAD, relative to the data term |W P theta - y|^2 / |y|^2:
+# the largest whose RMSE on the held-out block is within 1 % of the best (docs/identification.md).
+consistent_weights: [1.0e-08, 1.0e-07, 1.0e-06, 1.0e-05, 1.0e-04]
+consistent_holdout: 0.2  # the middle fraction of the training trajectory held out for that choice
