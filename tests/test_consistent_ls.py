@@ -129,6 +129,7 @@ def _artifact(root: Path, stage: str) -> Path:
     return path
 
 
+@pytest.mark.slow  # the whole tiny chain: about 9 s
 def test_ls_consistent_trains_evaluates_and_loads_as_a_feedforward(consistent_chain):
     import pandas as pd
 
@@ -162,10 +163,15 @@ def test_ls_consistent_trains_evaluates_and_loads_as_a_feedforward(consistent_ch
     assert np.isfinite(ev["summary"]["torque_nrmse"])
 
 
-def test_ls_summary_reports_the_feasibility_of_its_estimate(tmp_path):
-    code, out, err = in_process(["train", TINY, "trajectory=cubic", "train.model=ls"], tmp_path)
+@pytest.mark.slow
+def test_ls_summary_reports_the_feasibility_of_its_estimate(consistent_chain):
+    # the consistent chain's collected dataset, cached: only the LS fit is built
+    code, out, err = in_process(["train", TINY, "trajectory=cubic", "train.model=ls"],
+                                consistent_chain)
     assert code == 0, err
-    s = json.loads((_artifact(tmp_path, "train") / "meta.json").read_text())["summary"]
+    (train,) = [p for p in (consistent_chain / "train").iterdir() if (p / "meta.json").is_file()
+                and json.loads((p / "meta.json").read_text())["summary"]["model"] == "ls"]
+    s = json.loads((train / "meta.json").read_text())["summary"]
     assert isinstance(s["ls_feasible"], bool) and s["ls_feasibility_status"]
     assert s["ls_infeasible_links_closest"] in range(4)
 
