@@ -195,3 +195,19 @@ def test_the_python_api_does_not_import_cvxpy():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "False"
+
+
+@pytest.mark.slow  # a tiny extended report of one dataset, plant and case
+def test_the_models_table_has_consistent_ls_rows(tmp_path):
+    import pandas as pd
+
+    code, out, err = in_process(["reproduce", TINY, "report=extended", "models.datasets=[cubic]",
+                                 "models.beyond_paper=[]", "models.plants=[default]",
+                                 "models.cases=[case1]", "table.datasets=[cubic]", "--quiet"],
+                                tmp_path)
+    assert code == 0, err
+    (report,) = [p for p in (tmp_path / "report").iterdir() if p.name.startswith("tiny-ext")]
+    table = pd.read_csv(report / "models.csv", keep_default_na=False)
+    assert {"pplm", "ls", "ls_consistent"} <= set(table["model"])
+    row = table[table["model"] == "ls_consistent"].iloc[0]
+    assert row["dataset"] == "cubic" and np.isfinite(row["torque_rmse_nm"])

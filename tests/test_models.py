@@ -19,6 +19,7 @@ from catalyst_cli.configured import plain
 
 # Two cheap datasets and one seed keep the tiny extended reproduction well under a minute.
 EXTENDED = (TINY, "report=extended", "models.datasets=[cubic,chirp]", "models.beyond_paper=[]",
+            "models.models=[pplm,ls]",  # consistent LS's rows: tests/test_consistent_ls.py
             "table.datasets=[cubic,chirp]")  # the diagnostics section's datasets
 
 
