@@ -19,7 +19,7 @@ oracle     the plant's own inverse dynamics (the bound)  models/fixed.py
 
 from __future__ import annotations
 
-KINDS = ("pplm", "ls", "ls_consistent", "cad", "oracle")
+KINDS = ("pplm", "ls", "cad", "oracle", "ls_consistent")  # newer kinds last: messages list them
 FIXED = ("cad", "oracle")  # fitted to no data: the same model for every seed and dataset
 
 

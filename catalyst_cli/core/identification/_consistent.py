@@ -21,7 +21,18 @@ _I_INDEX = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2))
 
 
 def pseudo_inertia(theta10) -> np.ndarray:
-    """A link's 4x4 pseudo-inertia [[½tr(I)·1 − I, h], [hᵀ, m]] from its 10 parameters."""
+    """A link's 4x4 pseudo-inertia [[½tr(I)·1 − I, h], [hᵀ, m]] from its 10 parameters.
+
+    Parameters
+    ----------
+    theta10 : array (10,)
+        [m, h_x, h_y, h_z, Ixx, Ixy, Iyy, Ixz, Iyz, Izz] (h = m c; I about the frame origin).
+
+    Returns
+    -------
+    J : array (4, 4)
+        Positive semidefinite exactly when the parameters are some body's of non-negative mass.
+    """
     theta10 = np.asarray(theta10, dtype=float)
     m, h = theta10[0], theta10[1:4]
     inertia = np.zeros((3, 3))
@@ -65,7 +76,18 @@ def parameter_scales(theta_cad: np.ndarray, n_links: int, dof: int) -> np.ndarra
 
 
 def min_eigenvalues(theta: np.ndarray, n_links: int) -> np.ndarray:
-    """The smallest eigenvalue of each link's pseudo-inertia (numpy)."""
+    """The smallest eigenvalue of each link's pseudo-inertia (numpy).
+
+    Parameters
+    ----------
+    theta : array (10 n_links + ...,)
+        Standard parameters, the links first.
+    n_links : int
+
+    Returns
+    -------
+    eig : array (n_links,)
+    """
     return np.array([np.linalg.eigvalsh(pseudo_inertia(theta[10 * i: 10 * i + 10]))[0]
                      for i in range(n_links)])
 
@@ -232,7 +254,10 @@ def fit_consistent(Wb: np.ndarray, y: np.ndarray, bm: BaseMap, theta_cad, n_link
     # get the same measure in their scales' units (their CAD value is 0).
     ridge = 0.5 * cp.sum_squares(delta[10 * n_links:])
     problem = cp.Problem(cp.Minimize(data + weight * (reg + ridge)), cons)
-    problem.solve(solver=_SOLVER)
+    try:
+        problem.solve(solver=_SOLVER)
+    except cp.error.SolverError as exc:  # train names it in one line, as any bad fit
+        raise ValueError(f"the consistent LS fit failed in the solver ({exc})") from exc
     if problem.status not in ("optimal", "optimal_inaccurate") or delta.value is None:
         raise ValueError(f"the consistent LS fit found no solution (solver status "
                          f"{problem.status})")
