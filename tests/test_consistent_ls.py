@@ -211,3 +211,6 @@ def test_the_models_table_has_consistent_ls_rows(tmp_path):
     assert {"pplm", "ls", "ls_consistent"} <= set(table["model"])
     row = table[table["model"] == "ls_consistent"].iloc[0]
     assert row["dataset"] == "cubic" and np.isfinite(row["torque_rmse_nm"])
+    ident = pd.read_csv(report / "identification.csv")
+    assert ident["ls_feasible"].notna().all()
+    assert "LS physical consistency, plant=default (" in (report / "REPORT.md").read_text()

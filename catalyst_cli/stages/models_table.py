@@ -74,7 +74,11 @@ class Models(Stage):
                     continue
                 ident += [{"plant": plant, "dataset": dataset, "seed": int(seed),
                            "parameter": k, "rel_std_pct": v, "condition": train["condition"],
-                           "n_base": train["n_base"]} for k, v in train["rel_std_pct"].items()]
+                           "n_base": train["n_base"],
+                           # physical consistency of the estimate (None: an older train)
+                           "ls_feasible": train.get("ls_feasible"),
+                           "ls_infeasible_links_closest": train.get("ls_infeasible_links_closest")}
+                          for k, v in train["rel_std_pct"].items()]
         metrics = pd.concat(frames, ignore_index=True)
         catalog.save(out, "models.metrics_all", metrics)
         summary = report.models_summary(metrics, targeted)
@@ -88,13 +92,14 @@ class Models(Stage):
             pairs = pd.concat([pairs, extra], ignore_index=True)
         catalog.save(out, "models.pairs", pairs)
         ident = pd.DataFrame(ident, columns=["plant", "dataset", "seed", "parameter",
-                                             "rel_std_pct", "condition", "n_base"])
+                                             "rel_std_pct", "condition", "n_base", "ls_feasible",
+                                             "ls_infeasible_links_closest"])
         catalog.save(out, "models.identification", ident)
         parts = [report.models_markdown(summary, p, list(m.cases), list(m.beyond_paper),
                                         m.decimals) for p in m.plants]
         parts += [ablation.ablation_markdown(pairs, summary),
                   report.pairs_summary_markdown(pairs, m.decimals),
-                  report.identification_markdown(ident)]
+                  report.identification_markdown(ident), consistency_markdown(ident)]
         text = "\n".join(p for p in parts if p)
         catalog.save(out, "models.tables", text)
         diag_text, diag_captions = diagnose.report_section(ctx)
@@ -105,6 +110,22 @@ class Models(Stage):
             title="CATALYST extended report: the models table (beyond the paper)"))
         return {"n_rows": int(len(summary)), "n_pairs": int(len(pairs)),
                 "n_seeds": len(cfg.seeds), "n_fits": int(cfg.train.n_fits)}
+
+
+def consistency_markdown(ident: pd.DataFrame) -> str:
+    """One line per plant: for each dataset, in how many seeds some physically consistent
+    standard vector has plain LS's base parameters (an SDP feasibility check), and the mean
+    number of inconsistent links in the CAD-closest such vector (docs/identification.md)."""
+    fits = ident.drop_duplicates(["plant", "dataset", "seed"]).dropna(subset=["ls_feasible"])
+    lines = []
+    for plant, g in fits.groupby("plant", sort=False):
+        cells = [f"{d}: {int(h['ls_feasible'].astype(bool).sum())}/{len(h)} feasible, "
+                 f"{h['ls_infeasible_links_closest'].astype(float).mean():.1f} links"
+                 for d, h in g.groupby("dataset", sort=False)]
+        lines.append(f"LS physical consistency, plant={plant} (seeds whose LS base estimate "
+                     "some physical standard vector has; mean inconsistent links in the "
+                     "CAD-closest one): " + "; ".join(cells) + ".")
+    return "\n\n".join(lines)
 
 
 STAGE = Models()
