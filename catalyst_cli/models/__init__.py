@@ -11,6 +11,8 @@ kind       what it is                                   module
 pplm       the paper's GMM/GMR model (Sec. II-B)        models/pplm.py
 ls         least squares on the base parameters          models/ls.py
 ls_pplm    LS, then a PPLM on its residual              models/ls_pplm.py
+ls_consistent  LS over consistent standard parameters  models/ls_consistent.py
+           (every pseudo-inertia PSD, friction >= 0)
 cad        M̂_CAD(q) q̈: the CAD model alone (the floor)  models/fixed.py
 oracle     the plant's own inverse dynamics (the bound)  models/fixed.py
 =========  ===========================================  =======================
@@ -22,7 +24,7 @@ ls_pplm; models/residual.py). A residual model still predicts the compensated to
 
 from __future__ import annotations
 
-KINDS = ("pplm", "ls", "ls_pplm", "cad", "oracle")
+KINDS = ("pplm", "ls", "ls_pplm", "ls_consistent", "cad", "oracle")
 FIXED = ("cad", "oracle")  # fitted to no data: the same model for every seed and dataset
 
 
@@ -41,6 +43,10 @@ def module(kind: str):
         from catalyst_cli.models import ls_pplm
 
         return ls_pplm
+    if kind == "ls_consistent":
+        from catalyst_cli.models import ls_consistent
+
+        return ls_consistent
     if kind in FIXED:
         from catalyst_cli.models import fixed
 

@@ -60,7 +60,7 @@ def identify_dataset(ctx):
     them."""
     from catalyst_cli.base_set import base_set, full_regressor, regressor
     from catalyst_cli.configured import core_errors, read_states
-    from catalyst_cli.core.identification import identify, joint_column_names
+    from catalyst_cli.core.identification import feasibility, identify, joint_column_names
     from catalyst_cli.core.metrics import nrmse
     from catalyst_cli.store import catalog
 
@@ -109,8 +109,10 @@ def identify_dataset(ctx):
     model = ParametricModel(arrays, reg, reg.bias)
     tau_ls = W @ fit.beta - reg.bias(s["q"], s["qd"])
     per_joint = nrmse(s["tau"], tau_ls)
+    check_ = feasibility(bm, fit.beta, theta_cad, reg.theta.size // 10, dof)
     return model, {
         "model": "ls",
+        **feasibility_summary(check_),
         "n_components": None,
         "n_parameters": len(names),
         "n_base": bm.rank,
@@ -126,6 +128,16 @@ def identify_dataset(ctx):
         "train_nrmse_per_joint": [float(v) for v in per_joint],
         "n_rows": int(len(s["q"])),
     }, s, tau_ls
+
+
+def feasibility_summary(check) -> dict:
+    """The train summary's account of the plain LS estimate's physical consistency: whether any
+    standard vector with its base parameters has every pseudo-inertia PSD and friction ≥ 0 (an
+    SDP feasibility problem), and the links (and joint terms) that break it in the CAD-closest
+    such vector."""
+    return {"ls_feasible": bool(check.feasible), "ls_feasibility_status": check.status,
+            "ls_infeasible_links_closest": int(check.n_links_infeasible_closest),
+            "ls_negative_joint_terms_closest": int(check.n_negative_joint_terms_closest)}
 
 
 def _base_name(names, i, bm) -> str:
