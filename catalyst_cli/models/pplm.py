@@ -115,7 +115,8 @@ def fit_mixture(ctx, t, X, tau, prior=None):
 # its key reads as before train.target existed.
 UNUSED = (Unused("n_fits", ALWAYS, ("n_fits",)),
           Unused("target", "paper", ("target",)),
-          Unused("model", ALWAYS, ("model", "rank_tol", "n_base_states")),
+          Unused("model", ALWAYS, ("model", "rank_tol", "n_base_states", "consistent_weights",
+                                    "consistent_holdout")),
           Unused("select", "loglik", ("holdout_s",)),
           Unused("init", "kmeans", ("init", "init_min_count")),
           Unused("init", "stage1", ("coarse_stride", "coarse_rows_per_parameter")),
