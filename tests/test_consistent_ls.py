@@ -213,4 +213,6 @@ def test_the_models_table_has_consistent_ls_rows(tmp_path):
     assert row["dataset"] == "cubic" and np.isfinite(row["torque_rmse_nm"])
     ident = pd.read_csv(report / "identification.csv")
     assert ident["ls_feasible"].notna().all()
-    assert "LS physical consistency, plant=default (" in (report / "REPORT.md").read_text()
+    text = (report / "REPORT.md").read_text()
+    assert "LS physical consistency, plant=default (" in text
+    assert "| LS, physically consistent |" in text  # its label, not the config name

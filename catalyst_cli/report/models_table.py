@@ -15,6 +15,7 @@ from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, PAIR_METRIC
                                         is_undefined, paired_comparisons, summarise)
 
 MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "ls_pplm": "LS + PPLM on its residual",
+                "ls_consistent": "LS, physically consistent",
                 "cad": "CAD only (floor)",
                 "oracle": "Oracle (the plant's inverse dynamics)"}
 FIXED = ("cad", "oracle")
