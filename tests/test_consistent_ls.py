@@ -216,3 +216,17 @@ def test_the_models_table_has_consistent_ls_rows(tmp_path):
     text = (report / "REPORT.md").read_text()
     assert "LS physical consistency, plant=default (" in text
     assert "| LS, physically consistent |" in text  # its label, not the config name
+
+
+def test_the_solvers_own_blas_leaves_the_machine_record_and_keys_alone():
+    """cvxpy loads SCS, whose wheel brings an OpenBLAS of its own (0.3.15, another kernel). It
+    computes none of our numbers, so loading it must not change the machine record, the keys'
+    machine factors, or the worker check against the driver (which once refused every worker of
+    a driver that had loaded cvxpy)."""
+    code = ("import json; from catalyst_cli.store import machine; "
+            "before = machine.blas_libraries(); import cvxpy; "
+            "print(json.dumps([before, machine.blas_libraries()]))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    before, after = json.loads(out)
+    assert before == after and before, (before, after)

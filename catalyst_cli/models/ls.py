@@ -93,19 +93,9 @@ def identify_dataset(ctx):
         for j in np.flatnonzero(terms[kind] < 0):
             ctx.reporter.warn(f"train: identified {kind} friction of {reg.joint_names[j]} is "
                               f"negative ({terms[kind][j]:.3g}); not a physical value")
-    arrays = dict(kind=np.array("ls"), beta=fit.beta, independent=bm.independent, dependent=bm.dependent, K=bm.K,
-                  rank_tol=bm.rank_tol, theta_cad=theta_cad, beta_cad=bm.base(theta_cad),
-                  rel_std=fit.rel_std, condition=fit.condition, sigma=fit.sigma,
-                  names=np.array(names), base_names=np.array(base_names),
-                  robot_urdf=np.array(reg.urdf), gravity=reg.gravity, **terms,
-                  # (joint, angle) rows of robot.locked_joints: load rebuilds the same regressor
-                  **({"locked_joints": np.array(sorted(reg.locked.items()), dtype=float)}
-                     if reg.locked else {}),
-                  # The metadata INTERFACE.md lists for every model.npz.
-                  robot=np.array(str(cfg.robot.name)), joint_names=np.array(reg.joint_names),
-                  units=np.array("q rad, qd rad/s, qdd rad/s^2, tau N m"),
-                  output=np.array("tau_applied - C_cad(q, qd) qd - g_cad(q): the compensated "
-                                  "torque of Eq. 6"))
+    arrays = dict(kind=np.array("ls"), beta=fit.beta, rel_std=fit.rel_std,
+                  condition=fit.condition, sigma=fit.sigma,
+                  **model_arrays(cfg, reg, bm, theta_cad, names, base_names, terms))
     model = ParametricModel(arrays, reg, reg.bias)
     tau_ls = W @ fit.beta - reg.bias(s["q"], s["qd"])
     per_joint = nrmse(s["tau"], tau_ls)
@@ -128,6 +118,23 @@ def identify_dataset(ctx):
         "train_nrmse_per_joint": [float(v) for v in per_joint],
         "n_rows": int(len(s["q"])),
     }, s, tau_ls
+
+
+def model_arrays(cfg, reg, bm, theta_cad, names, base_names, terms) -> dict:
+    """The model.npz members every parametric kind shares: the base set, the CAD parameters, the
+    names, the robot it was identified on and the metadata every model.npz carries."""
+    return dict(independent=bm.independent, dependent=bm.dependent, K=bm.K,
+                rank_tol=bm.rank_tol, theta_cad=theta_cad, beta_cad=bm.base(theta_cad),
+                names=np.array(names), base_names=np.array(base_names),
+                robot_urdf=np.array(reg.urdf), gravity=reg.gravity, **terms,
+                # (joint, angle) rows of robot.locked_joints: load rebuilds the same regressor
+                **({"locked_joints": np.array(sorted(reg.locked.items()), dtype=float)}
+                   if reg.locked else {}),
+                # The metadata INTERFACE.md lists for every model.npz.
+                robot=np.array(str(cfg.robot.name)), joint_names=np.array(reg.joint_names),
+                units=np.array("q rad, qd rad/s, qdd rad/s^2, tau N m"),
+                output=np.array("tau_applied - C_cad(q, qd) qd - g_cad(q): the compensated "
+                                "torque of Eq. 6"))
 
 
 def feasibility_summary(check) -> dict:

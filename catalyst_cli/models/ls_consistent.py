@@ -71,18 +71,10 @@ def fit(ctx) -> dict:
     terms = {kind: fit_.theta[n_links * 10 + k * dof: n_links * 10 + (k + 1) * dof]
              for k, kind in enumerate(("armature", "viscous", "coulomb"))}
     arrays = dict(kind=np.array("ls_consistent"), beta=fit_.beta, theta=fit_.theta,
-                  beta_ls=plain.beta, independent=bm.independent, dependent=bm.dependent,
-                  K=bm.K, rank_tol=bm.rank_tol, theta_cad=theta_cad, beta_cad=bm.base(theta_cad),
-                  rel_std=plain.rel_std, condition=plain.condition, sigma=plain.sigma,
-                  weight=chosen, weights=np.array(weights), validation_rmse=np.array(val),
-                  min_eigenvalue=eig, names=np.array(names), base_names=np.array(base_names),
-                  robot_urdf=np.array(reg.urdf), gravity=reg.gravity, **terms,
-                  **({"locked_joints": np.array(sorted(reg.locked.items()), dtype=float)}
-                     if reg.locked else {}),
-                  robot=np.array(str(cfg.robot.name)), joint_names=np.array(reg.joint_names),
-                  units=np.array("q rad, qd rad/s, qdd rad/s^2, tau N m"),
-                  output=np.array("tau_applied - C_cad(q, qd) qd - g_cad(q): the compensated "
-                                  "torque of Eq. 6"))
+                  beta_ls=plain.beta, rel_std=plain.rel_std, condition=plain.condition,
+                  sigma=plain.sigma, weight=chosen, weights=np.array(weights),
+                  validation_rmse=np.array(val), min_eigenvalue=eig,
+                  **ls.model_arrays(cfg, reg, bm, theta_cad, names, base_names, terms))
     catalog.save(ctx.out, "train.model", {k: np.asarray(v) for k, v in arrays.items()})
     bias = reg.bias(s["q"], s["qd"])
     per_joint = nrmse(s["tau"], W @ fit_.beta - bias)

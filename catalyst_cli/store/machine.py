@@ -39,8 +39,25 @@ def blas_libraries() -> list[dict]:
     return sorted(({"vendor": i.get("internal_api"), "version": i.get("version"),
                     "kernel": i.get("architecture"), "threads": i.get("num_threads"),
                     "library": i.get("prefix")}
-                   for i in threadpool_info() if i.get("user_api") == "blas"),
+                   for i in threadpool_info()
+                   if i.get("user_api") == "blas" and not _vendored_elsewhere(i.get("filepath"))),
                   key=lambda b: (str(b["library"]), str(b["version"])))
+
+
+# Wheels vendor their shared libraries in a "<package>.libs" folder beside the package. A BLAS
+# vendored by a package other than NumPy and SciPy (SCS, which cvxpy loads, brings OpenBLAS
+# 0.3.15 with its own kernel choice) computes none of our numbers (the SDPs run in Clarabel,
+# which has no BLAS), yet loaded or not it would change the machine record, and with it the
+# keys and the worker check, by import order alone. A BLAS outside any such folder (a system
+# or conda library NumPy links to) is kept.
+_OURS = ("numpy.libs", "scipy.libs", "numpy", "scipy")
+
+
+def _vendored_elsewhere(path) -> bool:
+    from pathlib import Path
+
+    folder = Path(str(path or "")).parent.name
+    return folder.endswith(".libs") and folder not in _OURS
 
 
 @functools.lru_cache(maxsize=1)
