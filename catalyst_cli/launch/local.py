@@ -7,7 +7,10 @@ whole pool: every node running in it is charged one retry and resubmitted to a f
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
+import signal
+import threading
 from collections import Counter
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -95,12 +98,13 @@ def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
                 running[pool.submit(run_node, node, root, env, *upstream)] = name
             if not running:
                 continue
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            done = _first_done(running)
             broken = False
             for future in done:
                 name = running.pop(future)
                 try:
-                    res = future.result()
+                    with _signals_held():
+                        res = future.result()
                 except (UpstreamNotVisible, BrokenProcessPool) as exc:
                     broken |= isinstance(exc, BrokenProcessPool)
                     attempts[name] += 1
@@ -123,3 +127,41 @@ def _pool(graph, root, workers, retries, env, on_result) -> dict[str, Result]:
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     return results
+
+
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """Ctrl-C and SIGTERM held off (acted on when leaving) while concurrent.futures holds a
+    future's lock: a KeyboardInterrupt raised between that lock's acquire and its release
+    leaves it held, and the pool's shutdown, which cancels every future, then waits for ever.
+    Python runs signal handlers in the main thread only, so a recording handler there is enough
+    (a signal mask would not be: another thread takes the signal and the main thread raises)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    old = {sig: signal.signal(sig, lambda signum, frame: caught.append(signum)) for sig in _HELD}
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        for sig in dict.fromkeys(caught):  # as if it came now, to the handler it was meant for
+            handler = old[sig]
+            if callable(handler):
+                handler(sig, None)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(sig)
+
+
+def _first_done(running) -> set:
+    """wait(FIRST_COMPLETED), in slices of 0.2 s with the signals held, so that Ctrl-C is still
+    answered within 0.2 s but never lands inside the futures' locks."""
+    while True:
+        with _signals_held():
+            done, _ = wait(running, timeout=0.2, return_when=FIRST_COMPLETED)
+        if done:
+            return done
