@@ -122,6 +122,24 @@ def in_process(args, root: Path) -> tuple[int, str, str]:
     return code, out.getvalue(), err.getvalue()
 
 
+def signal_while_building(proc: subprocess.Popen, first: str, building, send,
+                          wait_s: float) -> tuple[list[str], bool]:
+    """Read ``proc``'s stderr until a line starts with ``first``, then wait up to ``wait_s`` for
+    ``building()`` (a build folder on disk) and call ``send()`` (the signal): (the lines read,
+    whether a build was under way when it was sent)."""
+    lines, under_way = [], False
+    for line in proc.stderr:
+        lines.append(line.rstrip("\n"))
+        if line.startswith(first):
+            deadline = time.monotonic() + wait_s
+            while not under_way and time.monotonic() < deadline:
+                under_way = building()
+                time.sleep(0.005)
+            send()
+            break
+    return lines, under_way
+
+
 def kill_group(proc: subprocess.Popen) -> None:
     try:
         os.killpg(proc.pid, signal.SIGKILL)

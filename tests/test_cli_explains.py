@@ -13,13 +13,13 @@ import re
 import shutil
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
 
 from reliability_tools import (CHEAP, TINY, artifact_dirs, command, copy_store, env_for,
-                               error_lines, in_process, key_of, kill_group)
+                               error_lines, in_process, key_of, kill_group,
+                               signal_while_building)
 
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.pipeline.runner import Runner
@@ -129,15 +129,10 @@ def test_ctrl_c_to_the_driver_alone_counts_what_the_store_holds(tmp_path):
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     lines, building = [], False
     try:
-        for line in proc.stderr:
-            lines.append(line.rstrip("\n"))
-            if line.startswith("[1/2] "):  # the cubic one is in; wait for the other's build
-                deadline = time.monotonic() + 60
-                while not building and time.monotonic() < deadline:
-                    building = any((root / "stage2").glob(".tmp-*"))
-                    time.sleep(0.005)
-                os.kill(proc.pid, signal.SIGINT)
-                break
+        # the cubic one is in ("[1/2] "); wait for the other's build, then SIGINT the driver
+        lines, building = signal_while_building(
+            proc, "[1/2] ", lambda: any((root / "stage2").glob(".tmp-*")),
+            lambda: os.kill(proc.pid, signal.SIGINT), 60)
         _, rest = proc.communicate(timeout=120)
     finally:
         kill_group(proc)

@@ -12,13 +12,12 @@ import os
 import re
 import signal
 import subprocess
-import time
 
 import numpy as np
 import pytest
 
 from reliability_tools import (TINY, artifact_dirs, command, env_for, error_lines, in_process,
-                               kill_group, temporaries)
+                               kill_group, signal_while_building, temporaries)
 
 from catalyst_cli.errors import BadInput
 
@@ -160,15 +159,10 @@ def test_sigterm_during_a_reproduction_is_as_graceful_as_ctrl_c(tmp_path):
                                                 for s in (signal.SIGINT, signal.SIGTERM)])
     lines, building = [], False
     try:
-        for line in proc.stderr:
-            lines.append(line.rstrip("\n"))
-            if line.startswith("[1/"):  # the first artifact is published
-                deadline = time.monotonic() + 120
-                while not building and time.monotonic() < deadline:
-                    building = any(root.glob("*/.tmp-*"))
-                    time.sleep(0.005)
-                os.killpg(proc.pid, signal.SIGTERM)
-                break
+        # the first artifact is published ("[1/"); SIGTERM the group once the next is building
+        lines, building = signal_while_building(
+            proc, "[1/", lambda: any(root.glob("*/.tmp-*")),
+            lambda: os.killpg(proc.pid, signal.SIGTERM), 120)
         _, rest = proc.communicate(timeout=180)
     finally:
         kill_group(proc)
