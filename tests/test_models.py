@@ -19,7 +19,7 @@ from catalyst_cli.configured import plain
 
 # Two cheap datasets and one seed keep the tiny extended reproduction well under a minute.
 EXTENDED = (TINY, "report=extended", "models.datasets=[cubic,chirp]", "models.beyond_paper=[]",
-            "models.models=[pplm,ls,ls_pplm]",  # consistent LS's rows: tests/test_consistent_ls.py
+            "models.models=[pplm,pplm@residual,ls,ls_pplm]",  # consistent LS: test_consistent_ls.py
             "table.datasets=[cubic,chirp]")  # the diagnostics section's datasets
 
 
@@ -77,9 +77,10 @@ def test_extended_report_has_every_model_once_per_plant(extended):
     table = pd.read_csv(report / "models.csv", keep_default_na=False)
     assert set(table["plant"]) == {"default", "realistic"}
     assert set(table["case"]) == {"case1", "case2"}
-    rows = set(zip(table["model"], table["dataset"]))
-    assert rows == {("pplm", "cubic"), ("ls", "cubic"), ("ls_pplm", "cubic"), ("pplm", "chirp"),
-                    ("ls", "chirp"), ("ls_pplm", "chirp"), ("cad", "-"), ("oracle", "-")}
+    rows = set(zip(table["model"], table["target"], table["dataset"]))
+    learned = {("pplm", "paper"), ("pplm", "residual"), ("ls", "paper"), ("ls_pplm", "residual")}
+    assert rows == {(m, t, d) for m, t in learned for d in ("cubic", "chirp")} | {
+        ("cad", "-", "-"), ("oracle", "-", "-")}
     assert len(table) == 2 * 2 * len(rows)  # each row once per plant and case
     # The oracle is the plant's own inverse dynamics, the CAD-only row lacks the plant's heavier
     # links, payload, armature and friction: on plant=default its torque error must be lower.
@@ -99,13 +100,55 @@ def test_extended_pairs_fill_model_and_plant(extended):
     _, report, _ = extended
     pairs = pd.read_csv(report / "pairs.csv")
     assert not pairs[["model", "plant"]].isna().any().any()
-    assert set(pairs["model"]) == {"pplm", "ls", "ls_pplm", "pplm-ls"}
+    assert list(pairs.columns[3:5]) == ["model", "target"]
+    within = pairs[~pairs["model"].str.contains("-")]
+    assert set(zip(within["model"], within["target"])) == {
+        ("pplm", "paper"), ("pplm", "residual"), ("ls", "paper"), ("ls_pplm", "residual")}
     assert set(pairs["plant"]) == {"default", "realistic"}
-    within = pairs[pairs["model"] != "pplm-ls"]
     assert set(zip(within["baseline"], within["dataset"])) == {("cubic", "chirp")}
-    across = pairs[pairs["model"] == "pplm-ls"]
+    # every learned row against CAD only, and every one but LS against LS, on its own dataset
+    across = pairs[pairs["model"].str.contains("-")]
     assert (across["baseline"] == across["dataset"]).all()
+    assert set(zip(across["model"], across["target"])) == {
+        ("pplm-cad", "paper"), ("pplm-cad", "residual"), ("ls-cad", "paper"),
+        ("ls_pplm-cad", "residual"), ("pplm-ls", "paper"), ("pplm-ls", "residual"),
+        ("ls_pplm-ls", "residual")}
     assert set(across["dataset"]) == {"cubic", "chirp"}
+    assert {"torque_rmse_nm", "torque_error_fixed"} <= set(across["metric"])
+
+
+def test_prior_pairs_are_the_differences_of_the_models_table(extended):
+    # An independent reading: with one seed the paired difference is the difference of the two
+    # rows' means in models.csv (each the mean over the same references).
+    _, report, _ = extended
+    table = pd.read_csv(report / "models.csv", keep_default_na=False)
+    pairs = pd.read_csv(report / "pairs.csv")
+    t = table.set_index(["plant", "case", "model", "target", "dataset"])
+    p = pairs[(pairs["model"] == "pplm-cad") & (pairs["metric"] == "torque_rmse_nm")]
+    assert len(p) == 2 * 2 * 2 * 2  # plants x cases x targets x datasets
+    for r in p.itertuples():
+        mine = t.at[(r.plant, r.case, "pplm", r.target, r.dataset), "torque_rmse_nm"]
+        cad = t.at[(r.plant, r.case, "cad", "-", "-"), "torque_rmse_nm"]
+        assert r.mean_diff == pytest.approx(mine - cad, rel=1e-9, abs=1e-12)
+
+
+def test_datasets_are_picked_on_validation_references(extended):
+    _, report, _ = extended
+    scores = pd.read_csv(report / "validation.csv")
+    picks = pd.read_csv(report / "picks.csv")
+    # the default picks: the residual learners on plant=realistic, among both datasets
+    assert set(zip(scores["plant"], scores["model"])) == {("realistic", "pplm@residual"),
+                                                          ("realistic", "ls_pplm")}
+    for r in picks[picks["among"] == "all"].itertuples():
+        s = scores[(scores["plant"] == r.plant) & (scores["model"] == r.model)]
+        assert r.dataset == s.loc[s["score"].idxmin(), "dataset"]
+    # validation references are not the test ones: the scores differ from models.csv's
+    table = pd.read_csv(report / "models.csv", keep_default_na=False)
+    t = table[(table["plant"] == "realistic") & (table["model"] == "pplm")
+              & (table["target"] == "residual")].set_index(["dataset", "case"])
+    v = scores[scores["model"] == "pplm@residual"].set_index("dataset")
+    assert all(v.at[d, "case1"] != t.at[(d, "case1"), "torque_rmse_nm"] for d in v.index)
+    assert "picked on the validation references" in (report / "REPORT.md").read_text()
 
 
 def test_extended_reports_identification_quality(extended):

@@ -244,3 +244,54 @@ def test_residual_builds_load_only_modules_in_their_keys(tmp_path):
         assert builds[line]["loaded"], line
         assert not _uncovered(builds[line]), f"{line}: loads modules its key does not cover"
     assert "catalyst_cli.models.residual" in builds[_lines(RESIDUAL_JOBS)[0]]["loaded"]
+
+
+# -- train.gate=variance --------------------------------------------------------------------------
+def test_the_gate_weight_is_one_up_to_its_scale_and_the_inverse_variance_beyond():
+    from catalyst_cli.models.residual import gated
+
+    r = np.array([[2.0, -4.0, 1.0]])
+    std = np.array([[0.5, 2.0, 4.0]])
+    scale = np.array([1.0, 1.0, 1.0])
+    # hand case: w = min(1, (1/0.5)^2) = 1, (1/2)^2 = 1/4, (1/4)^2 = 1/16
+    np.testing.assert_allclose(gated(r, std, scale), [[2.0, -1.0, 1 / 16]])
+
+
+def test_the_gate_needs_a_prior(tmp_path):
+    code, out, err = in_process(["train", *CUBIC, "train.gate=variance"], tmp_path / "out")
+    assert code == 2 and len(error_lines(err)) == 1, err
+    assert "train.gate=variance" in err and "train.target=residual" in err, err
+
+
+def test_an_ungated_model_keeps_its_key_and_a_gated_one_stores_its_scale(tmp_path):
+    runner = Runner(Store(Path("/nonexistent")))
+    base = (TINY, "trajectory=cubic", "train.target=residual")
+    assert (runner.keys(Job("train", (*base, "train.gate=none"))).config_key
+            == runner.keys(Job("train", base)).config_key)
+    assert (runner.keys(Job("train", (*base, "train.gate=variance"))).config_key
+            != runner.keys(Job("train", base)).config_key)
+
+
+def test_a_gated_residual_model_trusts_its_gmr_on_the_training_states_and_blends_beyond(tmp_path):
+    # The gate's scale is the 95th percentile of the training states' predictive std: on at
+    # least 95 % of them the gated and ungated predictions agree; at a state far outside the
+    # data, where the local models disagree, the gated one is nearer the prior M̂q̈.
+    from catalyst_cli import models
+
+    root = tmp_path / "out"
+    gated_path, X, _ = _train(root, *CUBIC, "train.target=residual", "train.gate=variance")
+    plain_path, _, _ = _train(root, *CUBIC, "train.target=residual")
+    cfg = compose(CUBIC)
+    with np.load(gated_path) as f:
+        scale = f["gate_std"]
+    gmr = _gmr(gated_path)
+    np.testing.assert_allclose(gmr.predict(X), _gmr(plain_path).predict(X))  # the same EM fit
+    _, std = gmr.predict(X[::10], return_std=True)
+    np.testing.assert_allclose(scale, np.quantile(std, 0.95, axis=0))
+    g, u = models.load(gated_path, cfg), models.load(plain_path, cfg)
+    same = np.all(np.isclose(g.predict(X), u.predict(X), atol=1e-12), axis=1)
+    assert same.mean() >= 0.9
+    prior = _inertial(X[:, :DOF], X[:, 2 * DOF:])
+    r_gated, r_plain = g.predict(X) - prior, u.predict(X) - prior
+    assert np.all(np.abs(r_gated) <= np.abs(r_plain) + 1e-12)  # only ever shrunk toward the prior
+    np.testing.assert_allclose(g.predict_one(X[5]), g.predict(X[5:6])[0], atol=1e-12)

@@ -92,6 +92,8 @@ class TrainConfig:
     holdout_s: float  # select=validation: the held-out contiguous block of training data, s
     model: str  # pplm (the paper's) | ls (parametric least squares) | ls_pplm | cad | oracle
     target: str  # pplm: paper (learns tau) | residual (learns tau - M_cad(q) qdd)
+    gate: str  # a residual GMR: none | variance (toward the prior where its std is large)
+    gate_quantile: float  # gate=variance: the training std quantile up to which r^ counts in full
     rank_tol: float  # ls: relative pivot / singular-value tolerance of the base set
     n_base_states: int  # ls: random states whose regressor defines the base set
     consistent_weights: list[float]  # ls_consistent: candidate weights of the pull to CAD
@@ -107,6 +109,10 @@ class TrainConfig:
                 "is not a known model (pplm | ls | ls_pplm | ls_consistent | cad | oracle)")
         require(self.target in ("paper", "residual"), "train.target", self.target,
                 "must be paper or residual")
+        require(self.gate in ("none", "variance"), "train.gate", self.gate,
+                "must be none or variance")
+        require(0 < self.gate_quantile <= 1, "train.gate_quantile", self.gate_quantile,
+                "must lie in (0, 1]")
         require(len(self.consistent_weights) > 0 and all(w > 0 for w in self.consistent_weights),
                 "train.consistent_weights", self.consistent_weights,
                 "must be a non-empty list of weights > 0")
@@ -174,7 +180,10 @@ class ModelsConfig:
 
     datasets: list[str]
     beyond_paper: list[str]  # datasets marked "beyond the paper" in the table
-    models: list[str]  # learned models, each trained on every dataset
+    models: list[str]  # learned rows (kind or kind@target), each trained on every dataset
+    residual_fits: int  # EM fits per seed of a residual learner (pplm@residual, ls_pplm)
+    pick: list[str]  # rows whose dataset is picked on the validation references (those in models)
+    pick_plants: list[str]  # the plants those picks are made on (those in plants)
     fixed: list[str]  # feedforwards that need no data (train.model=cad|oracle), once per plant
     plants: list[str]
     cases: list[str]
@@ -189,8 +198,15 @@ class ModelsConfig:
             require(len(set(value)) == len(value), f"models.{key}", value, "has duplicates")
         require(set(self.beyond_paper) <= set(self.datasets), "models.beyond_paper",
                 self.beyond_paper, "must be datasets of models.datasets")
-        require(set(self.models) <= {"pplm", "ls", "ls_pplm", "ls_consistent"}, "models.models",
-                self.models, "learned models are pplm | ls | ls_pplm | ls_consistent")
+        rows = ("pplm", "pplm@residual", "ls", "ls_pplm", "ls_consistent")
+        require(set(self.models) <= set(rows), "models.models", self.models,
+                f"learned models are {' | '.join(rows)}")
+        require(self.residual_fits >= 1, "models.residual_fits", self.residual_fits,
+                "must be >= 1")
+        # pick and pick_plants name rows and plants; those the table lacks are skipped, so that
+        # models.models=[pplm,ls] or models.plants=[default] needs no second override.
+        require(set(self.pick) <= set(rows), "models.pick", self.pick,
+                f"picked rows are {' | '.join(rows)}")
         require(set(self.fixed) <= {"cad", "oracle"}, "models.fixed", self.fixed,
                 "fixed feedforwards are cad | oracle")
         require(0 <= self.decimals <= 12, "models.decimals", self.decimals, "must be in 0..12")

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.report.models_table import DATASET_LABELS, FIXED, MODEL_LABELS, PLUS, _case, _cells
+from catalyst_cli.report.models_table import (DATASET_LABELS, FIXED, MODEL_LABELS, PLUS, _case,
+                                              _cells, row_name)
 from catalyst_cli.report.tables import PAIR_COLUMNS, PAIR_METRICS, paired_comparisons
 
 # The single switches on top of the paper's CATALYST, then all together.
@@ -77,7 +78,7 @@ def ablation_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Genera
     return pd.concat(rows, ignore_index=True)[list(PAIR_COLUMNS)]
 
 
-def _interval(row, d: int) -> str:
+def interval_cell(row, d: int) -> str:
     if row is None:
         return "-"
     if not np.isfinite(row.mean_diff):
@@ -110,7 +111,8 @@ def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int 
     Parameters
     ----------
     pairs : DataFrame
-        The stage's pairs.csv (`report.models_table.models_pairs` and `ablation_pairs` together).
+        The stage's pairs.csv (`report.models_table.models_pairs` and `ablation_pairs` together,
+        with the ``target`` column of `report.models_table.split_rows`).
     summary : DataFrame
         models.csv (`report.models_table.models_summary`), for each arm's own mean torque nRMSE.
     decimals : int
@@ -124,19 +126,21 @@ def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int 
         interval excludes 0. Empty without an arm.
     """
     parts = []
-    for (plant, model), s in summary.groupby(["plant", "model"], sort=False):
+    for (plant, model, target), s in summary.groupby(["plant", "model", "target"], sort=False):
         if model in FIXED:
             continue
         present = [a for a in ARMS if a in set(s["dataset"])]
         if "catalyst" not in present or not set(present) & {*SWITCH_ARMS, PLUS}:
             continue
-        p = pairs[(pairs["plant"] == plant) & (pairs["model"] == model)]
+        p = pairs[(pairs["plant"] == plant) & (pairs["model"] == model)
+                  & (pairs["target"] == target)]
         n = int(s["n_seeds"].max())
         against = [a for a in AGAINST if a in set(s["dataset"])]
         head = ["Arm", "Case", "torque nRMSE"] + [
             f"{_HEAD[m]} − {DATASET_LABELS.get(a, a).replace('(Proposed) ', '')}"
             for m in ABLATION_METRICS for a in against]
-        lines = [f"Ablation of CATALYST+, plant={plant}, {MODEL_LABELS.get(model, model)}"
+        name = row_name(model, target)
+        lines = [f"Ablation of CATALYST+, plant={plant}, {MODEL_LABELS.get(name, name)}"
                  f": each arm minus the paper's CATALYST and minus Cubic, paired on the same "
                  f"seeds and references (mean difference [95 % t interval], n = {n} seeds; "
                  "bold: the interval excludes 0; negative: the arm's error is lower):", "",
@@ -147,7 +151,7 @@ def ablation_markdown(pairs: pd.DataFrame, summary: pd.DataFrame, decimals: int 
                 cells = [f"{float(mean.iloc[0]):.{decimals}f}" if len(mean) else "-"]
                 for metric in ABLATION_METRICS:
                     d = 2 if metric == "fb_torque_pct" else decimals
-                    cells += ["" if a == arm else _interval(_arm_minus(p, arm, a, case, metric), d)
+                    cells += ["" if a == arm else interval_cell(_arm_minus(p, arm, a, case, metric), d)
                               for a in against]
                 lines.append(f"| {_ROW.get(arm, arm)} | {_case(case)} | "
                              + " | ".join(cells) + " |")

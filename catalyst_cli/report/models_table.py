@@ -14,11 +14,57 @@ from catalyst_cli.report.render import _failed_note
 from catalyst_cli.report.tables import (CASES, LABELS, PAIR_COLUMNS, PAIR_METRICS, average_fits,
                                         is_undefined, paired_comparisons, summarise)
 
-MODEL_LABELS = {"pplm": "PPLM", "ls": "LS-parametric", "ls_pplm": "LS + PPLM on its residual",
+MODEL_LABELS = {"pplm": "PPLM", "pplm@residual": "PPLM on the CAD residual",
+                "ls": "LS-parametric", "ls_pplm": "LS + PPLM on its residual",
                 "ls_consistent": "LS, physically consistent",
                 "cad": "CAD only (floor)",
                 "oracle": "Oracle (the plant's inverse dynamics)"}
+# Short names in verdicts ("residual PPLM lower").
+SHORT = {"pplm": "PPLM", "pplm@residual": "residual PPLM", "ls": "LS", "ls_pplm": "LS + PPLM",
+         "ls_consistent": "consistent LS", "cad": "CAD only", "oracle": "oracle"}
 FIXED = ("cad", "oracle")
+# A row of the table is a model kind with what its GMR learns: ``kind`` or ``kind@target``
+# (models.models). The target each kind has without one (cad and oracle learn nothing).
+DEFAULT_TARGET = {"pplm": "paper", "ls": "paper", "ls_consistent": "paper",
+                  "ls_pplm": "residual", "cad": "-", "oracle": "-"}
+LEARNED_ROWS = ("pplm", "pplm@residual", "ls", "ls_pplm", "ls_consistent")
+
+
+def row_parts(row: str) -> tuple[str, str]:
+    """(kind, target) of a row name: ``pplm@residual`` -> (pplm, residual), ``ls`` -> (ls,
+    paper)."""
+    kind, _, target = row.partition("@")
+    return kind, target or DEFAULT_TARGET.get(kind, "paper")
+
+
+def row_name(kind: str, target: str) -> str:
+    """The row name of (kind, target): the inverse of `row_parts`."""
+    return kind if target == DEFAULT_TARGET.get(kind, "paper") else f"{kind}@{target}"
+
+
+def row_overrides(row: str) -> tuple[str, ...]:
+    """The train overrides of a row: ``train.model=KIND`` and, with a target, ``train.target``."""
+    kind, _, target = row.partition("@")
+    return (f"train.model={kind}",) + ((f"train.target={target}",) if target else ())
+
+
+def split_rows(frame: pd.DataFrame) -> pd.DataFrame:
+    """``model`` holding row names (``pplm@residual``, or ``A-B`` for a pair across rows) split
+    into ``model`` (kinds) and ``target`` next to it: ``pplm@residual-cad`` -> (pplm-cad,
+    residual); a pair of two targeted rows names both targets (``paper-residual``)."""
+    def split(name: str) -> tuple[str, str]:
+        a, sep, b = name.partition("-")
+        ka, ta = row_parts(a)
+        if not sep:
+            return ka, ta
+        kb, tb = row_parts(b)
+        return f"{ka}-{kb}", (f"{ta}-{tb}" if "@" in b else ta)
+
+    parts = [split(str(m)) for m in frame["model"]]
+    out = frame.assign(model=[k for k, _ in parts])
+    cols = list(out.columns)
+    out.insert(cols.index("model") + 1, "target", [t for _, t in parts])
+    return out
 NO_DATASET = "-"  # the dataset column of a fixed model: it needs no training data
 # Datasets beyond the paper's five (report.LABELS names those).
 DATASET_LABELS = {**LABELS, "fourier_optimal": "Fourier, log det optimal",
@@ -56,8 +102,8 @@ def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
     """models.csv: per plant, case and row (model x dataset, then the fixed models once), the
     mean and sample std over seeds of the per-seed means over references (report.summarise).
 
-    Columns: plant, case, model, dataset, n_seeds, then each of COLUMNS and its ``_std``
-    (torque_error_fixed only when the metrics carry it).
+    Columns: plant, case, model, target (`split_rows`), dataset, n_seeds, then each of COLUMNS
+    and its ``_std`` (torque_error_fixed only when the metrics carry it).
     """
     cells = _cells(metrics)
     frames = []
@@ -80,8 +126,9 @@ def models_summary(metrics: pd.DataFrame, targeted_joints) -> pd.DataFrame:
         return (first["plant"].index(r.plant), first["case"].index(r.case), *row)
 
     out = out.iloc[sorted(range(len(out)), key=rank)]
-    return out[["plant", "case", "model", "dataset", "n_seeds", *columns,
-                *(f"{c}_std" for c in columns), *OUTCOME_COLUMNS]].reset_index(drop=True)
+    out = out[["plant", "case", "model", "dataset", "n_seeds", *columns,
+               *(f"{c}_std" for c in columns), *OUTCOME_COLUMNS]].reset_index(drop=True)
+    return split_rows(out)
 
 
 def _columns(metrics: pd.DataFrame) -> list[str]:
@@ -95,9 +142,12 @@ def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generato
 
     - within each plant x learned model: ``baseline`` minus each other dataset (as the paper's
       report pairs them);
-    - within each plant x dataset: PPLM minus LS on the same data and references, written with
-      ``baseline = dataset = <dataset>`` and ``model = "pplm-ls"`` (verdicts "PPLM lower/higher");
+    - within each plant x dataset: each learned row minus LS on the same data and references
+      (``model = <row>-ls``) and minus CAD only (``model = <row>-cad``), written with
+      ``baseline = dataset = <dataset>`` (`prior_pairs`);
     - per plant, when catalyst_plus is among the datasets: it minus every other row (`_plus_pairs`).
+
+    ``model`` holds row names (``pplm@residual``); `split_rows` makes the ``target`` column.
     """
     cells = _cells(metrics)
     learned = cells[~cells["model"].isin(FIXED)]
@@ -106,19 +156,46 @@ def models_pairs(metrics: pd.DataFrame, targeted_joints, rng: np.random.Generato
         sub = g.drop(columns=["plant", "model", "dataset"]).rename(columns={"source": "dataset"})
         rows.append(paired_comparisons(sub, targeted_joints, rng, baseline=baseline, model=model,
                                        plant=plant, n_boot=n_boot, metrics_paired=MODELS_PAIRED))
-    if {"pplm", "ls"} <= set(learned["model"]):
-        for (plant, dataset), g in learned.groupby(["plant", "source"], sort=False):
-            sub = g.drop(columns=["plant", "dataset", "source"]).rename(columns={"model": "dataset"})
-            p = paired_comparisons(sub, targeted_joints, rng, baseline="pplm", model="pplm-ls",
-                                   plant=plant, n_boot=n_boot, metrics_paired=MODELS_PAIRED)
-            p["verdict"] = p["verdict"].str.replace("pplm ", "PPLM ", regex=False)
-            rows.append(p.assign(baseline=dataset, dataset=dataset))
+    rows.append(prior_pairs(cells, targeted_joints, rng, n_boot))
     rows += [_plus_pairs(g, targeted_joints, rng, plant, n_boot)
              for plant, g in cells.groupby("plant", sort=False)]
     rows = [r for r in rows if len(r)]
     if not rows:
         return pd.DataFrame(columns=list(PAIR_COLUMNS))
     return pd.concat(rows, ignore_index=True)[list(PAIR_COLUMNS)]
+
+
+# What every learned row is paired against on its own dataset: the LS model fitted to the same
+# data, and the CAD model alone (which needs none): has the learner beaten its prior?
+PRIORS = ("ls", "cad")
+
+
+def prior_pairs(cells: pd.DataFrame, targeted_joints, rng: np.random.Generator,
+                n_boot: int) -> pd.DataFrame:
+    """Per plant, dataset and learned row: the row minus each of PRIORS present (LS on the same
+    dataset, CAD only on the same seeds' references), every metric of PAIR_METRICS (the torque
+    RMSE in N·m too); ``baseline = dataset``, ``model = <row>-<prior>``, the verdict naming the
+    row ("residual PPLM lower")."""
+    rows = []
+    for plant, c in cells.groupby("plant", sort=False):
+        fixed = c[c["model"] == "cad"]
+        for (model, dataset), g in c[~c["model"].isin(FIXED)].groupby(["model", "source"],
+                                                                       sort=False):
+            for prior in PRIORS:
+                other = (fixed if prior == "cad" else
+                         c[(c["model"] == prior) & (c["source"] == dataset)])
+                if model == prior or other.empty:
+                    continue
+                sub = pd.concat([g, other]).drop(columns=["plant", "dataset", "source"]).rename(
+                    columns={"model": "dataset"})
+                p = paired_comparisons(sub, targeted_joints, rng, baseline=model,
+                                       model=f"{model}-{prior}", plant=plant, n_boot=n_boot)
+                for col in ("verdict", "verdict_rank"):
+                    p[col] = p[col].str.replace(model, SHORT.get(model, model), regex=False)
+                rows.append(p.assign(baseline=dataset, dataset=dataset))
+    rows = [r for r in rows if len(r)]
+    return (pd.concat(rows, ignore_index=True) if rows
+            else pd.DataFrame(columns=list(PAIR_COLUMNS)))
 
 
 def _plus_pairs(cells: pd.DataFrame, targeted_joints, rng: np.random.Generator, plant: str,
@@ -176,13 +253,16 @@ def models_markdown(summary: pd.DataFrame, plant: str, cases, beyond_paper, deci
     n = int(s["n_seeds"].max())
     lines = [f"Models table, plant={plant} (mean ± std over {n} seed{'s' if n > 1 else ''}):",
              "", "| " + " | ".join(head) + " |", "|---|---|" + "---:|" * (len(head) - 2)]
-    for model, dataset in s.drop_duplicates(["model", "dataset"])[["model", "dataset"]].to_numpy():
+    keys = ["model", "target", "dataset"]
+    for model, target, dataset in s.drop_duplicates(keys)[keys].to_numpy():
         cells = []
         for c in cases:
-            row = s[(s["model"] == model) & (s["dataset"] == dataset) & (s["case"] == c)].iloc[0]
+            row = s[(s["model"] == model) & (s["target"] == target) & (s["dataset"] == dataset)
+                    & (s["case"] == c)].iloc[0]
             cells += [_cell(row, k, 2 if k == "fb_torque_pct" else decimals) for k in cols]
         data = "none" if dataset == NO_DATASET else _label(dataset, beyond)
-        lines.append(f"| {data} | {MODEL_LABELS.get(model, model)} | " + " | ".join(cells) + " |")
+        name = row_name(model, target)
+        lines.append(f"| {data} | {MODEL_LABELS.get(name, name)} | " + " | ".join(cells) + " |")
     lines += ["", "CAD only fills the learned model's slot with M̂_CAD(q) q̈: a learned model above "
               "it has learnt less than the URDF knows. The oracle fills it with the plant's own "
               "inverse dynamics at the reference: what is left is the feedback's share and the "
@@ -196,7 +276,8 @@ def models_markdown(summary: pd.DataFrame, plant: str, cases, beyond_paper, deci
 
 def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
     """The torque-error rows of pairs.csv: one line per comparison, case and plant."""
-    rows = pairs[pairs["metric"] == "torque_error"]
+    # the rows against each dataset's priors are `priors_markdown`'s
+    rows = pairs[(pairs["metric"] == "torque_error") & ~(pairs["baseline"] == pairs["dataset"])]
     lines = ["Paired torque-error differences (95 % Student t interval over seeds; full rows with "
              "every metric and the bootstrap check in pairs.csv):", "",
              "| Plant | Model | Case | Comparison | Mean difference | 95 % t CI | Verdict | n | "
@@ -205,15 +286,14 @@ def pairs_summary_markdown(pairs: pd.DataFrame, decimals: int) -> str:
     for r in rows.itertuples():
         name = DATASET_LABELS.get
         mine, _, theirs = str(r.model).partition("-")
-        if r.model == "pplm-ls" and r.baseline == r.dataset:
-            what = f"PPLM − LS on {name(r.dataset, r.dataset)}"
-        elif theirs:  # catalyst_plus against a row of another model (_plus_pairs)
+        mine = row_name(mine, str(r.target).partition("-")[0])
+        if theirs:  # catalyst_plus against a row of another model (_plus_pairs)
             other = "" if theirs in FIXED else f"{name(r.dataset, r.dataset)}, "
             what = (f"{name(r.baseline, r.baseline)}, {MODEL_LABELS.get(mine, mine)} − "
                     f"{other}{MODEL_LABELS.get(theirs, theirs)}")
         else:
             what = f"{name(r.baseline, r.baseline)} − {name(r.dataset, r.dataset)}"
-        model = "both" if theirs else MODEL_LABELS.get(r.model, r.model)
+        model = "both" if theirs else MODEL_LABELS.get(mine, mine)
         ci = (r.verdict if is_undefined(r.verdict)  # fewer than two seeds: no interval
               else f"[{r.ci_low:+.{decimals}f}, {r.ci_high:+.{decimals}f}]")
         lines.append(f"| {r.plant} | {model} | {_case(r.case)} | {what} | {r.mean_diff:+.{decimals}f} | "

@@ -19,10 +19,13 @@ from catalyst_cli.stages.table import (METRIC_COLUMNS, _artifacts, _provenance, 
                                        diagnose_inputs, machines_markdown, not_converged)
 from catalyst_cli.store import catalog
 
+# The rows whose GMR learns a prior's residual (models.residual_fits fits each).
+RESIDUAL_ROWS = ("pplm@residual", "ls_pplm")
+
 
 class Models(Stage):
     name = "models"
-    version = 2  # 2: the fixed-range torque error in models.csv and pairs.csv
+    version = 3  # 3: residual rows, target column, pairs against the priors, validation picks
     reads = ("models", "seeds")
     summary_fields = ("n_rows", "n_pairs")
     printed = "models.md"
@@ -31,24 +34,37 @@ class Models(Stage):
         return {**super().config(cfg), "robot": cfg.robot.name}
 
     def inputs(self, job: Job) -> dict[str, Job]:
-        from catalyst_cli.report.models_table import NO_DATASET
+        from catalyst_cli.report.models_table import NO_DATASET, row_overrides
 
         cfg = job.cfg
         m = cfg.models
         deps = {"stage1": job.upstream("stage1")}  # the targeted joints of the torque metric
         # A dataset's own train group may set its fits (trajectory=catalyst_plus: one)
         n_fits = {d: job.on_dataset("train", d)[0].cfg.train.n_fits for d in m.datasets}
+
+        def fits(row, d):
+            # the LS fits are deterministic: one fit; the paper's PPLM averages n_fits, a
+            # residual learner models.residual_fits (the budget's choice: docs/choices.md)
+            if row == "pplm":
+                return n_fits[d]
+            return min(n_fits[d], m.residual_fits) if row in RESIDUAL_ROWS else 1
+
         for p in m.plants:
             for c in m.cases:
                 for s in cfg.seeds:
                     at = (f"plant={p}", f"evaluate={c}", f"seed={s}")
                     for d in m.datasets:
-                        for model in m.models:
-                            # the LS fits are deterministic: one fit; a PPLM (LS + PPLM's
-                            # too) averages n_fits
-                            for f in range(n_fits[d] if model in ("pplm", "ls_pplm") else 1):
-                                deps[f"evaluate:{p}:{model}:{d}:{c}:{s}:{f}"], _ = job.on_dataset(
-                                    "evaluate", d, *at, f"train.model={model}", f"train.fit={f}")
+                        for row in m.models:
+                            for f in range(fits(row, d)):
+                                deps[f"evaluate:{p}:{row}:{d}:{c}:{s}:{f}"], _ = job.on_dataset(
+                                    "evaluate", d, *at, *row_overrides(row), f"train.fit={f}")
+                        if p in m.pick_plants:  # the references a dataset is picked on
+                            for row in (r for r in m.pick if r in m.models):
+                                # (an input's name starts with its stage's: evaluate)
+                                deps[f"evaluate:{p}:{row}:{d}:{c}:{s}:0:validation"], _ = \
+                                    job.on_dataset(
+                                        "evaluate", d, *at, *row_overrides(row),
+                                        "train.fit=0", "evaluate.split=validation")
                     for model in m.fixed:  # the same key on every dataset: none is read
                         deps[f"evaluate:{p}:{model}:{NO_DATASET}:{c}:{s}:0"], _ = job.on_dataset(
                             "evaluate", m.datasets[0], *at, f"train.model={model}")
@@ -56,20 +72,23 @@ class Models(Stage):
         return deps
 
     def build(self, ctx: BuildContext) -> dict:
-        from catalyst_cli.report import ablation
+        from catalyst_cli.report import ablation, priors
         from catalyst_cli.report import models_table as report
 
         cfg, out, m = ctx.cfg, ctx.out, ctx.cfg.models
         targeted = list(ctx.inputs["stage1"].meta["summary"]["q_joints"])
-        frames, ident = [], []
+        frames, ident, validation = [], [], []
         for name, built in ctx.inputs.items():
             if not name.startswith("evaluate:"):
                 continue
-            _, plant, model, dataset, case, seed, fit = name.split(":")
+            _, plant, model, dataset, case, seed, fit, *split = name.split(":")
             frame = catalog.load(built.path, "evaluate.metrics", extra=METRIC_COLUMNS)
-            frames.append(frame.assign(dataset=dataset, case=case, seed=int(seed), fit=int(fit),
-                                       model=model, plant=plant,
-                                       not_converged=not_converged(built)))
+            frame = frame.assign(dataset=dataset, case=case, seed=int(seed), fit=int(fit),
+                                 model=model, plant=plant, not_converged=not_converged(built))
+            if split == ["validation"]:
+                validation.append(frame)
+                continue
+            frames.append(frame)
             if model == "ls" and case == m.cases[0]:
                 train = ctx.store.verify("train", built.meta["inputs"]["train"])["summary"]
                 if train.get("status") == "not_collected":  # nothing was identified
@@ -92,14 +111,18 @@ class Models(Stage):
         extra = ablation.ablation_pairs(metrics, targeted, rng, n_boot=m.n_boot)
         if len(extra):
             pairs = pd.concat([pairs, extra], ignore_index=True)
+        pairs = report.split_rows(pairs)
         catalog.save(out, "models.pairs", pairs)
+        picked_text = self._picks(ctx, metrics, pd.concat(validation, ignore_index=True)
+                                  if validation else None, pairs, targeted)
         ident = pd.DataFrame(ident, columns=["plant", "dataset", "seed", "parameter",
                                              "rel_std_pct", "condition", "n_base", "ls_feasible",
                                              "ls_infeasible_links_closest"])
         catalog.save(out, "models.identification", ident)
         parts = [report.models_markdown(summary, p, list(m.cases), list(m.beyond_paper),
                                         m.decimals) for p in m.plants]
-        parts += [ablation.ablation_markdown(pairs, summary),
+        parts += [priors.priors_markdown(pairs, list(m.plants), list(m.cases), m.decimals),
+                  picked_text, ablation.ablation_markdown(pairs, summary),
                   report.pairs_summary_markdown(pairs, m.decimals),
                   report.identification_markdown(ident), consistency_markdown(ident)]
         text = "\n".join(p for p in parts if p)
@@ -112,6 +135,29 @@ class Models(Stage):
             title="CATALYST extended report: the models table (beyond the paper)"))
         return {"n_rows": int(len(summary)), "n_pairs": int(len(pairs)),
                 "n_seeds": len(cfg.seeds), "n_fits": int(cfg.train.n_fits)}
+
+    @staticmethod
+    def _picks(ctx, metrics, validation, pairs, targeted) -> str:
+        """picks.csv (the datasets the validation references pick, per plant and row) and its
+        Markdown; "" without validation runs (models.pick empty)."""
+        from catalyst_cli.report import priors
+
+        m = ctx.cfg.models
+        if validation is None:
+            return ""
+        scores = priors.validation_scores(validation, targeted)
+        chosen = priors.picks(scores)
+        catalog.save(ctx.out, "models.validation", scores)
+        catalog.save(ctx.out, "models.picks", chosen)
+        family = {}
+        for r in chosen[chosen["among"] == "catalyst"].itertuples():
+            family[(r.model, r.plant, r.dataset)] = priors.family_against_others(
+                metrics, targeted, r.model, r.plant, r.dataset, list(m.cases))
+        if family:
+            catalog.save(ctx.out, "models.family", pd.concat(
+                [f.assign(model=k[0], plant=k[1], picked=k[2]) for k, f in family.items()],
+                ignore_index=True))
+        return priors.picks_markdown(scores, chosen, pairs, family, list(m.cases), m.decimals)
 
 
 def consistency_markdown(ident: pd.DataFrame) -> str:

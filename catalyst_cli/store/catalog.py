@@ -131,13 +131,29 @@ CATALOG: dict[str, Dataset] = {
                                                              "model", "plant"),
                                   nan_ok=OUTCOME_NAN, nan_failed_only=FAILED_ONLY),
     "models.table": Dataset("models", "models.csv", "csv",
-                            "plant, case, model, dataset (- for cad/oracle), n_seeds, "
+                            "plant, case, model, target, dataset (- for cad/oracle), n_seeds, "
                             "torque_error, torque_rmse_nm, fb_torque_pct, tracking_error, "
-                            "torque_error_fixed, each with _std", ("plant", "case", "model", "dataset", "torque_error")),
+                            "torque_error_fixed, each with _std", ("plant", "case", "model", "target", "dataset",
+                                                    "torque_error")),
     "models.pairs": Dataset("models", "pairs.csv", "csv",
-                            "table.pairs' columns; model pplm | ls | ls_pplm, or pplm-ls for "
-                            "PPLM minus LS on one dataset", ("case", "baseline", "dataset", "model", "plant",
+                            "table.pairs' columns and target next to model; model a kind, or "
+                            "<kind>-ls / <kind>-cad for a learner minus a prior on one dataset",
+                            ("case", "baseline", "dataset", "model", "target", "plant",
                                                "metric", "mean_diff", "ci_low", "ci_high")),
+    "models.validation": Dataset("models", "validation.csv", "csv",
+                                 "plant, model (row name), dataset, n_seeds, score (validation "
+                                 "torque RMSE in N m, mean over seeds and cases), one per case",
+                                 ("plant", "model", "dataset", "n_seeds", "score")),
+    "models.picks": Dataset("models", "picks.csv", "csv",
+                            "plant, model, among (all | catalyst), dataset, score, n_seeds: the "
+                            "dataset the validation references pick",
+                            ("plant", "model", "among", "dataset", "score", "n_seeds")),
+    "models.family": Dataset("models", "family.csv", "csv",
+                             "case, dataset, n_seeds, mean_diff, ci_low, ci_high, p, p_holm, "
+                             "separated_below, model, plant, picked: the picked CATALYST-family "
+                             "dataset minus every other design on test, Holm-corrected",
+                             ("case", "dataset", "mean_diff", "p", "p_holm", "model", "plant",
+                              "picked")),
     "models.identification": Dataset("models", "identification.csv", "csv",
                                      "plant, dataset, seed, parameter, rel_std_pct, condition, "
                                      "n_base (the LS model's quality)",
