@@ -19,7 +19,7 @@ from reliability_tools import TINY, in_process
 from catalyst_cli.config import compose
 from catalyst_cli.progress import Reporter
 from catalyst_cli.report.ablation import ablation_markdown, ablation_pairs
-from catalyst_cli.report.models_table import models_pairs, models_summary
+from catalyst_cli.report.models_table import models_pairs, models_summary, split_rows
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.reproduce import plan
 from catalyst_cli.store import Store
@@ -128,8 +128,9 @@ def _by_hand(m, dataset, case, metric, targeted):
 def test_ablation_intervals_match_scipy_t_interval_on_paired_differences():
     m = _synthetic_metrics()
     rng = np.random.default_rng(0)
-    pairs = pd.concat([models_pairs(m, [2, 3], rng, baseline="catalyst", n_boot=200),
-                       ablation_pairs(m, [2, 3], rng, n_boot=200)], ignore_index=True)
+    pairs = split_rows(pd.concat([models_pairs(m, [2, 3], rng, baseline="catalyst", n_boot=200),
+                                  ablation_pairs(m, [2, 3], rng, n_boot=200)],
+                                 ignore_index=True))
     checked = 0
     for arm in ARMS[:5]:
         for other in ("catalyst", "cubic"):
@@ -177,11 +178,12 @@ def test_catalyst_plus_is_paired_against_every_other_row_of_its_plant():
                  & (pairs.case == "case1")]
     got = set(zip(plus.model, plus.dataset))
     others = [d for d in ARMS if d != "catalyst_plus"]
-    # each catalyst_plus row (PPLM, LS) minus every other row; its own PPLM - LS row is the
-    # models table's pplm-ls row (baseline = dataset = catalyst_plus)
-    want = ({("pplm", d) for d in others} | {("pplm-ls", "cubic"), ("pplm-cad", "-")}
-            | {("ls", "cubic"), ("ls-cad", "-")} | {("ls-pplm", d) for d in others}
-            | {("pplm-ls", "catalyst_plus")})
+    # each catalyst_plus row (PPLM, LS) minus every other row; its rows against LS and CAD only
+    # are the models table's prior rows (baseline = dataset = catalyst_plus), written once
+    want = ({("pplm", d) for d in others} | {("pplm-ls", "cubic")}
+            | {("ls", "cubic")} | {("ls-pplm", d) for d in others}
+            | {("pplm-ls", "catalyst_plus"), ("pplm-cad", "catalyst_plus"),
+               ("ls-cad", "catalyst_plus")})
     assert got == want
 
 

@@ -218,7 +218,8 @@ def _plus_pairs(cells: pd.DataFrame, targeted_joints, rng: np.random.Generator, 
         p = p.assign(baseline=PLUS, dataset=other[2], plant=plant,
                      model=np.where(same, model, model + "-" + other[0]))
         p["verdict"] = p["verdict"].str.replace(f"{model}:{PLUS}", "CATALYST+", regex=False)
-        rows.append(p[p["dataset"] != PLUS])  # its PPLM - LS row is among the pplm-ls rows
+        # its rows against LS and CAD only on its own data are `prior_pairs`'
+        rows.append(p[(p["dataset"] != PLUS) & (other[0] != "cad")])
     return pd.concat(rows, ignore_index=True) if rows else pd.DataFrame(columns=list(PAIR_COLUMNS))
 
 
