@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 import yaml
 
+from catalyst_cli.config.axes import resolve_mismatch
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel, run_computed_torque
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,7 +73,8 @@ def _pair(spec: PlantSpec, collect_cfg) -> tuple[float, float]:
 
 
 def run() -> list[dict]:
-    plant_cfg = yaml.safe_load((ROOT / "conf/plant/default.yaml").read_text())
+    # as composed: plant.mismatch_scale (1 here) applied and left out
+    plant_cfg = resolve_mismatch(yaml.safe_load((ROOT / "conf/plant/default.yaml").read_text()))
     collect_cfg = yaml.safe_load((ROOT / "conf/collect/default.yaml").read_text())
     spec = PlantSpec.from_dict(plant_cfg)
     rows = []

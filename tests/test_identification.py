@@ -14,6 +14,7 @@ import pytest
 from reliability_tools import TINY, artifact_dirs, error_lines, in_process
 
 from catalyst_cli import ParametricModel
+from catalyst_cli.config.axes import resolve_mismatch
 from catalyst_cli.core.identification import base_map, identify, joint_columns
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel
 from catalyst_cli.sim.regressor import InertialRegressor
@@ -192,7 +193,8 @@ def test_fourier_optimal_is_rest_to_rest_within_limits_and_raises_log_det(tmp_pa
 
 def _default_plant(name: str = "default") -> dict:
     """A plant config's values (they live only in conf/), every effect of plant=realistic off."""
-    cfg = yaml.safe_load((ROBOTS.parent / "conf" / "plant" / f"{name}.yaml").read_text())
+    cfg = resolve_mismatch(  # as composed: plant.mismatch_scale applied and left out
+        yaml.safe_load((ROBOTS.parent / "conf" / "plant" / f"{name}.yaml").read_text()))
     return {**{f.name: f.default for f in PlantSpec.__dataclass_fields__.values()
                if f.default is not dataclasses.MISSING}, **cfg}
 

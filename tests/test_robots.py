@@ -11,6 +11,7 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
+from catalyst_cli.config.axes import resolve_mismatch
 from catalyst_cli.errors import BadInput
 from catalyst_cli.sim import Plant, PlantSpec, RobotModel, dependent_joints
 
@@ -54,7 +55,8 @@ def test_robot_steps_without_warnings(robot):
     assert all(w.number == 0 for w in data.warning), [w.number for w in data.warning]
     assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
     # And as the default plant, holding the start pose with the nominal gravity torque.
-    spec = PlantSpec.from_dict(yaml.safe_load((ROOT / "conf/plant/default.yaml").read_text()))
+    spec = PlantSpec.from_dict(resolve_mismatch(
+        yaml.safe_load((ROOT / "conf/plant/default.yaml").read_text())))
     plant = Plant(robot / "robot.xml", spec)
     nominal = RobotModel.from_file(robot / "robot.urdf")
     data = plant.data

@@ -10,6 +10,7 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
+from catalyst_cli.config.axes import resolve_mismatch
 from catalyst_cli.errors import BadInput, RuntimeFailure
 from catalyst_cli.sim import (
     Plant,
@@ -77,7 +78,8 @@ def nominal():
 
 
 def plant_spec(name: str, **changes) -> PlantSpec:
-    cfg = yaml.safe_load((ROOT / "conf" / "plant" / f"{name}.yaml").read_text())
+    # as composed: plant.mismatch_scale is applied and left out (config/axes.py)
+    cfg = resolve_mismatch(yaml.safe_load((ROOT / "conf" / "plant" / f"{name}.yaml").read_text()))
     cfg.update(changes)
     return PlantSpec.from_dict(cfg)
 
@@ -140,7 +142,8 @@ def test_plant_configs_have_the_same_keys_and_parse():
     keys = {name: set(yaml.safe_load((ROOT / "conf/plant" / f"{name}.yaml").read_text()))
             for name in ("default", "exact")}
     required = {f.name for f in dataclasses.fields(PlantSpec)} - set(EFFECT_KEYS)
-    assert keys["default"] == keys["exact"] == required
+    # default.yaml alone holds the regime axis plant.mismatch_scale, resolved when composed
+    assert keys["default"] - {"mismatch_scale"} == keys["exact"] == required
     assert not plant_spec("exact").has_noise and plant_spec("default").has_noise
 
 

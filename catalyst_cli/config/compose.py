@@ -25,6 +25,8 @@ from hydra.initialize import get_gh_backup, restore_gh_from_backup
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from catalyst_cli.config.axes import (check_mismatch_override, register_resolvers,
+                                      resolve_mismatch)
 from catalyst_cli.config.locking import keep_free_joints
 from catalyst_cli.config.schema import did_you_mean, validate
 from catalyst_cli.errors import BadInput
@@ -37,6 +39,7 @@ DATA_ROOT = _PACKAGE if (_PACKAGE / "conf").is_dir() else PROJECT_ROOT
 CONF_DIR = DATA_ROOT / "conf"
 ROBOTS_DIR = DATA_ROOT / "robots"
 CONFIG_DIR_ENV = "CATALYST_CONFIG_DIR"  # what --config-dir sets (sweep workers inherit it)
+register_resolvers()  # ${per_180s:...} and the others of the trajectory configs (config/axes.py)
 
 
 def config_dirs() -> tuple[Path, ...]:
@@ -98,12 +101,40 @@ def _compose(overrides: tuple[str, ...], dirs: tuple[Path, ...], state: tuple) -
         # value overrides (key=value, +key, ~key) go onto the merged tree in order.
         from hydra._internal.config_loader_impl import ConfigLoaderImpl  # private: hydra 1.3
 
+        check_mismatch_override(values, raw.get("plant") or {}, _chosen(groups, "plant"))
         ConfigLoaderImpl._apply_overrides_to_config(values, raw)
         keep_free_joints(raw)  # robot.locked_joints: the robot's lists of the free joints alone
         plain = OmegaConf.to_container(raw, resolve=True)
+    except BadInput:
+        raise
     except (HydraException, OmegaConfBaseException, ValueError) as exc:
+        ours = _our_error(exc)  # a resolver's own BadInput, which OmegaConf wraps
+        if ours is not None:
+            raise ours from None
         raise BadInput(_explain(exc, overrides, dirs)) from exc
+    if isinstance(plain.get("plant"), dict):
+        plain["plant"] = resolve_mismatch(plain["plant"])
     return validate(plain)
+
+
+def _chosen(groups: tuple[str, ...], group: str) -> str:
+    """The config of ``group`` the group overrides choose (the last), else conf's default."""
+    picked = [o.value() for o in parse(groups) if o.key_or_group == group]
+    if picked:
+        return str(picked[-1])
+    defaults = OmegaConf.load(CONF_DIR / "config.yaml").get("defaults", [])
+    return next((str(d[group]) for d in defaults if isinstance(d, dict) and group in d), "?")
+
+
+def _our_error(exc: BaseException) -> BadInput | None:
+    """The BadInput an exception was raised from or while handling, if any."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, BadInput):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 @functools.lru_cache(maxsize=512)

@@ -16,3 +16,8 @@ q_noise: 1.0e-4          # rad, encoder-level position noise
 qd_noise: 2.0e-3         # rad/s, filtered-velocity noise
 qdd_noise: 0.05          # rad/s^2, acceleration-estimate noise
 tau_noise: 0.01          # N*m, torque measurement noise
+# The regime axis of the mismatch (applied when the config is composed, then left out of every
+# key): mass_scale becomes 1 + s (mass_scale - 1); com_offset, armature, damping, frictionloss and
+# payload_mass are multiplied by s; the noise is untouched. 1: this plant; 0: the CAD model's
+# rigid body with this plant's noise. plant=exact and plant=realistic refuse it (exit 2).
+mismatch_scale: 1.0
