@@ -112,3 +112,53 @@ def test_a_zero_payload_collects(tmp_path):
     assert line.startswith("collect ")
     meta = json.loads((Path(line.split()[-1]) / "meta.json").read_text())
     assert meta["summary"]["status"] == "ok" and meta["summary"]["rows"] == 4001
+
+
+# -- evaluate.gain_scale --------------------------------------------------------------------------
+def _fitted_gains(series: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the (Kp, Kd) that the loop's recorded tau_fb = Kp e + Kd ė was made with."""
+    s = {k: np.vstack([run[k] for run in series.values()])
+         for k in ("q_ref", "q", "qd_ref", "qd", "tau_fb")}
+    e, ed = s["q_ref"] - s["q"], s["qd_ref"] - s["qd"]
+    fits = [np.linalg.lstsq(np.column_stack([e[:, j], ed[:, j]]), s["tau_fb"][:, j],
+                            rcond=None)[0] for j in range(e.shape[1])]
+    return np.array([f[0] for f in fits]), np.array([f[1] for f in fits])
+
+
+def test_the_evaluate_loop_runs_kp_g_and_kd_sqrt_g():
+    from catalyst_cli.configured import cad_model
+    from catalyst_cli.models.fixed import CadModel
+    from catalyst_cli.stages.evaluate import track_references
+
+    base = compose(CUBIC)
+    kp, kd = float(base.robot.eval_kp), float(base.robot.eval_kd)  # 225 and 30: conf/robot
+    for g in (1.0, 0.3):
+        cfg = compose((*CUBIC, f"evaluate.gain_scale={g}"))
+        series, runs = track_references(cfg, CadModel(cad_model(cfg)))
+        assert all(r["divergence"] is None for r in runs.values())
+        fitted_kp, fitted_kd = _fitted_gains(series)
+        np.testing.assert_allclose(fitted_kp, g * kp, rtol=1e-9)
+        np.testing.assert_allclose(fitted_kd, np.sqrt(g) * kd, rtol=1e-9)
+        # each joint's damping ratio on a unit inertia, zeta = Kd / (2 sqrt(Kp m)), is g's free
+        zeta = fitted_kd / (2 * np.sqrt(fitted_kp * 1.0))
+        np.testing.assert_allclose(zeta, kd / (2 * np.sqrt(kp)), rtol=1e-9)
+    # collection's computed-torque gains are not the axis's
+    assert compose((*CUBIC, "evaluate.gain_scale=0.3")).collect == base.collect
+
+
+def test_gain_scale_one_keeps_the_evaluate_key_and_others_change_evaluate_only():
+    runner = _runner()
+    plain_key = runner.keys(Job("evaluate", CUBIC))
+    assert runner.keys(Job("evaluate", (*CUBIC, "evaluate.gain_scale=1"))) == plain_key
+    soft = (*CUBIC, "evaluate.gain_scale=0.3")
+    assert runner.keys(Job("evaluate", soft)).key != plain_key.key
+    for stage in ("stage2", "collect", "train"):  # the gain axis rebuilds only evaluate
+        assert runner.keys(Job(stage, soft)) == runner.keys(Job(stage, CUBIC))
+
+
+@pytest.mark.parametrize("g", ["0", "-0.5"])
+def test_a_gain_scale_not_above_zero_exits_2(tmp_path, g):
+    code, _, err = in_process(["evaluate", *CUBIC, f"evaluate.gain_scale={g}"], tmp_path)
+    lines = error_lines(err)
+    assert code == 2 and len(lines) == 1 and "evaluate.gain_scale" in lines[0], err
+    assert "must be > 0" in lines[0] and not list(tmp_path.glob("*/*"))

@@ -221,6 +221,7 @@ class EvaluateConfig:
     amplitude: float
     kp: Any
     kd: Any
+    gain_scale: float  # the loop's feedback is kp g, kd sqrt(g) (collect's gains are not scaled)
     tag: int
     split: str  # test | validation (references from the validation_tag seed space)
     validation_tag: Optional[int] = None
@@ -243,6 +244,8 @@ class EvaluateConfig:
                      self.t_fin, "dt must allow at least 4 steps (dt <= t_fin / 4)")
         require(self.n_references >= 1, "evaluate.n_references", self.n_references, "must be >= 1")
         require(self.amplitude > 0, "evaluate.amplitude", self.amplitude, "must be > 0")
+        require(0 < self.gain_scale < float("inf"), "evaluate.gain_scale", self.gain_scale,
+                "must be > 0 (the feedback runs kp g and kd sqrt(g))")
         require(self.split in ("test", "validation"), "evaluate.split", self.split,
                 "must be 'test' or 'validation'")
         if self.split == "validation":

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 from catalyst_cli.core import seeds
-from catalyst_cli.pipeline.base import BuildContext, Job, Stage
+from catalyst_cli.pipeline.base import BuildContext, Job, Stage, Unused, drop_unused
 from catalyst_cli.configured import (cad_model, centred_limits, check_plant, core_errors,
                                      make_plant, plain, rest_pose, robot_section, run_outcome,
                                      state_frame)
@@ -29,6 +29,8 @@ RUN_METRICS = ("torque_nrmse", "tracking_nrmse", "c_fb_pct", "torque_rmse_nm", "
 # The fixed range's column: the reference's, never the run's, so it is not NaN when a run fails.
 FIXED_RANGE = "torque_range_fixed"
 NOT_COLLECTED = "not_collected"
+# evaluate.gain_scale = 1 runs the gains as given: the key reads as it did before the axis existed.
+UNUSED = (Unused("gain_scale", 1.0, ("gain_scale",)),)
 
 
 class Evaluate(Stage):
@@ -41,7 +43,9 @@ class Evaluate(Stage):
                       "n_components")
 
     def config(self, cfg):
-        return {**super().config(cfg), "robot": robot_section(cfg)}
+        out = {**super().config(cfg), "robot": robot_section(cfg)}
+        out["evaluate"] = drop_unused(out["evaluate"], UNUSED)
+        return out
 
     def check(self, cfg):
         check_plant(cfg)
@@ -136,6 +140,7 @@ def track_references(cfg, model, advance=lambda n: None):
     nominal = cad_model(cfg)
     plant = make_plant(cfg)
     tag = reference_tag(case)  # validation references get plant noise of their own seed space too
+    kp, kd = feedback_gains(case)
     series, runs = {}, {}
     with core_errors(f"evaluate={case['name']}", keys="evaluate"):
         refs = [(name, t, q + rest_pose(cfg), qd, qdd)  # rest at the range's centre (common)
@@ -150,7 +155,7 @@ def track_references(cfg, model, advance=lambda n: None):
         if stop:
             out = run_feedforward_tracking(
                 plant, nominal, q_ref[:stop], qd_ref[:stop], qdd_ref[:stop], tau_ff[:stop],
-                kp=case["kp"], kd=case["kd"], dt=float(t[1] - t[0]), rng=rng,
+                kp=kp, kd=kd, dt=float(t[1] - t[0]), rng=rng,
                 range_margin=cfg.collect.range_margin, on_divergence="stop")
         else:
             empty = np.empty((0, plant.dof))
@@ -178,6 +183,22 @@ def track_references(cfg, model, advance=lambda n: None):
                       FIXED_RANGE: fixed_range(plant, nominal, q_ref, qd_ref, qdd_ref)}
         advance(1)
     return series, runs
+
+
+def feedback_gains(case: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The loop's Kp (N·m/rad) and Kd (N·m·s/rad) for an evaluate section: ``kp`` g and ``kd``
+    sqrt(g), g = ``gain_scale`` (1 when absent), scalars or one per joint.
+
+    Scaling Kd by sqrt(g) keeps each joint's damping ratio: on an inertia m the error dynamics
+    m e'' + Kd e' + Kp e = 0 have zeta = Kd / (2 sqrt(Kp m)), which g leaves unchanged; only the
+    bandwidth sqrt(Kp / m) moves, by sqrt(g). Collection's gains (collect.kp, collect.kd) are a
+    different loop and are not scaled.
+    """
+    g = float(case.get("gain_scale", 1.0))
+    kp, kd = np.asarray(case["kp"], dtype=float), np.asarray(case["kd"], dtype=float)
+    if g == 1.0:
+        return kp, kd
+    return kp * g, kd * np.sqrt(g)
 
 
 def fixed_range(plant, nominal, q_ref, qd_ref, qdd_ref) -> np.ndarray:

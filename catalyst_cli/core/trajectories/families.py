@@ -26,7 +26,8 @@ _TRAINING = {
 }
 _CASE_CUBIC = {"n_waypoints", "amplitude_fraction", "spacing_power", "min_scale"}
 _CASE_FOURIER = {"orders", "base_frequencies", "coefficient_decay"}
-_CASE_COMMON = {"n_references", "amplitude", "kp", "kd"}  # kp, kd: read by the evaluate stage
+# kp, kd, gain_scale: read by the evaluate stage
+_CASE_COMMON = {"n_references", "amplitude", "kp", "kd", "gain_scale"}
 _SPLIT_KEYS = {"split", "validation_tag"}
 SPLITS = ("test", "validation")
 
@@ -76,8 +77,9 @@ def references(
     """The test (or validation) references of one evaluation case: [(name, t, q, qd, qdd), ...].
 
     case_cfg : mapping with name, t_fin, dt, family ("cubic" | "fourier"), n_references,
-        amplitude (rad), tag (default FAMILY_TAGS[name]), kp/kd (ignored here), optional split
-        ("test" | "validation", default "test") and validation_tag (see `reference_tag`), and
+        amplitude (rad), tag (default FAMILY_TAGS[name]), kp/kd/gain_scale (ignored here),
+        optional split ("test" | "validation", default "test") and validation_tag (see
+        `reference_tag`), and
         cubic: n_waypoints [, amplitude_fraction, spacing_power, min_scale]
         fourier: orders (int or list), base_frequencies (list of distinct values, Hz)
         [, coefficient_decay].
