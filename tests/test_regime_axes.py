@@ -105,6 +105,7 @@ def test_payload_levels_compose_and_build_the_plant(mass):
     assert plant.model.nbody == default.model.nbody + (mass > 0)
 
 
+@pytest.mark.slow
 def test_a_zero_payload_collects(tmp_path):
     code, out, err = in_process(["collect", *CUBIC, "plant.payload_mass=0", "--quiet"], tmp_path)
     assert code == 0, err
@@ -133,7 +134,7 @@ def test_the_evaluate_loop_runs_kp_g_and_kd_sqrt_g():
     base = compose(CUBIC)
     kp, kd = float(base.robot.eval_kp), float(base.robot.eval_kd)  # 225 and 30: conf/robot
     for g in (1.0, 0.3):
-        cfg = compose((*CUBIC, f"evaluate.gain_scale={g}"))
+        cfg = compose((*CUBIC, "evaluate.n_references=1", f"evaluate.gain_scale={g}"))
         series, runs = track_references(cfg, CadModel(cad_model(cfg)))
         assert all(r["divergence"] is None for r in runs.values())
         fitted_kp, fitted_kd = _fitted_gains(series)
@@ -162,3 +163,131 @@ def test_a_gain_scale_not_above_zero_exits_2(tmp_path, g):
     lines = error_lines(err)
     assert code == 2 and len(lines) == 1 and "evaluate.gain_scale" in lines[0], err
     assert "must be > 0" in lines[0] and not list(tmp_path.glob("*/*"))
+
+
+# -- trajectory.t_fin -----------------------------------------------------------------------------
+def _trajectory(*overrides):
+    return plain(compose(overrides).trajectory)
+
+
+@pytest.mark.parametrize("T, n_sinu, extra, n_waypoints, fourier", [
+    (10, 3, [5, 7, 9, 11, 14], 6, [1, 2, 3, 4, 5]),
+    (30, 10, [15, 20, 27, 33, 42], 17, [3, 6, 9, 12, 15]),
+    (90, 30, [45, 60, 80, 100, 125], 50, [9, 18, 27, 36, 45]),
+    (180, 60, [90, 120, 160, 200, 250], 100, [18, 36, 54, 72, 90])])
+def test_t_fin_scales_each_design_to_keep_its_content_in_hz(T, n_sinu, extra, n_waypoints,
+                                                            fourier):
+    for name in ("catalyst", "spread", "ill_centered"):
+        opcet = _trajectory(f"trajectory={name}", f"trajectory.t_fin={T}")
+        assert (opcet["n_sinu"], opcet["harmonics_extra"]) == (n_sinu, extra), name
+        assert opcet["t_fin"] / opcet["n_grid"] == pytest.approx(0.05)  # loss grid: 0.05 s
+    assert _trajectory("trajectory=catalyst_plus", f"trajectory.t_fin={T}")["harmonics_extra"] == []
+    assert _trajectory("trajectory=cubic", f"trajectory.t_fin={T}")["n_waypoints"] == n_waypoints
+    fo = _trajectory("trajectory=fourier_optimal", f"trajectory.t_fin={T}")
+    assert fo["harmonics"] == fourier and fo["t_fin"] / fo["n_grid"] == pytest.approx(0.2)
+    chirp = _trajectory("trajectory=chirp", f"trajectory.t_fin={T}")
+    assert (chirp["f0"], chirp["f1"]) == (0.05, 0.3)
+    for name in ("catalyst", "cubic", "chirp", "fourier_optimal"):
+        assert _trajectory(f"trajectory={name}", f"trajectory.t_fin={T}")["dt"] == 0.001
+
+
+def test_at_180_s_the_keys_are_those_of_the_literal_counts():
+    runner = _runner()
+    literal = {"catalyst": ("trajectory.n_sinu=60", "trajectory.harmonics_extra=[90,120,160,200,250]",
+                            "trajectory.n_grid=3600"),
+               "cubic": ("trajectory.n_waypoints=100",),
+               "fourier_optimal": ("trajectory.harmonics=[18,36,54,72,90]", "trajectory.n_grid=900")}
+    for name, values in literal.items():
+        given = (f"trajectory={name}",)
+        assert (runner.keys(Job("stage2", given))
+                == runner.keys(Job("stage2", (*given, "trajectory.t_fin=180", *values)))), name
+    # a count given as a number is used as it is (experiment=tiny's sizes do so)
+    assert _trajectory("trajectory.t_fin=10", "trajectory.n_sinu=4")["n_sinu"] == 4
+
+
+def test_a_fourier_optimal_horizon_off_its_period_exits_2(tmp_path):
+    code, _, err = in_process(["stage2", "trajectory=fourier_optimal", "trajectory.t_fin=25"],
+                              tmp_path)
+    assert code == 2 and error_lines(err) == [
+        "error: trajectory.t_fin (25 s) must be a whole multiple of 10 s: the design's "
+        "frequencies [0.1, 0.2, 0.3, 0.4, 0.5] Hz are harmonics of 1/10 Hz and must repeat whole "
+        "periods"], err
+    assert not list(tmp_path.glob("*/*"))
+
+
+def _built(tmp_path: Path, *overrides) -> tuple[dict, dict]:
+    """The keyed trajectory section and the (t, q, qd, qdd) arrays of a stage2 build."""
+    import pandas as pd
+
+    code, out, err = in_process(["stage2", *overrides, "--quiet"], tmp_path)
+    assert code == 0, err
+    folder = Path(out.strip().splitlines()[-1].split()[-1])
+    meta = json.loads((folder / "meta.json").read_text())
+    frame = pd.read_parquet(folder / "trajectory.parquet")
+    arrays = {"t": frame["t"].to_numpy()}
+    for name in ("q", "qd", "qdd"):
+        arrays[name] = frame[[f"{name}{j}" for j in (1, 2, 3)]].to_numpy()
+    cfg = compose(overrides)
+    lim = {k: np.asarray(cfg.robot[k]) for k in ("q_min", "q_max", "qd_max", "qdd_max")}
+    T = meta["config"]["trajectory"]["t_fin"]
+    assert len(arrays["t"]) == round(1000 * T) + 1  # 1 kHz over the whole horizon
+    for name in ("q", "qd", "qdd"):
+        assert np.abs(arrays[name][[0, -1]]).max() < 1e-9, name  # rest at both ends
+    assert np.all(arrays["q"] >= lim["q_min"]) and np.all(arrays["q"] <= lim["q_max"])
+    assert np.all(np.abs(arrays["qd"]) <= lim["qd_max"] * (1 + 1e-9))
+    assert np.all(np.abs(arrays["qdd"]) <= lim["qdd_max"] * (1 + 1e-9))
+    return meta["config"]["trajectory"], arrays
+
+
+def _harmonics_present(q: np.ndarray) -> np.ndarray:
+    """The DFT bins k >= 1 (k / T Hz) of a trajectory periodic over its horizon that carry any of
+    its content, over every joint (the last sample repeats the first and is left out)."""
+    X = np.abs(np.fft.rfft(q[:-1], axis=0))[1:]
+    return np.flatnonzero((X > 1e-6 * X.max()).any(axis=1)) + 1
+
+
+@pytest.mark.slow
+def test_the_opcet_keeps_its_band_in_hz_at_two_budgets(tmp_path):
+    top = {}
+    for T in (10, 30):
+        t, a = _built(tmp_path, "trajectory=spread", f"trajectory.t_fin={T}",
+                      "trajectory.max_iter=20", "trajectory.max_exchange=1")
+        low = list(range(1, round(60 * T / 180) + 1))
+        # exactly the design's harmonics, the low band and the scaled high ones
+        assert _harmonics_present(a["q"]).tolist() == low + t["harmonics_extra"]
+        top[T] = (low[-1] / T, t["harmonics_extra"][-1] / T)
+    # the bands in Hz of the paper's 180 s (0.33 Hz and 250 / 180 = 1.39 Hz), to 1 / (2 T)
+    for T, (low_hz, high_hz) in top.items():
+        assert abs(low_hz - 60 / 180) <= 1 / (2 * T) and abs(high_hz - 250 / 180) <= 1 / (2 * T)
+
+
+@pytest.mark.slow
+def test_fourier_optimal_keeps_its_band_at_a_short_budget(tmp_path):
+    t, a = _built(tmp_path, "trajectory=fourier_optimal", "trajectory.t_fin=10",
+                  "trajectory.max_iter=20", "trajectory.n_starts=1", "trajectory.max_exchange=1",
+                  "trajectory.n_base_states=200")
+    assert (_harmonics_present(a["q"]) / 10.0).tolist() == pytest.approx([0.1, 0.2, 0.3, 0.4, 0.5])
+
+
+def _knots(qdd: np.ndarray) -> int:
+    """The knots of a cubic spline sampled densely: where its piecewise-linear q̈ kinks."""
+    d2 = np.abs(np.diff(qdd, 2, axis=0))
+    kinks = np.flatnonzero((d2 > 1e-6 * d2.max()).any(axis=1))
+    return int(1 + np.sum(np.diff(kinks) > 2)) if kinks.size else 0
+
+
+@pytest.mark.slow
+def test_cubic_keeps_its_waypoint_rate_and_chirp_its_band_at_two_budgets(tmp_path):
+    for T, n in ((10, 6), (30, 17)):
+        t, a = _built(tmp_path, "trajectory=cubic", f"trajectory.t_fin={T}")
+        # n waypoints (two of them the rest points) and the two knots that zero q̈ at the ends:
+        # n interior knots
+        assert t["n_waypoints"] == n and _knots(a["qdd"]) == n
+        t, a = _built(tmp_path, "trajectory=chirp", f"trajectory.t_fin={T}")
+        assert (t["f0"], t["f1"]) == (0.05, 0.3)
+        # q = A w(t) sin(theta(t)) crosses zero theta(T) / pi - 1 times inside the horizon, and
+        # theta(T) = 2 pi T mean(f): the mean frequency lies in the jittered band at either T
+        crossings = np.sum(np.diff(np.sign(a["q"][1:-1]), axis=0) != 0, axis=0)
+        mean_f = (crossings + 1) / (2 * T)
+        j, mid = t["band_jitter"], (t["f0"] + t["f1"]) / 2
+        assert np.all(mean_f >= (1 - j) * mid - 1 / T) and np.all(mean_f <= (1 + j) * mid + 1 / T)

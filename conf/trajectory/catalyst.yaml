@@ -3,19 +3,22 @@
 name: catalyst
 family: opcet
 uses_stage1: true       # targets: the q-marginal of Stage 1's psi_opt (dependent joints only)
-t_fin: 180.0            # s, horizon (Sec. IV-A: 180,001 samples at 1 kHz)
+t_fin: 180.0            # s, horizon (Sec. IV-A: 180,001 samples at 1 kHz); the data-budget axis
 dt: 0.001               # s, output sampling T_s
 # Design frequencies w_j = 2 pi k_j / t_fin: k = harmonics if non-empty, else
 # harmonic_first + harmonic_step * (0 .. n_sinu - 1) followed by harmonics_extra. Integer k make
 # the trajectory periodic. The low band (up to 0.33 Hz) carries the tour of the operating points;
 # the few high harmonics (0.5-1.4 Hz) let l_s add velocity and acceleration without leaving them.
-n_sinu: 60
+# The counts are given at the paper's 180 s and scale with t_fin, so the band stays the same in Hz
+# at any horizon: per_180s(n, t_fin) = round(n t_fin / 180), at least 1 (config/axes.py); at
+# t_fin = 10 s: n_sinu 3, harmonics_extra [5, 7, 9, 11, 14]. A number given here is used as is.
+n_sinu: ${per_180s:60,${.t_fin}}
 harmonic_first: 1
 harmonic_step: 1
-harmonics_extra: [90, 120, 160, 200, 250]
+harmonics_extra: ${harmonics_per_180s:[90,120,160,200,250],${.t_fin}}
 harmonics: []
 # Optimisation grid and limit handling.
-n_grid: 3600            # loss samples over one period (0.05 s apart; a subset of the output grid)
+n_grid: ${per_180s:3600,${.t_fin},16}  # loss samples over one period: 0.05 s apart at any t_fin
 n_con: 0                # extra uniform constraint samples (0: only the peaks near a limit)
 add_band: 0.05          # exchange: add every output peak within this fraction of a limit
 max_rows: 600           # at most this many constraint rows per problem (nearest peaks first)

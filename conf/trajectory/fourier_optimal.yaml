@@ -8,10 +8,11 @@ uses_stage1: false
 t_fin: 180.0            # s
 dt: 0.001               # s
 tag: 106                # seed space: SeedSequence([seed, tag])
-# Harmonics k of w = 2 pi k / t_fin: multiples of 18 give a 10 s period (0.1 Hz fundamental)
-# repeated 18 times, five harmonics up to 0.5 Hz, as in Swevers et al. 1997 (their choice).
-harmonics: [18, 36, 54, 72, 90]
-n_grid: 900             # loss samples over the horizon (0.2 s apart: 50 phases of the period)
+# Harmonics k of w = 2 pi k / t_fin, given in Hz: a 10 s period (0.1 Hz fundamental) repeated
+# t_fin / 10 times, five harmonics up to 0.5 Hz, as in Swevers et al. 1997 (their choice). At
+# 180 s: k = [18, 36, 54, 72, 90]. t_fin must be a multiple of 10 s (else exit 2).
+harmonics: ${hz_harmonics:[0.1,0.2,0.3,0.4,0.5],${.t_fin}}
+n_grid: ${per_180s:900,${.t_fin},16}  # loss samples over the horizon (0.2 s apart: 50 per period)
 add_band: 0.05          # constraint exchange as the OPCET (conf/trajectory/catalyst.yaml)
 max_rows: 600
 guard: 10000.0
