@@ -8,10 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from reliability_tools import TINY, error_lines, in_process
 
 from catalyst_cli.config import compose, resolve_path
+from catalyst_cli.config.compose import CONF_DIR
 from catalyst_cli.configured import make_plant, plain
 from catalyst_cli.pipeline.base import Job
 from catalyst_cli.pipeline.runner import Runner
@@ -36,14 +38,16 @@ def _states(n, seed=1):
 # -- plant.mismatch_scale -------------------------------------------------------------------------
 def test_mismatch_scale_one_is_plant_default_with_the_same_keys():
     default, one = compose(CUBIC), compose((*CUBIC, "plant.mismatch_scale=1"))
-    assert plain(one.plant) == plain(default.plant)
-    assert "mismatch_scale" not in default.plant  # resolved: no key sees the knob itself
+    written = yaml.safe_load((CONF_DIR / "plant" / "default.yaml").read_text())
+    assert written.pop("mismatch_scale") == 1.0
+    assert plain(one.plant) == plain(default.plant) == written  # the values as written
     runner = _runner()
-    for stage in ("collect", "evaluate"):
-        assert (runner.keys(Job(stage, (*CUBIC, "plant.mismatch_scale=1")))
-                == runner.keys(Job(stage, CUBIC)))
-        assert (runner.keys(Job(stage, (*CUBIC, "plant.mismatch_scale=3"))).key
-                != runner.keys(Job(stage, CUBIC)).key)
+    for stage, extra in (("collect", ()), ("evaluate", ()), ("train", ("train.model=oracle",))):
+        job = (*CUBIC, *extra)
+        assert (runner.keys(Job(stage, (*job, "plant.mismatch_scale=1")))
+                == runner.keys(Job(stage, job))), stage
+        assert (runner.keys(Job(stage, (*job, "plant.mismatch_scale=3"))).key
+                != runner.keys(Job(stage, job)).key), stage
 
 
 def test_mismatch_scale_three_scales_each_effect_by_hand():

@@ -26,16 +26,17 @@ _SCALED = ("com_offset", "armature", "damping", "frictionloss", "payload_mass")
 
 
 # -- plant.mismatch_scale -------------------------------------------------------------------------
-def check_mismatch_override(values, plant: dict, chosen_plant: str) -> None:
+def check_mismatch_override(values, plant, chosen_plant) -> None:
     """Refuse ``plant.mismatch_scale=...`` (or ``+plant.mismatch_scale``) on a plant config that
     has no such key (plant=exact, plant=realistic): their mismatch is theirs, not a scale of
-    the default's. ``values``: the parsed value overrides; ``plant``: the merged plant section."""
+    the default's. ``values``: the parsed value overrides; ``plant``: the merged plant section;
+    ``chosen_plant()``: the plant config's name, for the message."""
     if MISMATCH_KEY in plant:
         return
     for o in values:
         if o.key_or_group == f"plant.{MISMATCH_KEY}" and not o.is_delete():
             raise BadInput(f"plant.{MISMATCH_KEY} applies to plant=default only; plant="
-                           f"{chosen_plant} sets its own mismatch (leave the scale out, or "
+                           f"{chosen_plant()} sets its own mismatch (leave the scale out, or "
                            f"choose plant=default)")
 
 

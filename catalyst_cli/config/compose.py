@@ -101,7 +101,7 @@ def _compose(overrides: tuple[str, ...], dirs: tuple[Path, ...], state: tuple) -
         # value overrides (key=value, +key, ~key) go onto the merged tree in order.
         from hydra._internal.config_loader_impl import ConfigLoaderImpl  # private: hydra 1.3
 
-        check_mismatch_override(values, raw.get("plant") or {}, _chosen(groups, "plant"))
+        check_mismatch_override(values, raw.get("plant") or {}, lambda: _chosen(groups, "plant"))
         ConfigLoaderImpl._apply_overrides_to_config(values, raw)
         keep_free_joints(raw)  # robot.locked_joints: the robot's lists of the free joints alone
         plain = OmegaConf.to_container(raw, resolve=True)
