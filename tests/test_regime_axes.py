@@ -65,6 +65,8 @@ def test_mismatch_scale_three_scales_each_effect_by_hand():
     plant = make_plant(compose((*CUBIC, "plant.mismatch_scale=3")))
     assert np.allclose(plant.model.dof_damping, 0.15) and np.allclose(plant.model.dof_armature,
                                                                       0.015)
+    cad = make_plant(compose((*CUBIC, "plant=exact")))  # the links 6 % heavier, a 0.15 kg tool
+    assert plant.model.body_mass.sum() == pytest.approx(1.06 * cad.model.body_mass.sum() + 0.15)
 
 
 def test_mismatch_scale_zero_is_the_cad_model():
