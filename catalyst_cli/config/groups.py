@@ -221,10 +221,12 @@ class EvaluateConfig:
     amplitude: float
     kp: Any
     kd: Any
-    gain_scale: float  # the loop's feedback is kp g, kd sqrt(g) (collect's gains are not scaled)
     tag: int
     split: str  # test | validation (references from the validation_tag seed space)
     validation_tag: Optional[int] = None
+    # the loop's feedback is kp g, kd sqrt(g) (collect's gains are not scaled); a user's own
+    # evaluate config may leave it out
+    gain_scale: float = 1.0
     # cubic references
     n_waypoints: Optional[int] = None
     spacing_power: Optional[float] = None
