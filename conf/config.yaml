@@ -2,6 +2,7 @@
 defaults:
   - robot: yaw_pitch_pitch
   - plant: default
+  - sensing: gaussian   # gaussian | encoder: how collect and evaluate measure the joints
   - stage1: default
   - collect: default
   - train: default

@@ -1,5 +1,5 @@
-"""Schemas of the stage-owned config groups: stage1, trajectory (by family), plant, collect,
-evaluate. Types come from the fields; ranges from ``__post_init__``; cross-section checks
+"""Schemas of the stage-owned config groups: stage1, trajectory (by family), plant, sensing,
+collect, evaluate. Types come from the fields; ranges from ``__post_init__``; cross-section checks
 (one value per joint) from ``check_consistency``.
 
 No field has a default: every value lives in conf/ (one home), so a YAML that lacks a key fails
@@ -200,6 +200,48 @@ class PlantConfig:
                 "must be > 0")
 
 
+SENSINGS = ("gaussian", "encoder")
+_ENCODER_KEYS = ("counts_per_rev", "cutoff_hz", "tau_noise", "loop_cutoff_hz")
+
+
+@dataclass
+class SensingConfig:
+    name: str  # gaussian | encoder
+    # encoder only (conf/sensing/encoder.yaml); absent with gaussian
+    counts_per_rev: Any = None
+    cutoff_hz: Any = None
+    tau_noise: Any = None  # a scalar (every joint) or one value per joint
+    loop_cutoff_hz: Any = None  # null: the loop's causal filter is at cutoff_hz too
+
+    def __post_init__(self):
+        require(self.name in SENSINGS, "sensing.name", self.name,
+                f"must be one of {', '.join(SENSINGS)} (sensing=gaussian|encoder)")
+        given = [k for k in _ENCODER_KEYS if getattr(self, k) is not None]
+        if self.name == "gaussian":
+            if given:
+                require(False, f"sensing.{given[0]}", getattr(self, given[0]),
+                        "is read with sensing=encoder only (sensing=gaussian takes the plant's "
+                        "q_noise, qd_noise, qdd_noise and tau_noise)")
+            return
+        for key in _ENCODER_KEYS[:-1]:  # loop_cutoff_hz may be null
+            require(getattr(self, key) is not None, f"sensing.{key}", None,
+                    "must be set for sensing=encoder")
+        c = self.counts_per_rev
+        require(isinstance(c, (int, float)) and not isinstance(c, bool) and float(c).is_integer()
+                and c > 0, "sensing.counts_per_rev", c,
+                "must be a positive whole number of encoder counts per revolution")
+        for key in ("cutoff_hz", "loop_cutoff_hz"):
+            f = getattr(self, key)
+            require((f is None and key == "loop_cutoff_hz")
+                    or (isinstance(f, (int, float)) and not isinstance(f, bool) and f > 0),
+                    f"sensing.{key}", f, "must be a positive frequency in Hz"
+                    + (" or null (the same as sensing.cutoff_hz)" if key[0] == "l" else ""))
+        noise = self.tau_noise if isinstance(self.tau_noise, list) else [self.tau_noise]
+        require(all(isinstance(v, (int, float)) and v >= 0 for v in noise), "sensing.tau_noise",
+                self.tau_noise, "must be a torque noise level >= 0 N·m (a scalar or one per "
+                "joint)")
+
+
 @dataclass
 class CollectConfig:
     kp: Any
@@ -276,7 +318,8 @@ class DiagnoseConfig:
 
 
 def sections(cfg: DictConfig) -> dict[str, type]:
-    out = {"stage1": Stage1Config, "plant": PlantConfig, "collect": CollectConfig,
+    out = {"stage1": Stage1Config, "plant": PlantConfig, "sensing": SensingConfig,
+           "collect": CollectConfig,
            "evaluate": EvaluateConfig, "diagnose": DiagnoseConfig}
     family = cfg.get("trajectory", {}).get("family")
     if family not in TRAJECTORY_FAMILIES:
@@ -296,8 +339,31 @@ def check_consistency(cfg: DictConfig) -> None:
             value = cfg[section][key]
             if not isinstance(value, (int, float)):
                 per_joint(list(value), n, f"{section}.{key}")
+    _check_sensing(cfg, n)
     for key in ("kp", "kd"):
         for section in ("collect", "evaluate"):
             value = cfg[section][key]
             values = [value] if isinstance(value, (int, float)) else list(value)
             require(all(v > 0 for v in values), f"{section}.{key}", value, "gains must be > 0")
+
+
+def _check_sensing(cfg: DictConfig, n: int) -> None:
+    """An encoder's cutoff lies below the Nyquist frequency of every signal it filters (the
+    training trajectory's and the test references' samples); its tau_noise has one value per
+    joint or one for all."""
+    sensing = cfg.get("sensing")
+    if sensing is None or sensing.name != "encoder":
+        return
+    for section in ("trajectory", "evaluate"):
+        dt = cfg.get(section, {}).get("dt")
+        if dt is None:
+            continue
+        nyquist = 0.5 / float(dt)
+        for key in ("cutoff_hz", "loop_cutoff_hz"):
+            f = sensing.get(key)
+            if f is not None:
+                require(float(f) < nyquist, f"sensing.{key}", f,
+                        f"must lie below {nyquist:g} Hz, the Nyquist frequency of samples "
+                        f"{section}.dt = {float(dt):g} s apart")
+    if not isinstance(sensing.tau_noise, (int, float)):
+        per_joint(list(sensing.tau_noise), n, "sensing.tau_noise")

@@ -9,6 +9,12 @@ Speed: the loop body is a fixed sequence of MuJoCo and NumPy calls on preallocat
 plant state is read in one ``mj_getState`` call straight into the output array, the nominal
 torque is written by ``mj_rne`` straight into the plant's ctrl), and everything that does not feed
 back (noise on q̈ and τ, the compensated torque, τ_FB) is computed in batch after the loop.
+
+Sensing: by default the measured q, q̇, q̈, τ are the true ones plus the plant's white Gaussian
+noise. A ``sensor`` (e.g. ``core.sensing.Encoder``; this package does not import it) replaces
+that: ``sensor.loop(q0).measure(q, out)`` gives the loop's [q, q̇] at each step from the true q
+(causal: the feedback and the CAD terms see only past samples), ``sensor.offline(q)`` the
+recorded (q, q̇, q̈) after the run, and ``sensor.torque_noise(n, dof, rng)`` the torque's noise.
 """
 
 from __future__ import annotations
@@ -85,14 +91,16 @@ def _check_inputs(plant, nominal, arrays: dict, dt, rng, range_margin):
 
 
 def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: bool, dt,
-              range_margin):
-    """The control loop. Returns (S, b_hat, U, divergence):
+              range_margin, sensor=None):
+    """The control loop. Returns (S, b_hat, U, divergence, seen):
 
     - S (m + 1, 3 dof) = [q, q̇, ctrl of the previous step] of the plant (true values; ctrl is
       the motor torque after clipping at ``plant.effort``);
     - b_hat (m, dof), the nominal bias torque Ĉ(q, q̇)q̇ + ĝ(q) at the measured state (CTC only);
     - U (m, dof), the commanded torque before clipping;
-    - divergence, None, or the Divergence that stopped the run after m of its n samples.
+    - divergence, None, or the Divergence that stopped the run after m of its n samples;
+    - seen (m, 2 dof), the measured [q, q̇] the loop used: the sensor's, or None (then it is the
+      true state plus ``noise``'s q and qd).
 
     ctc=True:  q̈_cmd = A[k] + G s_meas,  τ = M̂ q̈_cmd + b̂  (one RNE call at q̈_cmd).
     ctc=False: τ = A[k] + G s_meas + b̂.
@@ -108,6 +116,8 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
     b_hat = np.empty((n, dof))
     NS = np.ascontiguousarray(np.hstack([noise["q"], noise["qd"]]))
     sm, pd, bias = np.empty(n2), np.empty(dof), np.empty(dof)
+    seen = None if sensor is None else np.empty((n, n2))
+    measure = None if sensor is None else sensor.loop(np.asarray(q0, dtype=float)).measure
     ctrl, nacc = d.ctrl, dn.qacc
     armature = np.array(mn.dof_armature)
     # RNE leaves out rotor armature; add armature * q̈_cmd where the nominal model has any.
@@ -139,7 +149,10 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
             for k in range(start, stop):
                 row = S[k]
                 get(m, d, row, _SIG_PLANT)
-                add(row[:n2], NS[k], out=sm)
+                if measure is None:
+                    add(row[:n2], NS[k], out=sm)
+                else:
+                    sm = measure(row[:dof], seen[k])
                 put(mn, dn, sm, _SIG_NOMINAL)
                 kin(mn, dn)
                 com(mn, dn)
@@ -174,7 +187,7 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
     S = S[:n_ok + 1]
     if U is None:
         U = S[1:, n2:]
-    return S, b_hat[:n_ok], U[:n_ok], divergence
+    return S, b_hat[:n_ok], U[:n_ok], divergence, None if seen is None else seen[:n_ok]
 
 
 def _check_divergence(plant: Plant, S, start, stop, dt, margin, warnings) -> Divergence | None:
@@ -236,7 +249,7 @@ def _check_on_divergence(value: str) -> None:
 
 def run_computed_torque(plant: Plant, nominal: RobotModel, q_d, qd_d, qdd_d, *, kp, kd,
                         dt: float = 1e-3, rng: np.random.Generator, range_margin: float,
-                        on_divergence: str = "raise") -> dict:
+                        on_divergence: str = "raise", sensor=None) -> dict:
     """Collect training data under computed-torque control (paper Sec. IV-B.2, Fig. 4).
 
     τ_applied = M̂(q)(q̈_d + Kp e + Kd ė) + Ĉ(q, q̇)q̇ + ĝ(q), e = q_d − q, with the nominal model at
@@ -247,6 +260,9 @@ def run_computed_torque(plant: Plant, nominal: RobotModel, q_d, qd_d, qdd_d, *, 
     clipped (bool: the step's torque was clipped on that joint); and ``divergence``: None.
     A divergence raises SimulationDiverged (``on_divergence="raise"``), or (``"stop"``) ends the
     run: every array then holds the samples before it and ``divergence`` says where.
+    ``sensor``: None (the plant's Gaussian noise) or an encoder-like sensor (module docstring);
+    then the measured q, qd, qdd are its offline ones, ``qd_loop`` (n, dof) is the q̇ the
+    loop's feedback and CAD terms saw, and ``q_true``, ``qd_true`` the plant's own state.
     """
     _check_on_divergence(on_divergence)
     refs = _check_inputs(plant, nominal, {"q_d": q_d, "qd_d": qd_d, "qdd_d": qdd_d}, dt, rng,
@@ -257,11 +273,12 @@ def run_computed_torque(plant: Plant, nominal: RobotModel, q_d, qd_d, qdd_d, *, 
     # q̈_cmd = (q̈_d + Kp q_d + Kd q̇_d) + [−Kp, −Kd] [q; q̇]_meas: the first term in batch.
     A = qdd_d + kp * q_d + kd * qd_d
     G = np.hstack([np.diag(-kp), np.diag(-kd)])
-    noise = plant.sample_noise(len(q_d), rng)
-    S, b_hat, U, divergence = _simulate(plant, nominal, A, G, q_d[0], qd_d[0], noise, ctc=True,
-                                        dt=dt, range_margin=range_margin)
+    noise = _noise(plant, sensor, len(q_d), rng)
+    S, b_hat, U, divergence, seen = _simulate(plant, nominal, A, G, q_d[0], qd_d[0], noise,
+                                              ctc=True, dt=dt, range_margin=range_margin,
+                                              sensor=sensor)
     _raise_if(divergence, on_divergence)
-    out = _measured(S, noise, dof, dt)
+    out = _measured(S, noise, dof, dt, sensor, seen)
     out["tau"] = out["tau_applied"] - b_hat
     out["clipped"] = U != S[1:, 2 * dof:]
     out["divergence"] = divergence
@@ -270,7 +287,8 @@ def run_computed_torque(plant: Plant, nominal: RobotModel, q_d, qd_d, qdd_d, *, 
 
 def run_feedforward_tracking(plant: Plant, nominal: RobotModel, q_ref, qd_ref, qdd_ref, tau_ff,
                              *, kp, kd, dt: float = 1e-3, rng: np.random.Generator,
-                             range_margin: float, on_divergence: str = "raise") -> dict:
+                             range_margin: float, on_divergence: str = "raise",
+                             sensor=None) -> dict:
     """Track a reference with a learned feedforward torque (paper Sec. IV-C, Fig. 4).
 
     τ_applied = τ_FF + τ_FB + Ĉ(q, q̇)q̇ + ĝ(q), τ_FB = Kp e + Kd ė, e = q_ref − q (measured),
@@ -279,7 +297,8 @@ def run_feedforward_tracking(plant: Plant, nominal: RobotModel, q_ref, qd_ref, q
     PPLM at the reference); kp (N·m/rad), kd (N·m·s/rad) : scalar or (dof,).
     Returns a dict of arrays (n, dof): q, qd, qdd (measured), tau_fb (the commanded feedback),
     tau_applied, tau = τ_applied − Ĉq̇ − ĝ (τ_FF + τ_FB where nothing was clipped), clipped; and
-    ``divergence`` as in :func:`run_computed_torque`.
+    ``divergence`` and ``sensor`` as in :func:`run_computed_torque` (τ_FB is the feedback
+    the loop commanded, from the measurement it saw).
     """
     _check_on_divergence(on_divergence)
     refs = _check_inputs(plant, nominal, {"q_ref": q_ref, "qd_ref": qd_ref, "qdd_ref": qdd_ref,
@@ -289,14 +308,16 @@ def run_feedforward_tracking(plant: Plant, nominal: RobotModel, q_ref, qd_ref, q
     kp, kd = _gains("kp", kp, dof), _gains("kd", kd, dof)
     A = tau_ff + kp * q_ref + kd * qd_ref
     G = np.hstack([np.diag(-kp), np.diag(-kd)])
-    noise = plant.sample_noise(len(q_ref), rng)
-    S, _, U, divergence = _simulate(plant, nominal, A, G, q_ref[0], qd_ref[0], noise, ctc=False,
-                                    dt=dt, range_margin=range_margin)
+    noise = _noise(plant, sensor, len(q_ref), rng)
+    S, _, U, divergence, seen = _simulate(plant, nominal, A, G, q_ref[0], qd_ref[0], noise,
+                                          ctc=False, dt=dt, range_margin=range_margin,
+                                          sensor=sensor)
     _raise_if(divergence, on_divergence)
     n = len(U)
-    out = _measured(S, noise, dof, dt)
+    out = _measured(S, noise, dof, dt, sensor, seen)
     applied = S[1:, 2 * dof:]
-    out["tau_fb"] = kp * (q_ref[:n] - out["q"]) + kd * (qd_ref[:n] - out["qd"])
+    q_fb, qd_fb = (out["q"], out["qd"]) if seen is None else (seen[:, :dof], seen[:, dof:])
+    out["tau_fb"] = kp * (q_ref[:n] - q_fb) + kd * (qd_ref[:n] - qd_fb)
     # The compensated torque is what the motors gave beyond the CAD terms: τ_FF + τ_FB, less
     # what the clip took (zero on every unclipped step, so those steps keep exact τ_FF + τ_FB).
     out["tau"] = tau_ff[:n] + out["tau_fb"] + (applied - U) + noise["tau"][:n]
@@ -310,14 +331,33 @@ def _raise_if(divergence: Divergence | None, on_divergence: str) -> None:
         raise SimulationDiverged(divergence.message)
 
 
-def _measured(S, noise, dof, dt) -> dict:
+def _noise(plant: Plant, sensor, n: int, rng: np.random.Generator) -> dict:
+    """The run's measurement noise: the plant's Gaussian q, qd, qdd, tau blocks, or with a
+    sensor its torque noise alone (q, qd zero: the sensor measures them)."""
+    if sensor is None:
+        return plant.sample_noise(n, rng)
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator; got {type(rng).__name__}")
+    zero = np.zeros((n, plant.dof))
+    return {"q": zero, "qd": zero, "qdd": zero,
+            "tau": sensor.torque_noise(n, plant.dof, rng)}
+
+
+def _measured(S, noise, dof, dt, sensor=None, seen=None) -> dict:
     """Measured signals from the recorded true states S (m + 1, 3 dof), in batch (the first m
     rows of each noise block).
 
     q̈ is the mean acceleration over each control period, (q̇[k+1] − q̇[k]) / dt: the acceleration
     that the held torque produced, which is what M(q)q̈ = τ − b refers to at 1 kHz.
+    With a sensor, q, q̇, q̈ are its offline estimates from the true q, ``qd_loop`` the loop's
+    causal q̇ (``seen``), and ``q_true``, ``qd_true`` the plant's state at each sample.
     """
     n = len(S) - 1
+    if sensor is not None:
+        q, qd, qdd = sensor.offline(S[:-1, :dof])
+        return {"q": q, "qd": qd, "qdd": qdd, "qd_loop": seen[:, dof:],
+                "q_true": S[:-1, :dof], "qd_true": S[:-1, dof:2 * dof],
+                "tau_applied": S[1:, 2 * dof:] + noise["tau"][:n]}
     q, qd = S[:-1, :dof], S[:-1, dof:2 * dof]
     qdd = (S[1:, dof:2 * dof] - qd) / dt
     return {

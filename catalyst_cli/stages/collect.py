@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from catalyst_cli.stages import imported
+from catalyst_cli.stages import imported, sensing
 from catalyst_cli.pipeline.base import BuildContext, Job, Stage
 from catalyst_cli.configured import (cad_model, check_plant, check_within_limits, make_plant,
                                      plain, read_states, robot_section, run_outcome,
@@ -15,7 +15,7 @@ from catalyst_cli.store import catalog
 class Collect(Stage):
     name = "collect"
     version = 2  # 2: torques clipped at the URDF's effort; a diverged run is published
-    reads = ("robot", "plant", "collect", "seed")
+    reads = ("robot", "plant", "sensing", "collect", "seed")
     # an imported log's summary has no status or tracking error, but its dataset id
     summary_fields = ("dataset", "status", "rows", "tracking_rms_max", "tau_range")
 
@@ -24,7 +24,7 @@ class Collect(Stage):
     def config(self, cfg):
         if cfg.dataset is not None:
             return imported.config(cfg)
-        return {**super().config(cfg), "robot": robot_section(cfg)}
+        return sensing.keyed({**super().config(cfg), "robot": robot_section(cfg)})
 
     def check(self, cfg):
         if cfg.dataset is None:
@@ -54,7 +54,8 @@ class Collect(Stage):
         with ctx.reporter.task(f"collect: {len(t)} steps at {1 / dt:.0f} Hz", None):
             out = run_computed_torque(plant, nominal, ref["q"], ref["qd"], ref["qdd"],
                                       kp=p["kp"], kd=p["kd"], dt=dt, rng=rng,
-                                      range_margin=p["range_margin"], on_divergence="stop")
+                                      range_margin=p["range_margin"], on_divergence="stop",
+                                      sensor=sensing.sensor(cfg, dt))
         n = len(out["q"])
         frame = state_frame(t[:n], q=out["q"], qd=out["qd"], qdd=out["qdd"], tau=out["tau"],
                             tau_applied=out["tau_applied"])

@@ -1,8 +1,9 @@
 """Evaluate: the PPLM as the feedforward model in joint tracking (paper Sec. IV-C, Fig. 4).
 
-For each of the case's references the same true plant as `collect` (its unmodeled effects and
-noise) runs under tau = tau_FF + tau_FB + C^(q, qd) qd + g^(q), with tau_FF = PPLM(q_ref, qd_ref,
-qdd_ref) and tau_FB = Kp e + Kd de/dt.
+For each of the case's references the same true plant as `collect` (its unmodeled effects, and
+its sensing: the Gaussian noise or the encoder of conf/sensing/) runs under
+tau = tau_FF + tau_FB + C^(q, qd) qd + g^(q), with tau_FF = PPLM(q_ref, qd_ref, qdd_ref) and
+tau_FB = Kp e + Kd de/dt.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from catalyst_cli.pipeline.base import BuildContext, Job, Stage
 from catalyst_cli.configured import (cad_model, centred_limits, check_plant, core_errors,
                                      make_plant, plain, rest_pose, robot_section, run_outcome,
                                      state_frame)
+from catalyst_cli.stages import sensing
 from catalyst_cli.store import catalog
 from catalyst_cli.store.files import CorruptArtifact
 
@@ -35,13 +37,13 @@ class Evaluate(Stage):
     name = "evaluate"
     version = 4  # 3: clipped torques, diverged references published (status, partial_*);
     # 4: the fixed-range torque error (torque_nrmse_fixed, torque_range_fixed)
-    reads = ("robot", "plant", "collect", "evaluate", "seed")
+    reads = ("robot", "plant", "sensing", "collect", "evaluate", "seed")
     machine_factors = ("blas",)  # the model's predictions round by the kernel (docs/machines.md)
     summary_fields = ("case", "status", "torque_nrmse", "tracking_nrmse", "c_fb_pct",
                       "n_components")
 
     def config(self, cfg):
-        return {**super().config(cfg), "robot": robot_section(cfg)}
+        return sensing.keyed({**super().config(cfg), "robot": robot_section(cfg)})
 
     def check(self, cfg):
         check_plant(cfg)
@@ -127,7 +129,9 @@ def track_references(cfg, model, advance=lambda n: None):
     Returns (series, runs): name -> arrays (cut at a divergence), and name -> the run's outcome
     {clipped (n, dof) bool, divergence (None or sim.Divergence), why, torque_range_fixed (dof,):
     `fixed_range` of the whole reference}. The same true plant as `collect` (its unmodeled
-    effects and noise, seeded per reference, its effort limits).
+    effects and sensing, noise seeded per reference, its effort limits). With sensing=encoder
+    the loop's feedback sees the causal q̇ and the series (and tau_pred along them) hold the
+    zero-phase q̇, q̈.
     """
     from catalyst_cli.core.trajectories import reference_tag, references
     from catalyst_cli.sim import Divergence, run_feedforward_tracking
@@ -151,7 +155,8 @@ def track_references(cfg, model, advance=lambda n: None):
             out = run_feedforward_tracking(
                 plant, nominal, q_ref[:stop], qd_ref[:stop], qdd_ref[:stop], tau_ff[:stop],
                 kp=case["kp"], kd=case["kd"], dt=float(t[1] - t[0]), rng=rng,
-                range_margin=cfg.collect.range_margin, on_divergence="stop")
+                range_margin=cfg.collect.range_margin, on_divergence="stop",
+                sensor=sensing.sensor(cfg, float(t[1] - t[0])))
         else:
             empty = np.empty((0, plant.dof))
             out = {"q": empty, "qd": empty, "qdd": empty, "tau_fb": empty, "tau": empty,
