@@ -41,7 +41,7 @@ COLD = {"cold_reproduction.json": "`catalyst reproduce` (10 seeds) and `'seeds=[
 # The goal of each row of its table, printed beside the row.
 GOALS = {"cold_reproduction": "<= 30 min (10 seeds)", "cold_reproduction_10_seeds": "<= 30 min",
          "cold_reproduction_3_seeds": "<= 10 min; moonshot <= 3 min",
-         "cold_extended": "<= 60 min", "warm_rerun": "<= 3 s", "plan_10_seeds": "<= 5 s",
+         "cold_extended": "<= 75 min (with the learners' rows)", "warm_rerun": "<= 3 s", "plan_10_seeds": "<= 5 s",
          "em_iteration_onepass": ">= 10x faster than scikit-learn (ratio <= 0.1)",
          "opcet_real_targets_cpu": "<= 20 CPU s, unchanged constraints, no worse an objective"}
 
