@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .PHONY: help install test test-full lint bench bench-all fit-stability reproduce-tables \
-        reproduce-extended reproduce-tiny clean
+        reproduce-extended reproduce-regimes reproduce-tiny clean
 
 help:  ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-18s %s\n", $$1, $$2}'
@@ -45,6 +45,9 @@ reproduce-tables: $(STAMP)  ## the paper's Tables I and II and Figs. 3, 5, 6 -> 
 
 reproduce-extended: $(STAMP)  ## beyond the paper: the models table (PPLM, LS, CAD, oracle) on two plants
 	$(BIN)/catalyst reproduce experiment=extended
+
+reproduce-regimes: $(STAMP)  ## beyond the paper: the regime map (mismatch, payload, sensing, budget, gains, DoF)
+	$(BIN)/catalyst reproduce experiment=regimes
 
 reproduce-tiny: $(STAMP)  ## the whole pipeline at tiny sizes, about a minute: a first check -> outputs/report/
 	$(BIN)/catalyst reproduce experiment=tiny

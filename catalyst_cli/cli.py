@@ -145,6 +145,7 @@ for _name, _doc in [
     ("evaluate", "Use the PPLM as feedforward in joint tracking (Case 1 or 2)."),
     ("table", "Tables I and II, figures and the report, beside the paper's values."),
     ("models", "The models table (experiment=extended): PPLM, LS, CAD only and oracle."),
+    ("regimes", "The regime map (experiment=regimes): where physics-guided data helps."),
 ]:
     _stage_command(_name, _doc)
 

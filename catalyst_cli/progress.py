@@ -191,7 +191,7 @@ def describe(job) -> str:
     """What tells one artifact of a stage from another in a progress line: its trajectory, case
     and seed, where the stage has them (e.g. ``trajectory=chirp evaluate=case1 seed=0``); an
     imported log is ``dataset=<id>``."""
-    if job.stage in ("stage1", "table", "models"):
+    if job.stage in ("stage1", "table", "models", "regimes"):
         return ""
     cfg = job.cfg
     if job.stage != "stage2" and cfg.get("dataset") is not None:  # an imported log: no trajectory

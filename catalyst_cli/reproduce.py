@@ -23,14 +23,20 @@ from catalyst_cli.pipeline.runner import Runner
 from catalyst_cli.store import Store
 from catalyst_cli.sweep import planning_runner
 
-ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table", "models")
-# The stage each `report` value makes reproduce build: the paper's tables or the models table.
-REPORT_STAGES = {"paper": "table", "extended": "models"}
+ORDER = ("stage1", "stage2", "collect", "train", "evaluate", "diagnose", "table", "models",
+         "regimes")
+# The stage each `report` value makes reproduce build: the paper's tables, the models table or
+# the regime map.
+REPORT_STAGES = {"paper": "table", "extended": "models", "regimes": "regimes"}
 # What the models table sets per artifact, beside SET_BY_REPRODUCE.
 SET_BY_MODELS = {
     "plant": "the models table runs every plant of models.plants; choose them with "
              "models.plants=[default]",
     "train.model": "the models table trains every model of models.models and models.fixed",
+}
+# What the regime map sets per artifact: its axes may move the plant, so plant= stays free.
+SET_BY_REGIMES = {
+    "train.model": "the regime map trains every model of regimes.models and regimes.fixed",
 }
 # Groups reproduce sets itself for every artifact; choosing one would be ignored, so it is refused.
 SET_BY_REPRODUCE = {
@@ -79,11 +85,11 @@ def target_job(overrides, runner: Runner | None = None) -> Job:
     ov = report_overrides(overrides)
     table = Job("table", ov)
     stage = REPORT_STAGES[(runner.cfg(table) if runner is not None else table.cfg).report]
-    if stage == "models":
-        for o in parse(ov):
-            key = o.get_key_element().lstrip("+~")
-            if key in SET_BY_MODELS:
-                raise BadInput(f"{o.input_line!r} would be ignored: {SET_BY_MODELS[key]}")
+    refused = {"models": SET_BY_MODELS, "regimes": SET_BY_REGIMES}.get(stage, {})
+    for o in parse(ov):
+        key = o.get_key_element().lstrip("+~")
+        if key in refused:
+            raise BadInput(f"{o.input_line!r} would be ignored: {refused[key]}")
     return Job(stage, ov)
 
 

@@ -11,6 +11,7 @@ defaults:
   - diagnose: default
   - table: default
   - models: default   # the models table of experiment=extended; no paper stage reads it
+  - regimes: default  # the regime study of experiment=regimes; no paper stage reads it
   - launcher: local  # where the graph runs; no stage reads it (docs/cluster.md)
   - _self_
   - experiment: paper
@@ -22,4 +23,4 @@ seeds: [0, 1, 2]   # the reproduction (tables, `catalyst reproduce`) runs every 
 n_jobs: 2          # joblib workers for sweeps, the Stage 1 sweep over C and the reproduction
 dataset: null      # an imported dataset's id (catalyst import-dataset): collect reads it, not the plant
 dataset_cutoff_hz: 20.0  # Hz; an imported log without qd or qdd gets them from q, low-passed here
-report: paper      # what `catalyst reproduce` builds: paper (Tables I, II) | extended (models table)
+report: paper      # what `catalyst reproduce` builds: paper (Tables I, II) | extended (models table) | regimes

@@ -27,7 +27,8 @@ def chain(cheap_chain):
 
 @pytest.fixture(scope="module")
 def keys():
-    return {stage: key_of(stage, *CHEAP) for stage in SPECS if stage != "models"}
+    return {stage: key_of(stage, *CHEAP) for stage in SPECS
+            if stage not in ("models", "regimes")}
 
 
 def _run(root: Path, *args: str, code: int = 0) -> tuple[str, str]:

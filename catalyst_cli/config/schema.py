@@ -214,6 +214,98 @@ class ModelsConfig:
         require(self.boot_seed >= 0, "models.boot_seed", self.boot_seed, "must be >= 0")
 
 
+def _level(value) -> str:
+    """A regime level as written in point names and ``overrides`` keys (``1.0`` -> ``1``)."""
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+# Files of the regimes artifact that an axis's <axis>.csv must not overwrite.
+REGIME_FILES = ("crossover", "verdicts", "metrics_all", "regimes", "REPORT")
+
+
+@dataclass
+class RegimeAxisConfig:
+    """One axis of the regime study: the levels of one override, around the paper point."""
+
+    key: str  # the override it sets per level (plant.payload_mass, or a group: sensing, robot)
+    levels: list[Any]  # in the order the crossover reads them (numbers: increasing)
+    paper: Optional[Any]  # the level at the paper point (built with no override); null: none
+    overrides: dict[str, list[str]]  # a level (as written) -> the overrides it stands for
+    fixed: list[str]  # overrides of every level of this axis (e.g. sensing=encoder)
+    datasets: Optional[list[str]]  # null: regimes.datasets
+    side: bool  # a side axis: its CSV and figure only (no crossover, verdicts or summary)
+    spacing: str  # where levels sit on the figure's x axis: value | even
+
+    def check(self, name: str) -> None:
+        """The axis's own checks; ValueError naming regimes.axes.<name>.<key>."""
+        at = f"regimes.axes.{name}"
+        require(len(self.levels) > 0, f"{at}.levels", self.levels, "must not be empty")
+        text = [_level(v) for v in self.levels]
+        require(len(set(text)) == len(text), f"{at}.levels", self.levels,
+                "has duplicates")
+        require(all(":" not in t and "=" not in t for t in text), f"{at}.levels",
+                self.levels, "a level must not hold ':' or '='")
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                      for v in self.levels)
+        if numeric:
+            require(all(a < b for a, b in zip(self.levels, self.levels[1:])),
+                    f"{at}.levels", self.levels, "numeric levels must increase")
+        require(self.spacing in ("value", "even"), f"{at}.spacing", self.spacing,
+                "must be value or even")
+        require(numeric or self.spacing == "even", f"{at}.spacing", self.spacing,
+                "levels that are not numbers need spacing=even")
+        require(self.paper is None or _level(self.paper) in text, f"{at}.paper",
+                self.paper, f"must be one of the levels {text}")
+        require(set(self.overrides) <= set(text), f"{at}.overrides",
+                sorted(self.overrides), f"must name levels of {text}")
+        if self.datasets is not None:
+            require(len(self.datasets) > 0, f"{at}.datasets", self.datasets,
+                    "must not be empty (null: regimes.datasets)")
+
+
+@dataclass
+class RegimesConfig:
+    """The regime study of experiment=regimes (stages/regimes.py): one factor at a time."""
+
+    run: list[str]  # the axes of ``axes`` that run, in report order
+    axes: dict[str, RegimeAxisConfig]
+    datasets: list[str]  # on every level of every axis (an axis may name its own)
+    paper_datasets: list[str]  # at the paper point only
+    family: list[str]  # the physics-guided datasets the verdicts ask about
+    models: list[str]  # learned rows (kind or kind@target), each on every dataset
+    fixed: list[str]  # cad | oracle: once per regime point, no data
+    cases: list[str]
+    decimals: int
+
+    def __post_init__(self):
+        for key in ("run", "datasets", "models", "cases"):
+            value = getattr(self, key)
+            require(len(value) > 0, f"regimes.{key}", value, "must not be empty")
+            require(len(set(value)) == len(value), f"regimes.{key}", value, "has duplicates")
+        missing = [a for a in self.run if a not in self.axes]
+        hint = did_you_mean(missing[0], self.axes) if missing else ""
+        require(not missing, "regimes.run", self.run,
+                f"names axes not in regimes.axes ({', '.join(missing)}){hint}")
+        rows = ("pplm", "pplm@residual", "ls", "ls_pplm", "ls_consistent")
+        require(set(self.models) <= set(rows), "regimes.models", self.models,
+                f"learned models are {' | '.join(rows)}")
+        require(set(self.fixed) <= {"cad", "oracle"}, "regimes.fixed", self.fixed,
+                "fixed feedforwards are cad | oracle")
+        require("cad" in self.fixed, "regimes.fixed", self.fixed,
+                "must hold cad: the crossover is read against CAD only")
+        require(0 <= self.decimals <= 12, "regimes.decimals", self.decimals, "must be in 0..12")
+        for name, axis in self.axes.items():
+            require(name not in REGIME_FILES and re.fullmatch(r"[A-Za-z0-9_]+", name),
+                    "regimes.axes", name, "an axis name is letters, digits and _, and not "
+                    f"one of {', '.join(REGIME_FILES)}")
+            axis.check(name)
+        for name in self.run:  # the paper point is one configuration: shared, never repeated
+            axis = self.axes[name]
+            if not axis.side:
+                require(axis.paper is not None, f"regimes.axes.{name}.paper", axis.paper,
+                        "must name the paper point's level (or set side: true)")
+
+
 @dataclass
 class LauncherConfig:
     """Where the artifact graph runs (conf/launcher). No stage reads it: no key depends on it."""
@@ -255,11 +347,11 @@ class RootConfig:
     n_jobs: int
     dataset: Optional[str]  # an imported dataset's id (catalyst import-dataset)
     dataset_cutoff_hz: float  # the low-pass of q before an imported log's missing qd, qdd
-    report: str  # what reproduce builds: paper (Tables I/II) | extended (the models table)
+    report: str  # what reproduce builds: paper (Tables I/II) | extended (models) | regimes
 
     def __post_init__(self):
-        require(self.report in ("paper", "extended"), "report", self.report,
-                "must be paper or extended")
+        require(self.report in ("paper", "extended", "regimes"), "report", self.report,
+                "must be paper, extended or regimes")
         require(self.seed >= 0, "seed", self.seed, "must be >= 0")
         require(len(self.seeds) > 0 and all(s >= 0 for s in self.seeds), "seeds", self.seeds,
                 "must be a non-empty list of seeds >= 0")
@@ -273,7 +365,8 @@ class RootConfig:
 
 
 SECTIONS: dict[str, type] = {"robot": RobotConfig, "train": TrainConfig, "table": TableConfig,
-                             "models": ModelsConfig, "launcher": LauncherConfig}
+                             "models": ModelsConfig, "regimes": RegimesConfig,
+                             "launcher": LauncherConfig}
 
 
 def validate(cfg: DictConfig | dict) -> DictConfig:

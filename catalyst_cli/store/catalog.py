@@ -161,6 +161,33 @@ CATALOG: dict[str, Dataset] = {
     "models.tables": Dataset("models", "models.md", "text", "what `catalyst models` prints"),
     "models.report": Dataset("models", "REPORT.md", "text",
                              "provenance, the models tables, pairs, identification, artifacts"),
+    "regimes.metrics_all": Dataset("regimes", "metrics_all.parquet", "parquet",
+                                   ", ".join(METRIC_COLUMNS) + ", point, model, dataset, case, "
+                                   "seed, fit", METRIC_COLUMNS + ("point", "model", "dataset",
+                                                                  "case", "seed", "fit"),
+                                   nan_ok=OUTCOME_NAN, nan_failed_only=FAILED_ONLY),
+    "regimes.axis": Dataset("regimes", "{axis}.csv", "csv",
+                            "axis, level, dataset, model, target, case, n_seeds, n_diverged, "
+                            "the metrics and their _std, the column named after the axis key, "
+                            "the metrics' _ci_low and _ci_high",
+                            ("axis", "level", "dataset", "model", "target", "case", "n_seeds",
+                             "n_diverged", "torque_rmse_nm", "torque_rmse_nm_std")),
+    "regimes.crossover": Dataset("regimes", "crossover.csv", "csv",
+                                 "axis, model, target, dataset, case, crossover_level, "
+                                 "mean_diff, ci_low, ci_high, n_seeds, separated_levels",
+                                 ("axis", "model", "target", "dataset", "case",
+                                  "crossover_level", "mean_diff", "ci_low", "ci_high",
+                                  "n_seeds")),
+    "regimes.verdicts": Dataset("regimes", "verdicts.csv", "csv",
+                                "point, case, model, target, best, dataset, against, n_seeds, "
+                                "mean_diff, ci_low, ci_high, p, p_holm, separated, verdict",
+                                ("point", "case", "model", "target", "best", "dataset",
+                                 "against", "n_seeds", "mean_diff", "p", "p_holm",
+                                 "separated")),
+    "regimes.tables": Dataset("regimes", "regimes.md", "text", "what `catalyst regimes` prints"),
+    "regimes.report": Dataset("regimes", "REPORT.md", "text",
+                              "the summary, provenance, the axes, crossover, verdicts, figures, "
+                              "artifacts"),
 }
 
 

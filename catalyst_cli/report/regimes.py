@@ -1,0 +1,347 @@
+"""The regime map of experiment=regimes: each axis's curves, the crossover against CAD only, a
+verdict table per regime point and the summary that cites only what survives Holm's correction.
+
+Pure functions like the rest of report/. The metrics frame is evaluate's metric rows with
+``point, model, dataset, case, seed, fit`` (a point is ``paper`` or ``<axis>=<level>``; the fixed
+models carry ``dataset = "-"``); an axis is a mapping (`axis_spec`'s): its name, key, CSV column,
+levels, paper level, the point of each level, whether it is a side axis, its spacing and
+datasets. The stage (stages/regimes.py) loads the artifacts and writes the files.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from catalyst_cli.core.stats import t_interval
+from catalyst_cli.report.models_table import (DATASET_LABELS, FIXED, MODEL_LABELS, NO_DATASET,
+                                              _case, row_name, row_parts)
+from catalyst_cli.report.priors import holm
+from catalyst_cli.report.tables import average_fits, per_seed, summarise
+
+PAPER = "paper"  # the paper point's name: the base configuration, shared by every axis
+METRIC = "torque_rmse_nm"  # what the crossover and the verdicts compare (N·m, pooled joints)
+METRICS = ("torque_rmse_nm", "torque_error_fixed", "torque_error", "tracking_error",
+           "fb_torque_pct")
+ALPHA = 0.05
+NEVER = "never in the range"
+AXIS_HEAD = ("axis", "level", "dataset", "model", "target", "case", "n_seeds", "n_diverged")
+CROSSOVER_COLUMNS = ("axis", "model", "target", "dataset", "case", "crossover_level",
+                     "mean_diff", "ci_low", "ci_high", "n_seeds", "separated_levels")
+VERDICT_COLUMNS = ("point", "case", "model", "target", "best", "dataset", "against", "n_seeds",
+                   "mean_diff", "ci_low", "ci_high", "p", "p_holm", "separated", "verdict")
+
+
+def level_text(level) -> str:
+    """A level as the report and the point names write it (``0.05``, ``10``, ``encoder``)."""
+    return f"{level:g}" if isinstance(level, float) else str(level)
+
+
+def point_name(axis: str, level) -> str:
+    return f"{axis}={level_text(level)}"
+
+
+def axis_column(key: str) -> str:
+    """The CSV column named after an axis's key: its last part (plant.mismatch_scale ->
+    mismatch_scale, sensing -> sensing)."""
+    return key.rpartition(".")[2]
+
+
+# -- per seed ------------------------------------------------------------------------------------
+
+def _cells(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The EM fits of each (point, model, dataset) averaged (`average_fits`), the dataset column
+    replaced by the label ``model:dataset``."""
+    frames = []
+    for (point, model, dataset), g in metrics.groupby(["point", "model", "dataset"], sort=False):
+        cell = average_fits(g.drop(columns=["point", "model"]))
+        frames.append(cell.assign(point=point, dataset=f"{model}:{dataset}"))
+    return pd.concat(frames, ignore_index=True)
+
+
+def _split_label(frame: pd.DataFrame) -> pd.DataFrame:
+    label = frame["dataset"].str.partition(":")
+    parts = [row_parts(m) for m in label[0]]
+    return frame.assign(model=[k for k, _ in parts], target=[t for _, t in parts],
+                        dataset=label[2])
+
+
+def point_per_seed(metrics: pd.DataFrame, targeted: dict) -> pd.DataFrame:
+    """One row per (point, model, target, dataset, case, seed): `report.tables.per_seed`'s means
+    over the references, and ``failed`` (a diverged or never-trained run in that seed).
+    ``targeted``: point -> Stage 1's targeted joints there."""
+    cells = _cells(metrics)
+    frames = []
+    for point, g in cells.groupby("point", sort=False):
+        ps = per_seed(g.drop(columns="point"), targeted[point])
+        frames.append(_split_label(ps).assign(point=point))
+    out = pd.concat(frames, ignore_index=True)
+    return out.assign(failed=(out["n_diverged"] + out["n_not_collected"]) > 0)
+
+
+def point_summary(metrics: pd.DataFrame, targeted: dict) -> pd.DataFrame:
+    """Per (point, model, target, dataset, case): n_seeds, the run outcomes, and each metric's
+    mean, ``_std`` and 95 % t interval over seeds (`report.tables.summarise`)."""
+    cells = _cells(metrics)
+    frames = []
+    for point, g in cells.groupby("point", sort=False):
+        s = summarise(g.drop(columns="point"), targeted[point])
+        frames.append(_split_label(s).assign(point=point))
+    return pd.concat(frames, ignore_index=True)
+
+
+# -- the axes ------------------------------------------------------------------------------------
+
+def axis_table(summary: pd.DataFrame, axis: dict) -> pd.DataFrame:
+    """``<axis>.csv``: AXIS_HEAD, the metrics of METRICS present and each ``_std``, the column
+    named after the axis's key holding the level, then each metric's ``_ci_low``/``_ci_high``.
+    One row per level x dataset x learner x case, the fixed models with dataset ``-``; a level
+    at the paper point reads the paper point's rows (the same artifacts on every axis)."""
+    metrics = [m for m in METRICS if m in summary.columns]
+    frames = []
+    for level in axis["levels"]:
+        rows = summary[(summary["point"] == axis["points"][level_text(level)])
+                       & summary["dataset"].isin([*axis["datasets"], NO_DATASET])]
+        frames.append(rows.assign(axis=axis["name"], level=level_text(level),
+                                  **{axis["column"]: level}))
+    out = pd.concat(frames, ignore_index=True)
+    ci = [f"{m}_{b}" for m in metrics for b in ("ci_low", "ci_high") if f"{m}_{b}" in out]
+    columns = [*AXIS_HEAD, *metrics, *(f"{m}_std" for m in metrics)]
+    if axis["column"] not in columns:
+        columns.append(axis["column"])
+    return out[columns + ci].reset_index(drop=True)
+
+
+# -- the crossover -------------------------------------------------------------------------------
+
+def _paired(mine: pd.DataFrame, base: pd.DataFrame, metric: str = METRIC):
+    """(diffs, seeds) of mine minus base, per seed, over the seeds where neither failed."""
+    a, b = mine.set_index("seed"), base.set_index("seed")
+    seeds = [s for s in a.index if s in b.index and not a.at[s, "failed"]
+             and not b.at[s, "failed"]]
+    return (a.loc[seeds, metric] - b.loc[seeds, metric]).to_numpy(dtype=float), seeds
+
+
+def _interval(diff: np.ndarray) -> tuple[float, float, float]:
+    if len(diff) == 0:
+        return (np.nan,) * 3
+    return t_interval(diff)
+
+
+def crossover(per_seed_rows: pd.DataFrame, axis: str, levels) -> pd.DataFrame:
+    """``crossover.csv``'s rows of one axis: per learned row, dataset and case, the smallest
+    level from which the row's torque RMSE is separated below CAD only's at that level and at
+    every higher one (the paired 95 % Student t interval over seeds lies below 0), else NEVER.
+
+    ``per_seed_rows``: columns level, model, target, dataset, case, seed, torque_rmse_nm, failed
+    (CAD only: model ``cad``). ``levels``: the axis's levels in order. mean_diff, ci_low,
+    ci_high and n_seeds are the row minus CAD only at the crossover level (at the highest level
+    when there is none); separated_levels lists every level where the interval is below 0."""
+    order = [level_text(v) for v in levels]
+    ps = per_seed_rows.assign(level=[level_text(v) for v in per_seed_rows["level"]])
+    cad = ps[ps["model"] == "cad"]
+    learned = ps[~ps["model"].isin(FIXED)]
+    rows = []
+    for (model, target, dataset, case), g in learned.groupby(
+            ["model", "target", "dataset", "case"], sort=False):
+        at = []
+        for level in order:
+            diff, seeds = _paired(g[g["level"] == level],
+                                  cad[(cad["level"] == level) & (cad["case"] == case)])
+            mean, lo, hi = _interval(diff)
+            at.append({"mean_diff": mean, "ci_low": lo, "ci_high": hi, "n_seeds": len(seeds),
+                       "below": len(seeds) >= 2 and bool(hi < 0)})
+        start = next((i for i in range(len(at)) if all(c["below"] for c in at[i:])), None)
+        cell = at[start if start is not None else -1]
+        rows.append({"axis": axis, "model": model, "target": target, "dataset": dataset,
+                     "case": case, "crossover_level": order[start] if start is not None else NEVER,
+                     **{k: cell[k] for k in ("mean_diff", "ci_low", "ci_high", "n_seeds")},
+                     "separated_levels": ";".join(lv for lv, c in zip(order, at) if c["below"])})
+    return pd.DataFrame(rows, columns=list(CROSSOVER_COLUMNS))
+
+
+def axis_per_seed(ps: pd.DataFrame, axis: dict) -> pd.DataFrame:
+    """The per-seed rows of an axis's points with its ``level`` (the paper point's rows for the
+    paper level), restricted to the axis's datasets and the fixed models."""
+    frames = [ps[(ps["point"] == axis["points"][level_text(v)])
+                 & ps["dataset"].isin([*axis["datasets"], NO_DATASET])].assign(level=level_text(v))
+              for v in axis["levels"]]
+    return pd.concat(frames, ignore_index=True)
+
+
+# -- the verdicts --------------------------------------------------------------------------------
+
+def verdict_table(ps: pd.DataFrame, point: str, family) -> pd.DataFrame:
+    """One regime point's verdict table: per case and learned row, the dataset of the lowest
+    mean torque RMSE over seeds (``best``), and each physics-guided dataset of ``family`` there
+    against it (or, when it is the best itself, against the best of the other designs): the
+    paired mean difference (it minus the other) and 95 % t interval over seeds, the paired t
+    test's p and Holm's adjusted p over every comparison of this table; ``separated``: Holm's
+    p < 0.05. ``ps``: `point_per_seed`'s rows of the point."""
+    from scipy import stats
+
+    rows = []
+    learned = ps[~ps["model"].isin(FIXED)]
+    for (case, model, target), g in learned.groupby(["case", "model", "target"], sort=False):
+        ok = g[~g["failed"]]
+        means = ok.groupby("dataset", sort=False)[METRIC].mean().dropna()
+        if means.empty:
+            continue
+        best = str(means.idxmin())
+        others = means[[d not in family for d in means.index]]
+        for f in (d for d in family if d in means.index):
+            against = best if f != best else (str(others.idxmin()) if len(others) else None)
+            if against is None:
+                continue
+            diff, seeds = _paired(g[g["dataset"] == f], g[g["dataset"] == against])
+            mean, lo, hi = _interval(diff)
+            p = (float(stats.ttest_1samp(diff, 0.0).pvalue)
+                 if len(diff) >= 2 and np.ptp(diff) > 0 else np.nan)
+            rows.append({"point": point, "case": case, "model": model, "target": target,
+                         "best": best, "dataset": f, "against": against,
+                         "n_seeds": len(seeds), "mean_diff": mean, "ci_low": lo, "ci_high": hi,
+                         "p": p})
+    out = pd.DataFrame(rows, columns=list(VERDICT_COLUMNS))
+    if out.empty:
+        return out
+    out["p_holm"] = holm(out["p"].fillna(1.0).to_numpy())
+    out["separated"] = out["p_holm"] < ALPHA
+    out["verdict"] = np.where(~out["separated"], "not separated",
+                              np.where(out["mean_diff"] < 0, "lower", "higher"))
+    return out
+
+
+# -- Markdown ------------------------------------------------------------------------------------
+
+def _row_label(model: str, target: str) -> str:
+    name = row_name(model, target)
+    return MODEL_LABELS.get(name, name)
+
+
+def _data(d: str) -> str:
+    return "none" if d == NO_DATASET else DATASET_LABELS.get(d, d)
+
+
+def _ci(lo, hi, d: int = 3) -> str:
+    return "n/a" if not (np.isfinite(lo) and np.isfinite(hi)) else f"[{lo:+.{d}f}, {hi:+.{d}f}]"
+
+
+def axis_markdown(table: pd.DataFrame, axis: dict, cases) -> str:
+    """An axis's torque RMSE [N·m] (mean ± std over seeds) per row and level, one table per
+    case; the full rows are in ``<axis>.csv``."""
+    levels = [level_text(v) for v in axis["levels"]]
+    parts = []
+    for case in cases:
+        t = table[table["case"] == case]
+        if t.empty:
+            continue
+        n = int(t["n_seeds"].max())
+        head = ["Training data", "Model"] + [
+            f"{lv}{' (paper)' if axis['paper'] is not None and lv == level_text(axis['paper']) else ''}"
+            for lv in levels]
+        lines = [f"Axis `{axis['name']}` (`{axis['key']}`), {_case(case)}: torque RMSE [N·m], "
+                 f"mean ± std over n = {n} seed{'s' if n != 1 else ''} ({axis['name']}.csv has "
+                 "every metric):", "", "| " + " | ".join(head) + " |",
+                 "|---|---|" + "---:|" * len(levels)]
+        keys = ["dataset", "model", "target"]
+        for dataset, model, target in t.drop_duplicates(keys)[keys].to_numpy():
+            cells = []
+            for lv in levels:
+                r = t[(t["dataset"] == dataset) & (t["model"] == model) & (t["target"] == target)
+                      & (t["level"] == lv)]
+                if r.empty:
+                    cells.append("")
+                    continue
+                r = r.iloc[0]
+                cell = f"{r[METRIC]:.3f}" + (f" ± {r[METRIC + '_std']:.3f}"
+                                             if r["n_seeds"] > 1 else "")
+                cells.append(cell + (f" ({int(r['n_diverged'])} diverged)"
+                                     if r["n_diverged"] else ""))
+            lines.append(f"| {_data(dataset)} | {_row_label(model, target)} | "
+                         + " | ".join(cells) + " |")
+        parts.append("\n".join(lines) + "\n")
+    return "\n".join(parts)
+
+
+def crossover_markdown(cross: pd.DataFrame) -> str:
+    if cross.empty:
+        return ""
+    lines = ["Crossover against CAD only: the smallest level from which the learner's torque "
+             "RMSE is separated below CAD only's (paired 95 % t interval over seeds) at that "
+             "level and every higher one; the difference is at that level (at the highest one "
+             "when there is none). Each row is one interval per level, uncorrected for the "
+             "number of rows (crossover.csv):", "",
+             "| Axis | Model | Training data | Case | Crossover level | Mean difference [N·m] | "
+             "95 % t CI | n | Levels separated |", "|---|---|---|---|---|---:|---:|---:|---|"]
+    for r in cross.itertuples():
+        lines.append(f"| {r.axis} | {_row_label(r.model, r.target)} | {_data(r.dataset)} | "
+                     f"{_case(r.case)} | {r.crossover_level} | {r.mean_diff:+.3f} | "
+                     f"{_ci(r.ci_low, r.ci_high)} | {r.n_seeds} | {r.separated_levels or '-'} |")
+    return "\n".join(lines) + "\n"
+
+
+def _chance(m: int) -> str:
+    return (f"{m} comparison{'s' if m != 1 else ''}; chance alone would give "
+            f"{ALPHA * m:.2f} false separations at 5 % among them uncorrected, so separated "
+            "means Holm's adjusted p < 0.05 over this table")
+
+
+def verdict_markdown(table: pd.DataFrame, point: str, what: str) -> str:
+    """One regime point's verdict table."""
+    if table.empty:
+        return (f"Verdicts at {what}: no comparison (no physics-guided dataset with another "
+                "design to compare it with).\n")
+    lines = [f"Verdicts at {what}: for each learner the training data of the lowest mean "
+             "torque RMSE, and each physics-guided dataset against it (against the best other "
+             f"design where it is the best itself); {_chance(len(table))}:", "",
+             "| Case | Model | Best | Physics-guided | Against | n | Mean difference [N·m] | "
+             "95 % t CI | p | Holm p | Verdict |",
+             "|---|---|---|---|---|---:|---:|---:|---:|---:|---|"]
+    for r in table.itertuples():
+        lines.append(f"| {_case(r.case)} | {_row_label(r.model, r.target)} | {_data(r.best)} | "
+                     f"{_data(r.dataset)} | {_data(r.against)} | {r.n_seeds} | "
+                     f"{r.mean_diff:+.3f} | {_ci(r.ci_low, r.ci_high)} | {_p(r.p)} | "
+                     f"{_p(r.p_holm)} | {r.verdict} |")
+    return "\n".join(lines) + "\n"
+
+
+def _p(p) -> str:
+    return "n/a" if not np.isfinite(p) else f"{p:.3g}"
+
+
+def summary_markdown(verdicts: pd.DataFrame, points: dict) -> str:
+    """The one-page summary: when, if ever, physics-guided data helps, and for which learner,
+    citing only the verdicts that hold under Holm's correction within their table, with n on
+    every row. ``points``: point -> what it is (``plant.mismatch_scale=3``)."""
+    n_tables = verdicts["point"].nunique() if len(verdicts) else 0
+    held = verdicts[verdicts["separated"].astype(bool)] if len(verdicts) else verdicts
+    lower = held[held["mean_diff"] < 0]
+    higher = held[held["mean_diff"] >= 0]
+    lines = ["## When does physics-guided data help?", "",
+             f"{len(points)} regime points, {n_tables} verdict tables, {len(verdicts)} "
+             f"comparisons of physics-guided data against the best design (torque RMSE in N·m, "
+             f"paired over seeds). Chance alone would give about {ALPHA * len(verdicts):.1f} "
+             "false separations at 5 % among them; this summary cites only the verdicts that "
+             "hold under Holm's correction within their table.", ""]
+    if lower.empty:
+        lines.append("Physics-guided data is separated below the best other design nowhere in "
+                     "this grid, for no learner.")
+    else:
+        where = sorted({points.get(p, p) for p in lower["point"]})
+        learners = sorted({_row_label(m, t) for m, t in zip(lower["model"], lower["target"])})
+        lines.append(f"Physics-guided data is separated below the best other design in "
+                     f"{len(lower)} comparison{'s' if len(lower) != 1 else ''}: at "
+                     f"{', '.join(where)}; for {', '.join(learners)}.")
+    lines.append(f"It is separated above (worse than) the best design in {len(higher)} "
+                 f"comparison{'s' if len(higher) != 1 else ''}; every other comparison is not "
+                 "separated under Holm's correction.")
+    if len(held):
+        lines += ["", "| Regime point | Case | Model | Physics-guided | Against | n | "
+                  "Mean difference [N·m] | 95 % t CI | Holm p | Verdict |",
+                  "|---|---|---|---|---|---:|---:|---:|---:|---|"]
+        for r in held.itertuples():
+            lines.append(f"| {points.get(r.point, r.point)} | {_case(r.case)} | "
+                         f"{_row_label(r.model, r.target)} | {_data(r.dataset)} | "
+                         f"{_data(r.against)} | {r.n_seeds} | {r.mean_diff:+.3f} | "
+                         f"{_ci(r.ci_low, r.ci_high)} | {_p(r.p_holm)} | {r.verdict} |")
+    return "\n".join(lines) + "\n"
