@@ -302,17 +302,19 @@ def test_a_tiny_regime_map_builds_its_csvs_figures_and_report(tmp_path):
             "regimes.models=[pplm,ls]", "regimes.cases=[case1]", "--quiet"]
     code, out, err = in_process(args, tmp_path)
     assert code == 0, err
-    [folder] = [p for p in (tmp_path / "report").iterdir() if p.name != "latest"]
+    folder = (tmp_path / "report" / "latest").resolve()
     assert folder.name.startswith("tiny-regimes-yaw_pitch_pitch-")
     axis = pd.read_csv(folder / "payload.csv")
     assert list(axis.columns[:8]) == list(report.AXIS_HEAD)
     assert set(axis["level"].astype(str)) == {"0.05", "0.5"} and "payload_mass" in axis
     assert len(axis) == 2 * (2 * 2 + 2)  # levels x (datasets x learners + cad, oracle)
     assert axis["torque_rmse_nm"].notna().all()
+    assert list(axis["model"][:5]) == ["pplm", "ls", "pplm", "ls", "cad"]  # learned rows first
     cross = pd.read_csv(folder / "crossover.csv")
     assert len(cross) == 4 and set(cross["crossover_level"]) == {report.NEVER}  # one seed
     verdicts = pd.read_csv(folder / "verdicts.csv")
-    assert set(verdicts["point"]) <= {"paper", "payload=0.5"}
+    assert set(verdicts["point"]) == {"paper", "payload=0.5"} and len(verdicts) == 4
+    assert verdicts["p_holm"].isna().all() and not verdicts["separated"].any()  # one seed
     assert (folder / "payload.png").stat().st_size > 0 and (folder / "payload.pdf").exists()
     text = (folder / "REPORT.md").read_text()
     assert text.splitlines()[2] == "## When does physics-guided data help?"

@@ -4,8 +4,8 @@ verdict table per regime point and the summary that cites only what survives Hol
 Pure functions like the rest of report/. The metrics frame is evaluate's metric rows with
 ``point, model, dataset, case, seed, fit`` (a point is ``paper`` or ``<axis>=<level>``; the fixed
 models carry ``dataset = "-"``); an axis is a mapping (`axis_spec`'s): its name, key, CSV column,
-levels, paper level, the point of each level, whether it is a side axis, its spacing and
-datasets. The stage (stages/regimes.py) loads the artifacts and writes the files.
+levels, paper level, the point of each level, whether it is a side axis, its spacing,
+datasets and (optional) the row order. The stage (stages/regimes.py) loads the artifacts and writes the files.
 """
 
 from __future__ import annotations
@@ -105,6 +105,18 @@ def axis_table(summary: pd.DataFrame, axis: dict) -> pd.DataFrame:
         frames.append(rows.assign(axis=axis["name"], level=level_text(level),
                                   **{axis["column"]: level}))
     out = pd.concat(frames, ignore_index=True)
+    # per level and case: the datasets in the axis's order, each with its learners, then the
+    # fixed models
+    data = [*axis["datasets"], NO_DATASET]
+    names = [row_name(m, t) for m, t in zip(out["model"], out["target"])]
+    rows = [*axis.get("rows", ()), *(n for n in dict.fromkeys(names)
+                                     if n not in axis.get("rows", ()))]
+    levels = [level_text(v) for v in axis["levels"]]
+    cases = list(dict.fromkeys(out["case"]))
+    rank = sorted(range(len(out)), key=lambda i: (
+        levels.index(out.at[i, "level"]), cases.index(out.at[i, "case"]),
+        data.index(out.at[i, "dataset"]), rows.index(names[i])))
+    out = out.iloc[rank].reset_index(drop=True)
     ci = [f"{m}_{b}" for m in metrics for b in ("ci_low", "ci_high") if f"{m}_{b}" in out]
     columns = [*AXIS_HEAD, *metrics, *(f"{m}_std" for m in metrics)]
     if axis["column"] not in columns:
@@ -204,7 +216,8 @@ def verdict_table(ps: pd.DataFrame, point: str, family) -> pd.DataFrame:
     out = pd.DataFrame(rows, columns=list(VERDICT_COLUMNS))
     if out.empty:
         return out
-    out["p_holm"] = holm(out["p"].fillna(1.0).to_numpy())
+    # an untestable comparison (fewer than two seeds) counts in m, at p = 1, and has no p of its own
+    out["p_holm"] = np.where(out["p"].isna(), np.nan, holm(out["p"].fillna(1.0).to_numpy()))
     out["separated"] = out["p_holm"] < ALPHA
     out["verdict"] = np.where(~out["separated"], "not separated",
                               np.where(out["mean_diff"] < 0, "lower", "higher"))

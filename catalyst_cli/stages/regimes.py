@@ -89,6 +89,7 @@ def axis_specs(cfg) -> list[dict]:
             "name": name, "key": axis.key, "column": axis_column(axis.key), "levels": levels,
             "paper": axis.paper, "side": bool(axis.side), "spacing": axis.spacing,
             "datasets": list(axis.datasets if axis.datasets is not None else r.datasets),
+            "rows": [*r.models, *r.fixed],
             "points": {level_text(v): PAPER if _is_paper(axis, v) else point_name(name, v)
                        for v in levels}})
     return specs
