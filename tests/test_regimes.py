@@ -184,6 +184,25 @@ def test_the_axis_csv_has_the_interface_columns_and_reads_the_paper_point_at_its
                                                          ("cad", "-")}
 
 
+def test_rows_per_free_mixture_parameter_are_reported_where_they_move():
+    # C = 2 in D = 4: 1 weight, 2 x 4 means, 2 x 10 covariance entries
+    assert report.mixture_parameters(2, 4) == 29
+    assert report.rows_per_parameter(290, 2, 4) == 10.0
+    m = _metrics(["paper", "payload=0.5", "payload=1"],
+                 {"paper": 0.0, "payload=0.5": 1.0, "payload=1": 2.0})
+    summary = report.point_summary(m, {p: [1, 2] for p in m["point"].unique()})
+    size = {"paper": 100.0, "payload=0.5": 50.0, "payload=1": 25.0}
+    summary["rows_per_parameter"] = [size[p] if mo == "pplm" else np.nan
+                                     for p, mo in zip(summary["point"], summary["model"])]
+    table = report.axis_table(summary, AXIS)
+    assert table.columns[-1] == "rows_per_parameter"
+    text = report.axis_markdown(table, AXIS, ["case1"])
+    assert "(Proposed) CATALYST, PPLM: 0.05: 100, 0.5: 50, 1: 25" in text
+    summary["rows_per_parameter"] = np.where(summary["model"] == "pplm", 100.0, np.nan)
+    text = report.axis_markdown(report.axis_table(summary, AXIS), AXIS, ["case1"])
+    assert "rows per free mixture parameter" not in text  # the same at every level
+
+
 @pytest.mark.parametrize("axis", [
     {**AXIS, "levels": [0, 1, 3, 10], "points": {"0": "paper", "1": "p1", "3": "p3",
                                                  "10": "p10"}, "paper": 0},
@@ -310,6 +329,8 @@ def test_a_tiny_regime_map_builds_its_csvs_figures_and_report(tmp_path):
     assert len(axis) == 2 * (2 * 2 + 2)  # levels x (datasets x learners + cad, oracle)
     assert axis["torque_rmse_nm"].notna().all()
     assert list(axis["model"][:5]) == ["pplm", "ls", "pplm", "ls", "cad"]  # learned rows first
+    assert axis[axis["model"] == "pplm"]["rows_per_parameter"].gt(0).all()
+    assert axis[axis["model"] != "pplm"]["rows_per_parameter"].isna().all()
     cross = pd.read_csv(folder / "crossover.csv")
     assert len(cross) == 4 and set(cross["crossover_level"]) == {report.NEVER}  # one seed
     verdicts = pd.read_csv(folder / "verdicts.csv")

@@ -3,9 +3,10 @@ verdict table per regime point and the summary that cites only what survives Hol
 
 Pure functions like the rest of report/. The metrics frame is evaluate's metric rows with
 ``point, model, dataset, case, seed, fit`` (a point is ``paper`` or ``<axis>=<level>``; the fixed
-models carry ``dataset = "-"``); an axis is a mapping (`axis_spec`'s): its name, key, CSV column,
+models carry ``dataset = "-"``); an axis is a mapping (`stages.regimes.axis_specs`'): its name, key, CSV column,
 levels, paper level, the point of each level, whether it is a side axis, its spacing,
-datasets and (optional) the row order. The stage (stages/regimes.py) loads the artifacts and writes the files.
+datasets and (optional) the row order. The stage (stages/regimes.py) loads the artifacts
+and writes the files.
 """
 
 from __future__ import annotations
@@ -90,6 +91,17 @@ def point_summary(metrics: pd.DataFrame, targeted: dict) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)
 
 
+def mixture_parameters(n_components: int, dim: int) -> int:
+    """The free parameters of a full-covariance Gaussian mixture: C - 1 weights, C means and C
+    symmetric covariances in ``dim`` dimensions."""
+    return (n_components - 1) + n_components * dim + n_components * dim * (dim + 1) // 2
+
+
+def rows_per_parameter(n_rows: int, n_components: int, dim: int) -> float:
+    """Training rows per free mixture parameter: how much data each parameter has."""
+    return n_rows / mixture_parameters(n_components, dim)
+
+
 # -- the axes ------------------------------------------------------------------------------------
 
 def axis_table(summary: pd.DataFrame, axis: dict) -> pd.DataFrame:
@@ -121,7 +133,8 @@ def axis_table(summary: pd.DataFrame, axis: dict) -> pd.DataFrame:
     columns = [*AXIS_HEAD, *metrics, *(f"{m}_std" for m in metrics)]
     if axis["column"] not in columns:
         columns.append(axis["column"])
-    return out[columns + ci].reset_index(drop=True)
+    extra = ["rows_per_parameter"] if "rows_per_parameter" in out else []
+    return out[columns + ci + extra].reset_index(drop=True)
 
 
 # -- the crossover -------------------------------------------------------------------------------
@@ -249,9 +262,9 @@ def axis_markdown(table: pd.DataFrame, axis: dict, cases) -> str:
         if t.empty:
             continue
         n = int(t["n_seeds"].max())
-        head = ["Training data", "Model"] + [
-            f"{lv}{' (paper)' if axis['paper'] is not None and lv == level_text(axis['paper']) else ''}"
-            for lv in levels]
+        paper = level_text(axis["paper"]) if axis["paper"] is not None else None
+        head = ["Training data", "Model"] + [f"{lv} (paper)" if lv == paper else lv
+                                             for lv in levels]
         lines = [f"Axis `{axis['name']}` (`{axis['key']}`), {_case(case)}: torque RMSE [N·m], "
                  f"mean ± std over n = {n} seed{'s' if n != 1 else ''} ({axis['name']}.csv has "
                  "every metric):", "", "| " + " | ".join(head) + " |",
@@ -273,7 +286,26 @@ def axis_markdown(table: pd.DataFrame, axis: dict, cases) -> str:
             lines.append(f"| {_data(dataset)} | {_row_label(model, target)} | "
                          + " | ".join(cells) + " |")
         parts.append("\n".join(lines) + "\n")
-    return "\n".join(parts)
+    parts.append(_rows_line(table, levels))
+    return "\n".join(p for p in parts if p)
+
+
+def _rows_line(table: pd.DataFrame, levels) -> str:
+    """The mixture rows' training rows per free parameter at each level, where they move."""
+    if "rows_per_parameter" not in table:
+        return ""
+    t = table.dropna(subset=["rows_per_parameter"])
+    t = t[t["case"] == t["case"].iloc[0]] if len(t) else t
+    keys = ["dataset", "model", "target"]
+    if t.empty or t.groupby(keys)["rows_per_parameter"].nunique().max() < 2:
+        return ""
+    cells = []
+    for (dataset, model, target), g in t.groupby(keys, sort=False):
+        by = dict(zip(g["level"], g["rows_per_parameter"]))
+        cells.append(f"{_data(dataset)}, {_row_label(model, target)}: " + ", ".join(
+            f"{lv}: {by[lv]:.0f}" for lv in levels if lv in by))
+    return ("Training rows per free mixture parameter ((C − 1) + C·D + C·D(D + 1)/2 with "
+            "D = 4 × joints; mean over seeds), per level: " + "; ".join(cells) + ".\n")
 
 
 def crossover_markdown(cross: pd.DataFrame) -> str:

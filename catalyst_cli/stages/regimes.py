@@ -170,12 +170,15 @@ class Regimes(Stage):
         cfg, out, r = ctx.cfg, ctx.out, ctx.cfg.regimes
         targeted = {name.partition(":")[2]: list(b.meta["summary"]["q_joints"])
                     for name, b in ctx.inputs.items() if name.startswith("stage1:")}
-        frames = []
+        frames, sizes = [], []
         for name, built in ctx.inputs.items():
             if not name.startswith("evaluate:"):
                 continue
             _, point, model, dataset, case, seed, fit = name.split(":")
             frame = catalog.load(built.path, "evaluate.metrics", extra=METRIC_COLUMNS)
+            if case == r.cases[0] and fit == "0" and dataset != NO_DATASET:
+                sizes.append(self._size(ctx, built, point, model, dataset, int(seed),
+                                        int(frame["joint"].max())))
             frames.append(frame.assign(point=point, model=model, dataset=dataset, case=case,
                                        seed=int(seed), fit=int(fit),
                                        not_converged=not_converged(built)))
@@ -183,6 +186,13 @@ class Regimes(Stage):
         catalog.save(out, "regimes.metrics_all", metrics)
         ps = report.point_per_seed(metrics, targeted)
         summary = report.point_summary(metrics, targeted)
+        sizes = pd.DataFrame([s for s in sizes if s is not None],
+                             columns=["point", "model", "target", "dataset", "seed",
+                                      "rows_per_parameter"])
+        if len(sizes):
+            summary = summary.merge(sizes.groupby(["point", "model", "target", "dataset"],
+                                                  as_index=False)["rows_per_parameter"].mean(),
+                                    how="left", on=["point", "model", "target", "dataset"])
         pts = points(cfg)
         specs = axis_specs(cfg)
         sections, captions, crossings = [], [], []
@@ -220,6 +230,21 @@ class Regimes(Stage):
         return {"n_points": len(pts), "n_comparisons": int(len(verdicts)),
                 "n_held": int(verdicts["separated"].astype(bool).sum()) if len(verdicts) else 0,
                 "n_seeds": len(cfg.seeds)}
+
+    @staticmethod
+    def _size(ctx, built, point, row, dataset, seed, dof) -> dict | None:
+        """The training rows per free mixture parameter of a mixture row's train artifact
+        (None for a model without a mixture, or one never trained)."""
+        from catalyst_cli.report.models_table import row_parts
+        from catalyst_cli.report.regimes import rows_per_parameter
+
+        train = ctx.store.verify("train", built.meta["inputs"]["train"])["summary"]
+        if not train.get("n_components") or not train.get("n_rows"):
+            return None
+        model, target = row_parts(row)
+        return {"point": point, "model": model, "target": target, "dataset": dataset,
+                "seed": seed, "rows_per_parameter": rows_per_parameter(
+                    int(train["n_rows"]), int(train["n_components"]), 4 * dof)}
 
 
 STAGE = Regimes()
