@@ -276,6 +276,7 @@ SMALL = (TINY, "report=regimes", "seeds=[0,1]", "regimes.run=[payload,budget,kp]
          "regimes.fixed=[cad]", "regimes.cases=[case1]")
 
 
+@pytest.mark.slow  # planning keys some 90 jobs: about 15 s
 def test_a_planned_regime_graph_builds_each_shared_artifact_once(tmp_path):
     runner = Runner(Store(tmp_path))
     target = target_job(SMALL, runner)
