@@ -307,6 +307,16 @@ def test_a_planned_regime_graph_builds_each_shared_artifact_once(tmp_path):
     assert ups <= paper_ups
 
 
+def test_an_axis_that_does_not_run_stays_out_of_the_key():
+    base = (TINY, "report=regimes", "regimes.run=[payload]")
+    config = stage.STAGE.config(compose(base))
+    assert set(config["regimes"]["axes"]) == {"payload"}
+    moved = stage.STAGE.config(compose((*base, "regimes.axes.budget.levels=[2.0,180.0]")))
+    assert moved == config
+    assert stage.STAGE.config(compose((*base, "regimes.axes.payload.levels=[0.05,1.0]"))) \
+        != config
+
+
 def test_reproduce_refuses_train_model_under_report_regimes():
     with pytest.raises(BadInput, match="regimes.models"):
         target_job((*SMALL, "train.model=ls"))

@@ -130,7 +130,10 @@ class Regimes(Stage):
     printed = "regimes.md"
 
     def config(self, cfg):
-        return {**super().config(cfg), "robot": cfg.robot.name}
+        out = {**super().config(cfg), "robot": cfg.robot.name}
+        # an axis that does not run changes nothing built: it stays out of the key
+        out["regimes"]["axes"] = {a: out["regimes"]["axes"][a] for a in cfg.regimes.run}
+        return out
 
     def inputs(self, job: Job) -> dict[str, Job]:
         from catalyst_cli.report.models_table import row_overrides
