@@ -23,6 +23,9 @@ from catalyst_cli.errors import BadInput
 PAPER_T_FIN = 180.0  # s: the horizon the per-180 s counts are given at (paper Sec. IV-A)
 MISMATCH_KEY = "mismatch_scale"
 _SCALED = ("com_offset", "armature", "damping", "frictionloss", "payload_mass")
+# Keys that composing resolves away, with the value that leaves the config as written: a
+# composed config holds no mismatch_scale, and its plant is s = 1's unless overridden.
+RESOLVED_AWAY = {f"plant.{MISMATCH_KEY}": 1.0}
 
 
 # -- plant.mismatch_scale -------------------------------------------------------------------------

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from omegaconf import OmegaConf
 
 from catalyst_cli.config import with_overrides
+from catalyst_cli.config.axes import RESOLVED_AWAY
 from catalyst_cli.errors import BadInput
 from catalyst_cli.pipeline.base import BuildContext, Job, Stage
 from catalyst_cli.stages.table import (METRIC_COLUMNS, _artifacts, _provenance, _report,
@@ -105,6 +106,8 @@ def check_paper_point(cfg) -> None:
         if axis.paper is None:
             continue
         value = OmegaConf.select(cfg, axis.key, default=KeyError)
+        if value is KeyError:  # resolved when composed (config/axes.py): its identity value
+            value = RESOLVED_AWAY.get(axis.key, KeyError)
         if value is KeyError:
             raise BadInput(f"regimes.axes.{name}.key={axis.key}: the configuration has no such "
                            "key or group")
