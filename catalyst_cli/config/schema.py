@@ -92,8 +92,6 @@ class TrainConfig:
     holdout_s: float  # select=validation: the held-out contiguous block of training data, s
     model: str  # pplm (the paper's) | ls (parametric least squares) | ls_pplm | cad | oracle
     target: str  # pplm: paper (learns tau) | residual (learns tau - M_cad(q) qdd)
-    gate: str  # a residual GMR: none | variance (toward the prior where its std is large)
-    gate_quantile: float  # gate=variance: the training std quantile up to which r^ counts in full
     rank_tol: float  # ls: relative pivot / singular-value tolerance of the base set
     n_base_states: int  # ls: random states whose regressor defines the base set
     consistent_weights: list[float]  # ls_consistent: candidate weights of the pull to CAD
@@ -109,10 +107,6 @@ class TrainConfig:
                 "is not a known model (pplm | ls | ls_pplm | ls_consistent | cad | oracle)")
         require(self.target in ("paper", "residual"), "train.target", self.target,
                 "must be paper or residual")
-        require(self.gate in ("none", "variance"), "train.gate", self.gate,
-                "must be none or variance")
-        require(0 < self.gate_quantile <= 1, "train.gate_quantile", self.gate_quantile,
-                "must lie in (0, 1]")
         require(len(self.consistent_weights) > 0 and all(w > 0 for w in self.consistent_weights),
                 "train.consistent_weights", self.consistent_weights,
                 "must be a non-empty list of weights > 0")

@@ -52,23 +52,21 @@ def fit(ctx) -> dict:
     t, X, tau = pplm.training_data(ctx)
     model, summary = pplm.fit_mixture(ctx, t, X, tau, tau_ls)
     meta = {**model_metadata(ctx.cfg), "kind": KIND, "target": TARGET, "output": LS_OUTPUT}
-    gate, gate_summary = pplm.gate_arrays(ctx.cfg.train, model, X)
-    arrays = {**model.to_arrays(meta), **gate,
+    arrays = {**model.to_arrays(meta),
               **{f"ls_{k}": np.asarray(v) for k, v in parametric.arrays.items()
                  if k not in _SHARED}}
     catalog.save(ctx.out, "train.model", arrays)
     keep = ("n_base", "condition", "residual_std", "rel_std_pct", "train_nrmse", "fit_s")
-    return {**summary, **gate_summary, "model": KIND,
-            "ls": {k: ls_summary[k] for k in keep}}
+    return {**summary, "model": KIND, "ls": {k: ls_summary[k] for k in keep}}
 
 
 def load(path, cfg=None):
     """The LS + PPLM model of a model.npz: its LS part bound to the URDF the file names."""
-    from catalyst_cli.models.residual import PriorPlusGMR, gate_of, gmr_of, read_arrays
+    from catalyst_cli.models.residual import PriorPlusGMR, gmr_of, read_arrays
 
     arrays = read_arrays(path)
     source = f"model file {path}"
     parts = {k[3:]: v for k, v in arrays.items() if k.startswith("ls_")}
     parametric = ls.ParametricModel.from_arrays(parts, source)
     gmr = gmr_of(arrays, source)
-    return PriorPlusGMR(parametric, gmr, KIND, TARGET, gmr.metadata_, gate_std=gate_of(arrays))
+    return PriorPlusGMR(parametric, gmr, KIND, TARGET, gmr.metadata_)

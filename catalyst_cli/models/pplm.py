@@ -36,20 +36,8 @@ def fit(ctx) -> dict:
     meta = {**model_metadata(ctx.cfg), "kind": "pplm", "target": p.target}
     if prior is not None:
         meta["output"] = CAD_OUTPUT
-    gate, gate_summary = gate_arrays(p, model, X)
-    catalog.save(ctx.out, "train.model", {**model.to_arrays(meta), **gate})
-    return {**summary, **gate_summary}
-
-
-def gate_arrays(p, model, X) -> tuple[dict, dict]:
-    """train.gate=variance: the model.npz member and summary fields of the gate's scale
-    (models/residual.py `gate_scale`); nothing for train.gate=none."""
-    if p.gate == "none":
-        return {}, {}
-    from catalyst_cli.models.residual import GATE_ARRAY, gate_scale
-
-    scale = gate_scale(model, X, p.gate_quantile)
-    return {GATE_ARRAY: scale}, {"gate": p.gate, "gate_std": [float(v) for v in scale]}
+    catalog.save(ctx.out, "train.model", model.to_arrays(meta))
+    return summary
 
 
 def training_data(ctx):
@@ -127,7 +115,6 @@ def fit_mixture(ctx, t, X, tau, prior=None):
 # its key reads as before train.target existed.
 UNUSED = (Unused("n_fits", ALWAYS, ("n_fits",)),
           Unused("target", "paper", ("target",)),
-          Unused("gate", "none", ("gate", "gate_quantile")),
           Unused("model", ALWAYS, ("model", "rank_tol", "n_base_states", "consistent_weights",
                                     "consistent_holdout")),
           Unused("select", "loglik", ("holdout_s",)),
@@ -159,10 +146,6 @@ def inputs(job) -> dict:
 def check(cfg) -> None:
     """BadInput before anything is built: a held-out block the data cannot spare."""
     p = cfg.train
-    if p.gate != "none" and p.model == "pplm" and p.target == "paper":
-        raise BadInput("train.gate=variance blends a residual toward its prior, and the paper's "
-                       "target has none: use it with train.target=residual or "
-                       "train.model=ls_pplm")
     if p.select == "validation":
         traj = cfg.trajectory
         holdout_rows(p.holdout_s, traj.dt, int(round(traj.t_fin / traj.dt)) + 1)
@@ -185,7 +168,7 @@ def load(path, cfg):
     source = f"model file {path}"
     gmr = residual.gmr_of(arrays, source)
     return residual.PriorPlusGMR(residual.CadInertia(cad_model(cfg)), gmr, "pplm", target,
-                                 gmr.metadata_, gate_std=residual.gate_of(arrays))
+                                 gmr.metadata_)
 
 
 def pplm_from_config(p, n_components: int, *, random_state: int, n_rows: int, dim: int,

@@ -22,25 +22,6 @@ LS_OUTPUT = ("Eq. 6 compensated torque tau_applied - C^(q, qd) qd - g^(q) = tau_
              "r = tau - tau_ls (its raw output is r, not tau); add the CAD Coriolis/centrifugal "
              "and gravity terms (catalyst_cli.Feedforward) for the torque to apply")
 GMR_ARRAYS = ("weights", "means", "covariances", "n_inputs")
-# train.gate=variance (beyond the paper): model.npz member holding the gate's per-joint scale.
-GATE_ARRAY = "gate_std"
-
-
-def gate_scale(gmr, X, quantile: float, stride: int = 10) -> np.ndarray:
-    """The variance gate's scale, per joint: the ``quantile`` of the GMR's predictive std over
-    the training states (every ``stride``-th; the quantile of 18,001 states moves by less than
-    the std's own spread). Up to it the gate trusts the learned residual in full."""
-    _, std = gmr.predict(np.asarray(X, dtype=float)[::stride], return_std=True)
-    return np.quantile(std, quantile, axis=0)
-
-
-def gated(r: np.ndarray, std: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """r̂ blended toward the prior (r = 0) where the predictive std exceeds the gate's scale:
-    w = min(1, (scale / std)²) per joint, so where the mixture's local models disagree the
-    prediction returns to the prior as the inverse of their variance."""
-    w = np.minimum(1.0, (scale / np.maximum(std, np.finfo(float).tiny)) ** 2)
-    return w * r
-
 
 class CadInertia:
     """predict([q, q̇, q̈]) = M̂(q)q̈ of the CAD model (the residual target's prior)."""
@@ -66,14 +47,10 @@ class PriorPlusGMR:
         As model.npz records them.
     metadata : dict
         robot, joint_names, units (`Feedforward` checks them).
-    gate_std : array (dof,) or None
-        train.gate=variance: the gate's scale (`gated`); None, the GMR's residual in full.
     """
 
-    def __init__(self, prior, gmr, kind: str, target: str, metadata: dict | None = None,
-                 gate_std=None):
+    def __init__(self, prior, gmr, kind: str, target: str, metadata: dict | None = None):
         self.prior, self.gmr, self.kind, self.target = prior, gmr, kind, target
-        self.gate_std = None if gate_std is None else np.asarray(gate_std, dtype=float)
         self.metadata_ = dict(metadata or {})
         self.n_inputs_, self.n_outputs_ = gmr.n_inputs_, gmr.n_outputs_
         self.weights_ = gmr.weights_  # its component count, as a PPLM's
@@ -81,18 +58,14 @@ class PriorPlusGMR:
     def predict(self, X, return_std=False):
         """prior(X) + r̂(X); with return_std, also the GMR's predictive std (the prior has none)."""
         X = np.asarray(X, dtype=float)
-        if return_std or self.gate_std is not None:
+        if return_std:
             r, std = self.gmr.predict(X, return_std=True)
-            if self.gate_std is not None:
-                r = gated(r, std, self.gate_std)
-            return (self.prior.predict(X) + r, std) if return_std else self.prior.predict(X) + r
+            return self.prior.predict(X) + r, std
         return self.prior.predict(X) + self.gmr.predict(X)
 
     def predict_one(self, x) -> np.ndarray:
         """One state (the control-loop path of `Feedforward`)."""
         r = self.gmr.predict_one(x)  # checks shape and finiteness
-        if self.gate_std is not None:
-            return self.predict(np.asarray(x, dtype=float)[None])[0]
         return self.prior.predict(np.asarray(x, dtype=float)[None])[0] + r
 
 
@@ -110,11 +83,6 @@ def gmr_of(arrays: dict, source: str):
         raise ValueError(f"{source}: {str(exc).removeprefix('PPLM.from_arrays: ')}") from None
     gmr.metadata_ = metadata_of(arrays)
     return gmr
-
-
-def gate_of(arrays: dict):
-    """The gate's scale a model.npz holds (None: ungated, train.gate=none)."""
-    return arrays.get(GATE_ARRAY)
 
 
 def read_arrays(path) -> dict:

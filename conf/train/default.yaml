@@ -15,10 +15,6 @@ fit: 0               # which fit this is (0..n_fits-1; fit i > 0 seeds EM from S
 target: paper        # what its GMR learns: paper (the compensated torque tau, the paper's) |
                      # residual (r = tau - M_cad(q) qdd, the CAD model's inverse dynamics removed;
                      # it predicts M_cad(q) qdd + r^, the same tau). ls_pplm's GMR learns tau - tau_ls
-gate: none           # none | variance: blend a residual GMR (target residual, ls_pplm) toward its
-                     # prior where its predictive std exceeds the gate_quantile of its training
-                     # states' std, weight min(1, (std_q / std)^2) (beyond the paper)
-gate_quantile: 0.95
 n_components: null   # null: C* from Stage 1 (or stage1.c_star when pinned); e.g. 27 overrides
 reg_covar: 1.0e-06   # added to covariance diagonals, in the z-scored space
 n_init: 1            # EM restarts per fit (select picks one); 1 with n_fits 3: see docs/statistics.md
