@@ -46,6 +46,7 @@ def test_the_compose_cache_gives_what_one_hydra_composition_gives():
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
 
+    from catalyst_cli.config.axes import resolve_mismatch
     from catalyst_cli.config.schema import validate
 
     for overrides in [(TINY, "trajectory=cubic", "seed=4"),
@@ -59,8 +60,10 @@ def test_the_compose_cache_gives_what_one_hydra_composition_gives():
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             try:
                 raw = hydra_compose("config", overrides=list(overrides))
-                theirs = OmegaConf.to_container(validate(OmegaConf.create(
-                    OmegaConf.to_container(raw, resolve=True))))
+                plain = OmegaConf.to_container(raw, resolve=True)
+                # the one step after Hydra's composition: plant.mismatch_scale applied
+                plain["plant"] = resolve_mismatch(plain["plant"])
+                theirs = OmegaConf.to_container(validate(OmegaConf.create(plain)))
             except Exception as exc:
                 theirs = str(exc)
         assert ours == theirs, overrides
