@@ -219,3 +219,26 @@ def variance_components(values: np.ndarray) -> dict[str, float]:
     else:
         between = seed_var
     return {"between_seeds": between, "within_seed": within, "n_seeds": n_s, "n_fits": k}
+
+
+def paired_t(differences: Sequence[float]) -> tuple[float, float, float, float]:
+    """(mean, 95 % t interval low, high, the paired t test's two-sided p) of per-seed
+    differences; NaN where fewer than two, and p NaN where they do not vary (no test)."""
+    d = np.asarray(differences, dtype=float)
+    if len(d) < 2:
+        return (np.nan,) * 4
+    mean, lo, hi = t_interval(d)
+    p = float(_st.ttest_1samp(d, 0.0).pvalue) if np.ptp(d) > 0 else np.nan
+    return mean, lo, hi, p
+
+
+def holm(p_values) -> np.ndarray:
+    """Holm's step-down adjusted p-values (Holm 1979): sorted ascending, p_(i) (m - i + 1),
+    made monotone, capped at 1."""
+    p = np.asarray(p_values, dtype=float)
+    order = np.argsort(p)
+    m = len(p)
+    adjusted = np.maximum.accumulate(p[order] * (m - np.arange(m)))
+    out = np.empty(m)
+    out[order] = np.minimum(adjusted, 1.0)
+    return out

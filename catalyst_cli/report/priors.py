@@ -9,9 +9,9 @@ are made on validation references only, and read on the test references' pairs.
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
+from catalyst_cli.core.stats import holm, paired_t
 from catalyst_cli.report.ablation import interval_cell
 from catalyst_cli.report.models_table import (DATASET_LABELS, MODEL_LABELS, PRIORS, SHORT,
                                               _case, _cells, row_name, row_parts)
@@ -113,28 +113,12 @@ def picks(scores: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["plant", "model", "among", "dataset", "score", "n_seeds"])
 
 
-def holm(p_values) -> np.ndarray:
-    """Holm's step-down adjusted p-values (Holm 1979): sorted ascending, p_(i) (m - i + 1),
-    made monotone, capped at 1."""
-    p = np.asarray(p_values, dtype=float)
-    order = np.argsort(p)
-    m = len(p)
-    adjusted = np.maximum.accumulate(p[order] * (m - np.arange(m)))
-    out = np.empty(m)
-    out[order] = np.minimum(adjusted, 1.0)
-    return out
-
-
 def family_against_others(test: pd.DataFrame, targeted_joints, row: str, plant: str,
                           pick: str, cases) -> pd.DataFrame:
     """The picked CATALYST-family dataset minus every non-family dataset of one row and plant
     on the test references, PICK_METRIC, per case: mean, 95 % t interval, the paired t test's
     p and Holm's adjusted p over all those comparisons. Columns case, dataset, n_seeds,
     mean_diff, ci_low, ci_high, p, p_holm, separated_below (p_holm < 0.05 and mean < 0)."""
-    from scipy import stats
-
-    from catalyst_cli.core.stats import t_interval
-
     cells = _cells(test)
     g = cells[(cells["plant"] == plant) & (cells["model"] == row)]
     ps = per_seed(g.drop(columns=["plant", "model", "dataset"]).rename(
@@ -147,8 +131,7 @@ def family_against_others(test: pd.DataFrame, targeted_joints, row: str, plant: 
             if other.startswith(FAMILY_PREFIX):
                 continue
             diff = (base - c.loc[other]).dropna().to_numpy(dtype=float)
-            mean, lo, hi = t_interval(diff) if len(diff) >= 2 else (np.nan,) * 3
-            p = float(stats.ttest_1samp(diff, 0.0).pvalue) if len(diff) >= 2 else np.nan
+            mean, lo, hi, p = paired_t(diff)
             rows.append({"case": case, "dataset": other, "n_seeds": len(diff),
                          "mean_diff": mean, "ci_low": lo, "ci_high": hi, "p": p})
     out = pd.DataFrame(rows)

@@ -14,10 +14,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from catalyst_cli.core.stats import t_interval
+from catalyst_cli.core.stats import holm, paired_t, t_interval
 from catalyst_cli.report.models_table import (DATASET_LABELS, FIXED, MODEL_LABELS, NO_DATASET,
                                               _case, row_name, row_parts)
-from catalyst_cli.report.priors import holm
 from catalyst_cli.report.tables import average_fits, per_seed, summarise
 
 PAPER = "paper"  # the paper point's name: the base configuration, shared by every axis
@@ -203,8 +202,6 @@ def verdict_table(ps: pd.DataFrame, point: str, family) -> pd.DataFrame:
     paired mean difference (it minus the other) and 95 % t interval over seeds, the paired t
     test's p and Holm's adjusted p over every comparison of this table; ``separated``: Holm's
     p < 0.05. ``ps``: `point_per_seed`'s rows of the point."""
-    from scipy import stats
-
     rows = []
     learned = ps[~ps["model"].isin(FIXED)]
     for (case, model, target), g in learned.groupby(["case", "model", "target"], sort=False):
@@ -219,9 +216,8 @@ def verdict_table(ps: pd.DataFrame, point: str, family) -> pd.DataFrame:
             if against is None:
                 continue
             diff, seeds = _paired(g[g["dataset"] == f], g[g["dataset"] == against])
-            mean, lo, hi = _interval(diff)
-            p = (float(stats.ttest_1samp(diff, 0.0).pvalue)
-                 if len(diff) >= 2 and np.ptp(diff) > 0 else np.nan)
+            mean, lo, hi = _interval(diff)  # a one-seed mean too, as the crossover's
+            p = paired_t(diff)[3]
             rows.append({"point": point, "case": case, "model": model, "target": target,
                          "best": best, "dataset": f, "against": against,
                          "n_seeds": len(seeds), "mean_diff": mean, "ci_low": lo, "ci_high": hi,
