@@ -222,8 +222,18 @@ def variance_components(values: np.ndarray) -> dict[str, float]:
 
 
 def paired_t(differences: Sequence[float]) -> tuple[float, float, float, float]:
-    """(mean, 95 % t interval low, high, the paired t test's two-sided p) of per-seed
-    differences; NaN where fewer than two, and p NaN where they do not vary (no test)."""
+    """The paired t summary of per-seed differences.
+
+    Parameters
+    ----------
+    differences : sequence of float
+
+    Returns
+    -------
+    mean, low, high, p : float
+        The mean, its 95 % t interval and the two-sided t test's p against 0; all NaN for
+        fewer than two differences, p NaN where they do not vary (no test).
+    """
     d = np.asarray(differences, dtype=float)
     if len(d) < 2:
         return (np.nan,) * 4
@@ -233,8 +243,17 @@ def paired_t(differences: Sequence[float]) -> tuple[float, float, float, float]:
 
 
 def holm(p_values) -> np.ndarray:
-    """Holm's step-down adjusted p-values (Holm 1979): sorted ascending, p_(i) (m - i + 1),
-    made monotone, capped at 1."""
+    """Holm's step-down adjusted p-values (Holm 1979).
+
+    Parameters
+    ----------
+    p_values : sequence of float
+
+    Returns
+    -------
+    adjusted : ndarray
+        In the input's order: sorted ascending, p_(i) (m - i + 1), made monotone, capped at 1.
+    """
     p = np.asarray(p_values, dtype=float)
     order = np.argsort(p)
     m = len(p)
