@@ -173,3 +173,28 @@ def test_reference_torque_matches_pinocchio_rnea_on_the_plant_parameters(plant):
     expected = tau - _rnea(cad, q, qd, np.zeros_like(qdd))
     np.testing.assert_allclose(compensated_inverse_dynamics(p, cad_model(cfg), q, qd, qdd),
                                expected, rtol=0, atol=1e-9 * scale)
+
+
+def test_fixed_range_kept_per_worker_follows_every_input():
+    """The range is kept per exact input: a repeat returns the same figure as a fresh
+    computation, and a plant, CAD model or reference that differs gets its own."""
+    from catalyst_cli.stages.evaluate import fixed_range
+
+    cfg = compose(["plant=realistic"])
+    nominal = cad_model(cfg)
+    rng = np.random.default_rng(3)
+    q, qd, qdd = (0.3 * rng.standard_normal((400, 3)) for _ in range(3))
+
+    def fresh(plant):
+        tau = compensated_inverse_dynamics(plant, nominal, q, qd, qdd)
+        return tau.max(axis=0) - tau.min(axis=0)
+
+    realistic = make_plant(cfg)
+    first = fixed_range(realistic, nominal, q, qd, qdd)
+    np.testing.assert_array_equal(first, fresh(realistic))
+    np.testing.assert_array_equal(fixed_range(realistic, nominal, q, qd, qdd), first)
+    heavier = make_plant(compose(["plant=realistic", "plant.payload_mass=1.0"]))
+    np.testing.assert_array_equal(fixed_range(heavier, nominal, q, qd, qdd), fresh(heavier))
+    assert not np.array_equal(fresh(heavier), first)
+    moved = fixed_range(realistic, nominal, q + 0.1, qd, qdd)
+    assert not np.array_equal(moved, first)

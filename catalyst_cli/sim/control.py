@@ -129,12 +129,15 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
     lo = -hi
     limited = bool(np.any(np.isfinite(hi)))
     U = np.empty((n, dof)) if limited else None
-    clip = np.clip
+    # np.maximum then np.minimum is np.clip's arithmetic (NaN stays NaN) without its
+    # per-call dispatch, which cost more than the clip at every 1 kHz step
+    clip_lo, clip_hi = np.maximum, np.minimum
     get, put, step = mujoco.mj_getState, mujoco.mj_setState, mujoco.mj_step
     kin, com, vel, rne = mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel, mujoco.mj_rne
     add, mul, dot = np.add, np.multiply, np.dot
     sub = plant.spec.substeps
-    effects = plant.spec.has_effects
+    effects = plant.spec.effect_terms(dof) if plant.spec.has_effects else None
+    applied = d.qfrc_applied
     if not ctc:
         nacc[:] = 0.0
     warnings: list[tuple[float, str]] = []
@@ -171,9 +174,10 @@ def _simulate(plant: Plant, nominal: RobotModel, A, G, q0, qd0, noise, *, ctc: b
                     add(ctrl, bias, out=ctrl)
                 if limited:
                     U[k] = ctrl
-                    clip(ctrl, lo, hi, out=ctrl)
-                if effects:  # plant=realistic: held over the control period like the torque
-                    d.qfrc_applied[:] = -plant.spec.effect_torque(row[:dof], row[dof:n2], ctrl)
+                    clip_lo(ctrl, lo, out=ctrl)
+                    clip_hi(ctrl, hi, out=ctrl)
+                if effects is not None:  # plant=realistic: held over the control period
+                    applied[:] = -effects(row[:dof], row[dof:n2], ctrl)
                 step(m, d, sub)
             if stop == n:
                 get(m, d, S[n], _SIG_PLANT)

@@ -144,19 +144,52 @@ class PlantSpec:
         at n states, arrays (n, dof) -> (n, dof): sigmoid friction (Gaz et al. 2019) + position
         ripple + load-dependent friction."""
         q = np.asarray(q, dtype=float)
-        dof = q.shape[-1]
-        out = np.zeros(q.shape)
+        return self.effect_terms(q.shape[-1])(q, qd, tau_motor)
+
+    def effect_terms(self, dof: int):
+        """`effect_torque` for a ``dof``-joint robot as a function of (q, q̇, τ_motor), its
+        parameters converted once.
+
+        Parameters
+        ----------
+        dof : int
+            The robot's joint count.
+
+        Returns
+        -------
+        callable
+            ``f(q, qd, tau_motor) -> (..., dof)``, the same operations in the same order as
+            `effect_torque`, so the same numbers: the control loop calls it at every step, where
+            converting the parameters each time cost more than the arithmetic.
+        """
+        sigmoid = ripple = load = None
         if self.sigmoid_phi1 is not None:
             p1, p2, p3 = (self.per_joint(f"sigmoid_phi{i}", dof) for i in (1, 2, 3))
-            out += p1 / (1 + np.exp(-p2 * (qd + p3))) - p1 / (1 + np.exp(-p2 * p3))
+            rest = p1 / (1 + np.exp(-p2 * p3))  # the offset that makes it zero at rest
+            sigmoid = (p1, -p2, p3, rest)
         if self.ripple_amplitude is not None:
             k = np.asarray(self.ripple_harmonics, dtype=float)
-            amp = np.broadcast_to(np.asarray(self.ripple_amplitude, dtype=float), (dof, k.size))
-            out += np.sum(amp * np.sin(np.multiply.outer(q, k)), axis=-1)
+            ripple = (np.broadcast_to(np.asarray(self.ripple_amplitude, dtype=float),
+                                      (dof, k.size)), k)
         if self.load_friction is not None:
-            mu = self.per_joint("load_friction", dof)
-            out += mu * np.abs(tau_motor) * np.tanh(qd / self.load_friction_velocity)
-        return out
+            load = (self.per_joint("load_friction", dof), self.load_friction_velocity)
+        exp, sin, tanh, outer, total = np.exp, np.sin, np.tanh, np.multiply.outer, np.add.reduce
+
+        def terms(q, qd, tau_motor):
+            q = np.asarray(q, dtype=float)
+            out = np.zeros(q.shape)
+            if sigmoid is not None:
+                p1, minus_p2, p3, rest = sigmoid
+                out += p1 / (1 + exp(minus_p2 * (qd + p3))) - rest
+            if ripple is not None:
+                amp, k = ripple
+                out += total(amp * sin(outer(q, k)), axis=-1)  # np.sum's own reduction
+            if load is not None:
+                mu, v = load
+                out += mu * np.abs(tau_motor) * tanh(qd / v)
+            return out
+
+        return terms
 
     def per_joint(self, name: str, dof: int) -> np.ndarray:
         """The entry ``name`` as an array of shape (dof,); a scalar applies to every joint."""

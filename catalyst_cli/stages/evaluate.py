@@ -8,6 +8,9 @@ tau_FB = Kp e + Kd de/dt.
 
 from __future__ import annotations
 
+import hashlib
+
+import mujoco
 import numpy as np
 import pandas as pd
 
@@ -217,7 +220,34 @@ def fixed_range(plant, nominal, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     from catalyst_cli.core.metrics import value_range
     from catalyst_cli.sim.oracle import compensated_inverse_dynamics
 
-    return value_range(compensated_inverse_dynamics(plant, nominal, q_ref, qd_ref, qdd_ref))
+    # Every model of a cell is evaluated on the same references, plant and CAD model, and a
+    # worker builds many of them: the range is kept per exact input (the models' parameters,
+    # the plant's effects and the reference's bytes), so a repeat costs a hash, not 2 inverse
+    # dynamics passes of every sample.
+    key = hashlib.sha256()
+    for part in (_model_bytes(plant.model), _model_bytes(nominal._model),
+                 repr(plant.spec).encode(), *(np.ascontiguousarray(a, dtype=float).tobytes()
+                                              for a in (q_ref, qd_ref, qdd_ref))):
+        key.update(len(part).to_bytes(8, "little"))
+        key.update(part)
+    key = key.hexdigest()
+    if key not in _FIXED_RANGES:
+        if len(_FIXED_RANGES) >= _FIXED_RANGES_KEPT:
+            _FIXED_RANGES.pop(next(iter(_FIXED_RANGES)))
+        _FIXED_RANGES[key] = value_range(
+            compensated_inverse_dynamics(plant, nominal, q_ref, qd_ref, qdd_ref))
+    return _FIXED_RANGES[key].copy()
+
+
+_FIXED_RANGES: dict[str, np.ndarray] = {}
+_FIXED_RANGES_KEPT = 512  # (dof,) arrays: a few references x seeds x cases x plants per worker
+
+
+def _model_bytes(model) -> bytes:
+    """A MuJoCo model's parameters as MJB bytes (what it computes with, not its state)."""
+    buf = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
+    mujoco.mj_saveModel(model, None, buf)
+    return buf.tobytes()
 
 
 def metrics_from_series(series: dict[str, dict[str, np.ndarray]],
