@@ -184,6 +184,17 @@ def test_the_axis_csv_has_the_interface_columns_and_reads_the_paper_point_at_its
                                                          ("cad", "-")}
 
 
+def test_the_axis_tables_name_the_noted_levels_and_the_paper_level_wins():
+    m = _metrics(["paper", "payload=0.5", "payload=1"],
+                 {"paper": 0.0, "payload=0.5": 1.0, "payload=1": 2.0})
+    table = report.axis_table(report.point_summary(m, {p: [1, 2] for p in m["point"].unique()}),
+                              AXIS)
+    axis = {**AXIS, "notes": {"0.5": "half", "0.05": "ignored", "7": "not run"}}
+    head = next(line for line in report.axis_markdown(table, axis, ["case1"]).splitlines()
+                if line.startswith("| Training data"))
+    assert head.split(" | ")[2:] == ["0.05 (paper)", "0.5 (half)", "1 |"]
+
+
 def test_rows_per_free_mixture_parameter_are_reported_where_they_move():
     # C = 2 in D = 4: 1 weight, 2 x 4 means, 2 x 10 covariance entries
     assert report.mixture_parameters(2, 4) == 29
@@ -230,9 +241,9 @@ def test_the_small_grid_shares_one_paper_point_across_its_axes():
     assert cfg.report == "regimes" and list(cfg.seeds) == [0, 1, 2]
     pts = stage.points(cfg)
     # mismatch {0, 1, 3, 10}, payload {0.05, 1}, sensing {gaussian, encoder}, budget {30, 180},
-    # gain {0.3, 1}: the paper levels are one point, built with no axis override
+    # gain {g_paper = 0.0061, 1}: the paper levels are one point, built with no axis override
     assert list(pts) == ["paper", "mismatch=0", "mismatch=3", "mismatch=10", "payload=1",
-                         "sensing=encoder", "budget=30", "gain=0.3"]
+                         "sensing=encoder", "budget=30", "gain=0.0061"]
     assert pts["paper"].overrides == ()
     assert pts["sensing=encoder"].overrides == ("sensing=encoder",)
     assert pts["budget=30"].overrides == ("trajectory.t_fin=30",)
@@ -305,6 +316,39 @@ def test_a_planned_regime_graph_builds_each_shared_artifact_once(tmp_path):
     paper_ups = {runner.key(u) for n, j in inputs.items() if n.startswith("evaluate:paper:")
                  for u in runner.inputs(j).values()}
     assert ups <= paper_ups
+
+
+@pytest.mark.slow  # planning keys 794 jobs: well over 30 s
+def test_regimes_small_builds_each_artifact_once_by_the_sharing_rule(tmp_path):
+    """experiment=regimes_small as it ships, planned (nothing built), its builds counted stage by
+    stage against the sharing rule: Stage 1 once per robot, Stage 2 per seed, dataset and
+    length, collect per seed, dataset, length, plant and sensing, train per collect and learner
+    (the fixed models: CAD once, the oracle per plant), and the gain point rebuilding only
+    evaluate."""
+    runner = Runner(Store(tmp_path))
+    cfg = compose(("experiment=regimes_small",))
+    seeds, datasets = len(cfg.seeds), len(cfg.regimes.datasets)
+    learned, cases = len(cfg.regimes.models), len(cfg.regimes.cases)
+    pts = stage.points(cfg)
+    lengths = len(cfg.regimes.axes.budget.levels)
+    # the (plant, sensing, length) combinations that collect: every point but the gain's
+    collected = [p for p in pts if not p.startswith("gain=")]
+    plants = [p for p in pts if p == "paper" or p.startswith(("mismatch=", "payload="))]
+    waves = plan(runner, target_job(("experiment=regimes_small",), runner))
+    counts = {s: len(waves[s]) for s in ORDER if waves[s]}
+    assert counts["stage1"] == 1
+    assert counts["stage2"] == seeds * datasets * lengths
+    assert counts["collect"] == seeds * datasets * len(collected)
+    trains = [runner.cfg(j).train.model for j in waves["train"].values()]
+    assert len(trains) == learned * counts["collect"] + 1 + len(plants)
+    assert trains.count("cad") == 1 and trains.count("oracle") == len(plants)
+    # evaluate: every point's learned rows; CAD only and the oracle per point except the
+    # budget's, whose fixed models read no data and so are the paper point's
+    fixed_points = [p for p in pts if not p.startswith("budget=")]
+    assert counts["evaluate"] == cases * seeds * (len(pts) * datasets * learned
+                                                  + 2 * len(fixed_points))
+    assert counts["regimes"] == 1
+    assert sum(counts.values()) == 794  # docs/interface.md states it
 
 
 def test_an_axis_that_does_not_run_stays_out_of_the_key():

@@ -229,6 +229,9 @@ class RegimeAxisConfig:
     datasets: Optional[list[str]]  # null: regimes.datasets
     side: bool  # a side axis: its CSV and figure only (no crossover, verdicts or summary)
     spacing: str  # where levels sit on the figure's x axis: value | even
+    # a level (as written) -> a short name the report prints beside it (e.g. g_paper); a note
+    # of a level the axis does not run is ignored, so an experiment may drop the level
+    notes: dict[str, str] = field(default_factory=dict)
 
     def check(self, name: str) -> None:
         """The axis's own checks; ValueError naming regimes.axes.<name>.<key>."""

@@ -259,7 +259,8 @@ def axis_markdown(table: pd.DataFrame, axis: dict, cases) -> str:
             continue
         n = int(t["n_seeds"].max())
         paper = level_text(axis["paper"]) if axis["paper"] is not None else None
-        head = ["Training data", "Model"] + [f"{lv} (paper)" if lv == paper else lv
+        notes = {**axis.get("notes", {}), **({paper: "paper"} if paper is not None else {})}
+        head = ["Training data", "Model"] + [f"{lv} ({notes[lv]})" if lv in notes else lv
                                              for lv in levels]
         lines = [f"Axis `{axis['name']}` (`{axis['key']}`), {_case(case)}: torque RMSE [N·m], "
                  f"mean ± std over n = {n} seed{'s' if n != 1 else ''} ({axis['name']}.csv has "

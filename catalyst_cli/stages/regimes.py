@@ -89,6 +89,7 @@ def axis_specs(cfg) -> list[dict]:
         specs.append({
             "name": name, "key": axis.key, "column": axis_column(axis.key), "levels": levels,
             "paper": axis.paper, "side": bool(axis.side), "spacing": axis.spacing,
+            "notes": dict(axis.notes),
             "datasets": list(axis.datasets if axis.datasets is not None else r.datasets),
             "rows": [*r.models, *r.fixed],
             "points": {level_text(v): PAPER if _is_paper(axis, v) else point_name(name, v)

@@ -11,6 +11,7 @@
 #   datasets:  the axis's datasets; null: `datasets` below
 #   side:      true: a CSV and a figure only (no crossover, verdict tables or summary)
 #   spacing:   value (levels at their values on the figure's x axis) | even (evenly spaced)
+#   notes:     optional, a level (as written) -> a short name printed beside it in the tables
 run: [mismatch, payload, sensing, cutoff, budget, gain, dof]
 axes:
   mismatch:
@@ -60,8 +61,11 @@ axes:
     spacing: value
   gain:      # evaluate only: collection's gains are held (collect.kp, collect.kd)
     key: evaluate.gain_scale
-    levels: [0.1, 0.3, 1.0]
+    # 0.0061 is g_paper: the softest loop the paper's tracking errors are consistent with,
+    # chosen once on Case 2's validation references (python -m bench.g_paper)
+    levels: [0.0061, 0.1, 0.3, 1.0]
     paper: 1.0
+    notes: {"0.0061": g_paper}
     overrides: {}
     fixed: []
     datasets: null
