@@ -241,9 +241,9 @@ def test_the_small_grid_shares_one_paper_point_across_its_axes():
     assert cfg.report == "regimes" and list(cfg.seeds) == [0, 1, 2]
     pts = stage.points(cfg)
     # mismatch {0, 1, 3, 10}, payload {0.05, 1}, sensing {gaussian, encoder}, budget {30, 180},
-    # gain {g_paper = 0.0061, 1}: the paper levels are one point, built with no axis override
+    # gain {0.3, 1}: the paper levels are one point, built with no axis override
     assert list(pts) == ["paper", "mismatch=0", "mismatch=3", "mismatch=10", "payload=1",
-                         "sensing=encoder", "budget=30", "gain=0.0061"]
+                         "sensing=encoder", "budget=30", "gain=0.3"]
     assert pts["paper"].overrides == ()
     assert pts["sensing=encoder"].overrides == ("sensing=encoder",)
     assert pts["budget=30"].overrides == ("trajectory.t_fin=30",)

@@ -1,6 +1,6 @@
 # @package _global_
 # The small regime map: mismatch {0, 1, 3, 10}, payload {0.05, 1.0}, the encoder at its one fixed
-# cutoff, budget {30, 180} s and gains {g_paper, 1}; CATALYST, chirp and Cubic; the PPLM with both
+# cutoff, budget {30, 180} s and gains {0.3, 1}; CATALYST, chirp and Cubic; the PPLM with both
 # targets, LS, CAD only and the oracle; 3 seeds, one EM fit per cell.
 report: regimes
 seeds: [0, 1, 2]
@@ -14,7 +14,7 @@ regimes:
     budget:
       levels: [30.0, 180.0]
     gain:
-      levels: [0.0061, 1.0]
+      levels: [0.3, 1.0]
   datasets: [catalyst, chirp, cubic]
   paper_datasets: []
   family: [catalyst]
