@@ -1,6 +1,6 @@
-"""g_paper: the largest evaluation gain scale at which the CAD-only feedforward tracks as badly
-as the paper's Table II reads (tracking nRMSE >= 0.14), chosen once on Case 2's validation
-references.
+"""g_paper: the largest evaluation gain scale at which the CAD-only feedforward's tracking error
+reaches the order the paper's Table II reads (mean tracking nRMSE >= 0.14, a diverged run
+counting as reaching), chosen once on Case 2's validation references.
 
     python -m bench.g_paper [--seeds 0 1 2 3 4] [--target 0.14] [--out FILE] [override ...]
 

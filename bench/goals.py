@@ -2,9 +2,11 @@
 
 Rows, and the size each is measured at:
 
-- the cold rows (the default 10-seed reproduction, the 3-seed one, the extended report): each is a
-  timed ``catalyst reproduce`` into an empty store (tens of minutes), run outside the bench; read
-  from <outputs>/bench/cold_reproduction.json and cold_extended.json when they are there
+- the cold rows (the default 10-seed reproduction, the 3-seed one, the extended report, the small
+  regime map and the default grid's estimate from its store): each is a timed ``catalyst
+  reproduce`` into an empty store (tens of minutes), run outside the bench; read from
+  <outputs>/bench/cold_reproduction.json, cold_extended.json and cold_regimes.json when they are
+  there
   (``{"rows": [{"name", "value", "unit", "reference", "ratio", "note"}]}``), else one row per
   missing file saying it was not measured in this run;
 - warm rerun and planning 10 seeds (bench_planning: the plan cache against the same command with
@@ -37,11 +39,15 @@ from bench import bench_planning
 BENCH_DIR = bench_planning.OUTPUTS / "bench"
 # The cold rows: file -> the timed command that writes it (outside the bench).
 COLD = {"cold_reproduction.json": "`catalyst reproduce` (10 seeds) and `'seeds=[0,1,2]'`",
-        "cold_extended.json": "`catalyst reproduce experiment=extended`"}
+        "cold_extended.json": "`catalyst reproduce experiment=extended`",
+        "cold_regimes.json": "`catalyst reproduce experiment=regimes_small`, with the default "
+                             "grid's estimate from its store (`python -m bench.regime_estimate`)"}
 # The goal of each row of its table, printed beside the row.
 GOALS = {"cold_reproduction": "<= 30 min (10 seeds)", "cold_reproduction_10_seeds": "<= 30 min",
          "cold_reproduction_3_seeds": "<= 10 min; moonshot <= 3 min",
-         "cold_extended": "<= 75 min (with the learners' rows)", "warm_rerun": "<= 3 s", "plan_10_seeds": "<= 5 s",
+         "cold_extended": "<= 75 min (with the learners' rows)",
+         "cold_regimes_small": "<= 30 min",
+         "regimes_default_estimate": "<= 120 min cold (the speed goal: <= 60 min)", "warm_rerun": "<= 3 s", "plan_10_seeds": "<= 5 s",
          "em_iteration_onepass": ">= 10x faster than scikit-learn (ratio <= 0.1)",
          "opcet_real_targets_cpu": "<= 20 CPU s, unchanged constraints, no worse an objective"}
 

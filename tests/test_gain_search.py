@@ -39,8 +39,13 @@ def test_bracket_must_hold_the_boundary():
 
 
 def test_rounded_answer_is_checked():
-    # not monotone: reaches at the bisection's end but not at its rounded-down value
-    bad = 0.00640
-    g, _ = largest_scale_reaching(lambda g: 0.0 if abs(g - bad) < 1e-12 else 9.0e-4 / g, 0.14,
-                                  low=1e-4, high=1.0)
-    assert g != bad and 9.0e-4 / g >= 0.14
+    # not monotone: reaches at the bisection's end but not at its rounded-down value, so the
+    # unrounded end is returned
+    error = lambda g: 9.0e-4 / g  # noqa: E731
+    bad, trace = largest_scale_reaching(error, 0.14, low=1e-4, high=1.0)  # the rounded answer
+    end = max(x for x, e in trace if e >= 0.14 and x != bad)  # the bisection's end
+    assert bad < end
+    g, trace = largest_scale_reaching(lambda g: 0.0 if g == bad else error(g), 0.14,
+                                      low=1e-4, high=1.0)
+    assert (bad, 0.0) in trace  # the rounded value was tried and refused
+    assert g == end

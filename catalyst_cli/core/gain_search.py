@@ -3,10 +3,10 @@
 The regime study's gain axis scales the evaluation's Kp by g and Kd by sqrt(g). The paper gives no
 gains; its Table II reads tracking nRMSEs of order 0.14, two orders above what this project's
 stiff gains give. g_paper is the largest g whose tracking error with the CAD-only feedforward
-still reaches that order: the softest loop the paper's numbers are consistent with is below it.
-Softer feedback can only track worse (a PD on a fixed error source), so the error falls as g
-rises and a bisection in log g finds the boundary; the answer is then checked at the value
-reported, since a loop that saturates or diverges need not be monotone.
+still reaches that order (a diverged run counts as reaching). Softer feedback tracks worse (a
+PD on a fixed error source), so the error falls as g rises and a bisection in log g finds the
+boundary; the answer is then checked at the value reported, since a loop that saturates or
+diverges need not be monotone.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ def largest_scale_reaching(error: Callable[[float], float], target: float, *, lo
     Parameters
     ----------
     error : callable
-        g -> the error at feedback scale g (finite; NaN counts as reaching the target, as a
-        loop that diverged tracks worse than any number).
+        g -> the error at feedback scale g: a number, or NaN for a loop that diverged, which
+        counts as reaching the target (it tracks worse than any number).
     target : float
         The error to reach.
     low, high : float

@@ -61,8 +61,9 @@ axes:
     spacing: value
   gain:      # evaluate only: collection's gains are held (collect.kp, collect.kd)
     key: evaluate.gain_scale
-    # 0.0061 is g_paper: the softest loop the paper's tracking errors are consistent with,
-    # chosen once on Case 2's validation references (python -m bench.g_paper)
+    # 0.0061 is g_paper: the largest g at which the CAD-only feedforward's Case 2 validation
+    # tracking nRMSE reaches the paper's 0.14, a diverged run counting as reaching; it is the
+    # edge of stability (python -m bench.g_paper; docs/choices.md)
     levels: [0.0061, 0.1, 0.3, 1.0]
     paper: 1.0
     notes: {"0.0061": g_paper}
