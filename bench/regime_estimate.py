@@ -327,7 +327,7 @@ def main(argv=None) -> int:
                    help="the full factorial of a regime config (default experiment=regimes)")
     p.add_argument("--robots", nargs="+", default=["yaw_pitch_pitch", "panda_pitch", "panda"])
     p.add_argument("overrides", nargs="*")
-    a = p.parse_args(argv)
+    a = p.parse_intermixed_args(argv)
     try:
         if a.factorial:
             r = factorial(a.store, tuple(a.overrides) or ("experiment=regimes",), a.robots,

@@ -35,7 +35,6 @@ def test_an_unmeasured_arm_is_matched_last_and_said_so():
         est.estimate(_feats("train"), 180.0, costs)
 
 
-@pytest.mark.slow  # not yet run beside the tiny store's other readers
 def test_a_store_estimates_its_own_command_node_for_node(tiny_reference):
     """The tiny store against its own command: one planned node per artifact it holds, each
     matched without relaxing, each stage's estimate within its measured builds' range, and one
@@ -57,7 +56,7 @@ def test_a_store_estimates_its_own_command_node_for_node(tiny_reference):
     assert r["floor_s"]["2"] <= r["makespan_s"]["2"] <= r["build_seconds"] + 0.5
 
 
-@pytest.mark.slow  # not yet run beside the tiny store's other readers
+@pytest.mark.slow  # plans 128 evaluate jobs and their upstream: about 17 s
 def test_the_factorial_counts_every_build_by_the_sharing_rule(tiny_reference):
     """A small factorial at tiny sizes: its builds by stage against the sharing rule written
     out by hand (1 arm, S sensings, T lengths, D designs, L learners, P plants, G gains, K cases,

@@ -195,6 +195,27 @@ def test_the_axis_tables_name_the_noted_levels_and_the_paper_level_wins():
     assert head.split(" | ")[2:] == ["0.05 (paper)", "0.5 (half)", "1 |"]
 
 
+def test_a_design_never_collected_reads_as_such_in_the_tables_and_the_verdicts():
+    m = _metrics(["paper"], {"paper": 0.0})
+    lost = m["dataset"] == "catalyst"
+    m.loc[lost, "status"] = "not_collected"
+    m.loc[lost, [c for c in m.columns if c.endswith(("_nrmse", "_nm", "_pct", "_fixed"))]] = \
+        np.nan
+    ps = report.point_per_seed(m, {"paper": [1, 2]})
+    why = report.unusable(ps, ["catalyst"])
+    assert why == {"catalyst": "the training run diverged in collection on 3 of 3 seeds, so no "
+                               "model was trained"}
+    assert report.unusable(ps, ["cubic"]) == {}
+    axis = {**AXIS, "levels": [0.05], "points": {"0.05": "paper"}}
+    table = report.axis_table(report.point_summary(m, {"paper": [1, 2]}), axis)
+    text = report.axis_markdown(table, axis, ["case1"])
+    assert "| (Proposed) CATALYST | PPLM | no usable run (6 not collected of 6 runs) |" in text
+    assert "nan" not in text
+    verdicts = report.verdict_markdown(report.verdict_table(ps, "paper", ["catalyst"]), "paper",
+                                       "the paper point", why)
+    assert "CATALYST has no usable run: the training run diverged in collection" in verdicts
+
+
 def test_rows_per_free_mixture_parameter_are_reported_where_they_move():
     # C = 2 in D = 4: 1 weight, 2 x 4 means, 2 x 10 covariance entries
     assert report.mixture_parameters(2, 4) == 29

@@ -25,7 +25,8 @@ METRICS = ("torque_rmse_nm", "torque_error_fixed", "torque_error", "tracking_err
            "fb_torque_pct")
 ALPHA = 0.05
 NEVER = "never in the range"
-AXIS_HEAD = ("axis", "level", "dataset", "model", "target", "case", "n_seeds", "n_diverged")
+AXIS_HEAD = ("axis", "level", "dataset", "model", "target", "case", "n_seeds", "n_diverged",
+             "n_runs", "n_not_collected", "n_saturated")
 CROSSOVER_COLUMNS = ("axis", "model", "target", "dataset", "case", "crossover_level",
                      "mean_diff", "ci_low", "ci_high", "n_seeds", "separated_levels")
 VERDICT_COLUMNS = ("point", "case", "model", "target", "best", "dataset", "against", "n_seeds",
@@ -233,6 +234,27 @@ def verdict_table(ps: pd.DataFrame, point: str, family) -> pd.DataFrame:
     return out
 
 
+def unusable(ps: pd.DataFrame, family) -> dict[str, str]:
+    """The physics-guided datasets of ``family`` with no usable learned run at a regime point,
+    each with why: every seed's runs failed, and how ("the training run diverged in collection
+    on 3 of 3 seeds, so no model was trained"). ``ps``: the point's `point_per_seed` rows."""
+    out = {}
+    learned = ps[~ps["model"].isin(FIXED)]
+    for d in family:
+        g = learned[learned["dataset"] == d]
+        if g.empty or not g["failed"].all():
+            continue
+        n = g["seed"].nunique()
+        by_seed = g.groupby("seed")[["n_not_collected", "n_diverged"]].sum()
+        why = [what.format(f"{int((by_seed[c] > 0).sum())} of {n}")
+               for c, what in (("n_not_collected", "the training run diverged in collection on "
+                                                   "{} seeds, so no model was trained"),
+                               ("n_diverged", "the evaluation diverged on {} seeds"))
+               if (by_seed[c] > 0).any()]
+        out[d] = "; ".join(why)
+    return out
+
+
 # -- Markdown ------------------------------------------------------------------------------------
 
 def _row_label(model: str, target: str) -> str:
@@ -275,16 +297,28 @@ def axis_markdown(table: pd.DataFrame, axis: dict, cases) -> str:
                 if r.empty:
                     cells.append("")
                     continue
-                r = r.iloc[0]
-                cell = f"{r[METRIC]:.3f}" + (f" ± {r[METRIC + '_std']:.3f}"
-                                             if r["n_seeds"] > 1 else "")
-                cells.append(cell + (f" ({int(r['n_diverged'])} diverged)"
-                                     if r["n_diverged"] else ""))
+                cells.append(_cell(r.iloc[0]))
             lines.append(f"| {_data(dataset)} | {_row_label(model, target)} | "
                          + " | ".join(cells) + " |")
         parts.append("\n".join(lines) + "\n")
     parts.append(_rows_line(table, levels))
     return "\n".join(p for p in parts if p)
+
+
+def _cell(r) -> str:
+    """A level's mean ± std, with the runs that did not give a number (a training run that
+    diverged in collection leaves its model untrained: "not collected") and those clipped by
+    the actuator limits, out of the runs; "no usable run" where none is left to average."""
+    outcomes = [f"{int(r[c])} {what}" for c, what in (
+        ("n_diverged", "diverged"), ("n_not_collected", "not collected"),
+        ("n_saturated", "saturated")) if r.get(c, 0)]
+    if pd.isna(r[METRIC]):
+        text = "no usable run"
+    else:
+        text = f"{r[METRIC]:.3f}" + (f" ± {r[METRIC + '_std']:.3f}"
+                                     if r["n_seeds"] > 1 and pd.notna(r[METRIC + "_std"])
+                                     else "")
+    return text + (f" ({', '.join(outcomes)} of {int(r['n_runs'])} runs)" if outcomes else "")
 
 
 def _rows_line(table: pd.DataFrame, levels) -> str:
@@ -328,14 +362,17 @@ def _chance(m: int) -> str:
             "means Holm's adjusted p < 0.05 over this table")
 
 
-def verdict_markdown(table: pd.DataFrame, point: str, what: str) -> str:
-    """One regime point's verdict table."""
+def verdict_markdown(table: pd.DataFrame, point: str, what: str,
+                     lost: dict[str, str] | None = None) -> str:
+    """One regime point's verdict table; ``lost``: `unusable`'s physics-guided datasets of the
+    point, said before it (they are in no comparison)."""
+    said = "".join(f" {_data(d)} has no usable run: {why}." for d, why in (lost or {}).items())
     if table.empty:
-        return (f"Verdicts at {what}: no comparison (no physics-guided dataset with another "
-                "design to compare it with).\n")
+        return (f"Verdicts at {what}: no comparison (no physics-guided dataset with a usable "
+                f"run and another design to compare it with).{said}\n")
     lines = [f"Verdicts at {what}: for each learner the training data of the lowest mean "
              "torque RMSE, and each physics-guided dataset against it (against the best other "
-             f"design where it is the best itself); {_chance(len(table))}:", "",
+             f"design where it is the best itself); {_chance(len(table))}:{said}", "",
              "| Case | Model | Best | Physics-guided | Against | n | Mean difference [N·m] | "
              "95 % t CI | p | Holm p | Verdict |",
              "|---|---|---|---|---|---:|---:|---:|---:|---:|---|"]
@@ -351,10 +388,12 @@ def _p(p) -> str:
     return "n/a" if not np.isfinite(p) else f"{p:.3g}"
 
 
-def summary_markdown(verdicts: pd.DataFrame, points: dict) -> str:
+def summary_markdown(verdicts: pd.DataFrame, points: dict,
+                     lost: dict[str, dict[str, str]] | None = None) -> str:
     """The one-page summary: when, if ever, physics-guided data helps, and for which learner,
     citing only the verdicts that hold under Holm's correction within their table, with n on
-    every row. ``points``: point -> what it is (``plant.mismatch_scale=3``)."""
+    every row. ``points``: point -> what it is (``plant.mismatch_scale=3``); ``lost``: point ->
+    `unusable` there, said after the verdicts (a design that cannot be run is a result)."""
     n_tables = verdicts["point"].nunique() if len(verdicts) else 0
     held = verdicts[verdicts["separated"].astype(bool)] if len(verdicts) else verdicts
     lower = held[held["mean_diff"] < 0]
@@ -377,6 +416,10 @@ def summary_markdown(verdicts: pd.DataFrame, points: dict) -> str:
     lines.append(f"It is separated above (worse than) the best design in {len(higher)} "
                  f"comparison{'s' if len(higher) != 1 else ''}; every other comparison is not "
                  "separated under Holm's correction.")
+    for p, datasets in (lost or {}).items():
+        for d, why in datasets.items():
+            lines.append(f"At {points.get(p, p)}, {_data(d)} has no usable run: {why}; it is "
+                         "in no comparison there.")
     if len(held):
         lines += ["", "| Regime point | Case | Model | Physics-guided | Against | n | "
                   "Mean difference [N·m] | 95 % t CI | Holm p | Verdict |",

@@ -224,11 +224,16 @@ class Regimes(Stage):
                     else pd.DataFrame(columns=list(report.VERDICT_COLUMNS)))
         catalog.save(out, "regimes.verdicts", verdicts)
         what = {p.name: p.what for p in pts.values()}
-        verdict_md = [report.verdict_markdown(verdicts[verdicts["point"] == p], p, what[p])
+        lost = {p: report.unusable(ps[ps["point"] == p], list(r.family))
+                for p in pts if p not in side}
+        lost = {p: d for p, d in lost.items() if d}
+        verdict_md = [report.verdict_markdown(verdicts[verdicts["point"] == p], p, what[p],
+                                              lost.get(p))
                       for p in pts if p not in side]
         text = "\n".join([*sections, report.crossover_markdown(cross), *verdict_md])
         catalog.save(out, "regimes.tables", text)
-        top = report.summary_markdown(verdicts, {p: what[p] for p in pts if p not in side})
+        top = report.summary_markdown(verdicts, {p: what[p] for p in pts if p not in side},
+                                      lost)
         artifacts = _artifacts(ctx)
         provenance = [top, "## Provenance", "", *_provenance(ctx), *machines_markdown(artifacts)]
         catalog.save(out, "regimes.report", _report(
