@@ -216,6 +216,22 @@ def test_a_design_never_collected_reads_as_such_in_the_tables_and_the_verdicts()
     assert "CATALYST has no usable run: the training run diverged in collection" in verdicts
 
 
+def test_a_crossover_through_a_level_without_a_usable_run_is_not_established():
+    m = _metrics(["paper", "payload=0.5", "payload=1"],
+                 {"paper": 0.0, "payload=0.5": 1.0, "payload=1": 2.0})
+    fixed = m["model"] == "cad"
+    m.loc[fixed, "torque_rmse_nm"] += 5.0  # every learned row is far below CAD only
+    lost = (m["dataset"] == "catalyst") & (m["point"] == "payload=1")
+    m.loc[lost, "status"] = "not_collected"
+    ps = report.point_per_seed(m, {p: [1, 2] for p in m["point"].unique()})
+    cross = report.crossover(report.axis_per_seed(ps, AXIS), "payload", AXIS["levels"])
+    level = dict(zip(zip(cross["model"], cross["dataset"]), cross["crossover_level"]))
+    assert level[("pplm", "cubic")] == "0.05"
+    assert level[("pplm", "catalyst")] == "not established: no usable run at 1"
+    row = cross[(cross["model"] == "pplm") & (cross["dataset"] == "catalyst")].iloc[0]
+    assert row["n_seeds"] == 3 and row["mean_diff"] < 0  # read at 0.5, its highest usable level
+
+
 def test_rows_per_free_mixture_parameter_are_reported_where_they_move():
     # C = 2 in D = 4: 1 weight, 2 x 4 means, 2 x 10 covariance entries
     assert report.mixture_parameters(2, 4) == 29

@@ -25,6 +25,7 @@ METRICS = ("torque_rmse_nm", "torque_error_fixed", "torque_error", "tracking_err
            "fb_torque_pct")
 ALPHA = 0.05
 NEVER = "never in the range"
+NOT_ESTABLISHED = "not established: no usable run at"
 AXIS_HEAD = ("axis", "level", "dataset", "model", "target", "case", "n_seeds", "n_diverged",
              "n_runs", "n_not_collected", "n_saturated")
 CROSSOVER_COLUMNS = ("axis", "model", "target", "dataset", "case", "crossover_level",
@@ -156,12 +157,13 @@ def _interval(diff: np.ndarray) -> tuple[float, float, float]:
 def crossover(per_seed_rows: pd.DataFrame, axis: str, levels) -> pd.DataFrame:
     """``crossover.csv``'s rows of one axis: per learned row, dataset and case, the smallest
     level from which the row's torque RMSE is separated below CAD only's at that level and at
-    every higher one (the paired 95 % Student t interval over seeds lies below 0), else NEVER.
+    every higher one (the paired 95 % Student t interval over seeds lies below 0), else NEVER,
+    or NOT_ESTABLISHED and the levels without a usable run where those break it.
 
     ``per_seed_rows``: columns level, model, target, dataset, case, seed, torque_rmse_nm, failed
     (CAD only: model ``cad``). ``levels``: the axis's levels in order. mean_diff, ci_low,
     ci_high and n_seeds are the row minus CAD only at the crossover level (at the highest level
-    when there is none); separated_levels lists every level where the interval is below 0."""
+    with a usable run when there is none); separated_levels lists every level where the interval is below 0."""
     order = [level_text(v) for v in levels]
     ps = per_seed_rows.assign(level=[level_text(v) for v in per_seed_rows["level"]])
     cad = ps[ps["model"] == "cad"]
@@ -177,9 +179,15 @@ def crossover(per_seed_rows: pd.DataFrame, axis: str, levels) -> pd.DataFrame:
             at.append({"mean_diff": mean, "ci_low": lo, "ci_high": hi, "n_seeds": len(seeds),
                        "below": len(seeds) >= 2 and bool(hi < 0)})
         start = next((i for i in range(len(at)) if all(c["below"] for c in at[i:])), None)
-        cell = at[start if start is not None else -1]
+        usable = [i for i, c in enumerate(at) if c["n_seeds"]]
+        lost = [lv for lv, c in zip(order, at) if not c["n_seeds"]]
+        # a level with no usable run (the design diverged in collection there) cannot be
+        # separated, so no crossover holds through it: said, rather than read as "never"
+        level = (order[start] if start is not None
+                 else f"{NOT_ESTABLISHED} {', '.join(lost)}" if lost else NEVER)
+        cell = at[start if start is not None else (usable[-1] if usable else -1)]
         rows.append({"axis": axis, "model": model, "target": target, "dataset": dataset,
-                     "case": case, "crossover_level": order[start] if start is not None else NEVER,
+                     "case": case, "crossover_level": level,
                      **{k: cell[k] for k in ("mean_diff", "ci_low", "ci_high", "n_seeds")},
                      "separated_levels": ";".join(lv for lv, c in zip(order, at) if c["below"])})
     return pd.DataFrame(rows, columns=list(CROSSOVER_COLUMNS))
@@ -351,7 +359,7 @@ def crossover_markdown(cross: pd.DataFrame) -> str:
              "95 % t CI | n | Levels separated |", "|---|---|---|---|---|---:|---:|---:|---|"]
     for r in cross.itertuples():
         lines.append(f"| {r.axis} | {_row_label(r.model, r.target)} | {_data(r.dataset)} | "
-                     f"{_case(r.case)} | {r.crossover_level} | {r.mean_diff:+.3f} | "
+                     f"{_case(r.case)} | {r.crossover_level} | {_signed(r.mean_diff)} | "
                      f"{_ci(r.ci_low, r.ci_high)} | {r.n_seeds} | {r.separated_levels or '-'} |")
     return "\n".join(lines) + "\n"
 
@@ -382,6 +390,10 @@ def verdict_markdown(table: pd.DataFrame, point: str, what: str,
                      f"{r.mean_diff:+.3f} | {_ci(r.ci_low, r.ci_high)} | {_p(r.p)} | "
                      f"{_p(r.p_holm)} | {r.verdict} |")
     return "\n".join(lines) + "\n"
+
+
+def _signed(x, d: int = 3) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:+.{d}f}"
 
 
 def _p(p) -> str:
