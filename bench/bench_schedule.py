@@ -66,13 +66,21 @@ def measured(store: Path, overrides: tuple[str, ...]):
     return graph, seconds
 
 
-def compare(graph, seconds: dict[str, float], workers: int) -> dict:
+def makespan(graph, seconds: dict[str, float], workers: int, order=None) -> tuple[float, float]:
+    """(makespan, floor) of ``graph`` with these build times on ``workers``: the local pool's
+    replay in ``order`` (default: the launcher's, longest remaining path first), and the sum of
+    the build times with Stage 1's sweep whole and the rest spread evenly."""
     needs = {n: node.needs for n, node in graph.nodes.items()}
     alone = frozenset(n for n, node in graph.nodes.items() if node.stage in FAN_OUT)
-    planner = replay(needs, seconds, list(graph.nodes), workers, alone)
-    priority = replay(needs, seconds, start_order(graph), workers, alone)
     fan = sum(seconds[n] for n in alone)
     floor = fan + (sum(seconds.values()) - fan) / workers
+    order = start_order(graph) if order is None else order
+    return replay(needs, seconds, order, workers, alone), floor
+
+
+def compare(graph, seconds: dict[str, float], workers: int) -> dict:
+    priority, floor = makespan(graph, seconds, workers)
+    planner, _ = makespan(graph, seconds, workers, list(graph.nodes))
     return {"priority_s": priority, "planner_s": planner, "floor_s": floor,
             "nodes": len(graph.nodes), "workers": workers}
 

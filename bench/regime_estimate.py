@@ -50,10 +50,9 @@ import time
 from collections import Counter, defaultdict
 from pathlib import Path
 
-from bench.bench_schedule import replay
+from bench.bench_schedule import makespan
 from catalyst_cli.errors import CatalystError
 from catalyst_cli.launch import plan
-from catalyst_cli.launch.local import FAN_OUT
 from catalyst_cli.launch.priority import start_order
 from catalyst_cli.store.keys import canonical_json
 
@@ -98,18 +97,20 @@ def features(lineage: dict[str, dict]) -> tuple[dict, float | None]:
     return out, (float(trajectory["t_fin"]) if trajectory and "t_fin" in trajectory else None)
 
 
-def _measured_lineage(store: Path, stage: str, key: str, cache: dict) -> dict[str, dict]:
+def _measured_lineage(store: Path, stage: str, key: str,
+                      cache: dict) -> tuple[dict[str, dict], dict]:
+    """(lineage, meta) of an artifact, each meta.json read once through ``cache``."""
     if (stage, key) not in cache:
         meta = json.loads((store / stage / key / "meta.json").read_text())
         lineage = {stage: meta.get("config", {})}
         for label, up in meta.get("inputs", {}).items():
             up_stage = label.split(":")[0]
             try:
-                for s, part in _measured_lineage(store, up_stage, up, cache).items():
+                for s, part in _measured_lineage(store, up_stage, up, cache)[0].items():
                     lineage.setdefault(s, part)
             except OSError:
                 pass
-        cache[(stage, key)] = lineage
+        cache[(stage, key)] = lineage, meta
     return cache[(stage, key)]
 
 
@@ -119,14 +120,14 @@ def unit_costs(store: Path) -> list[tuple[dict, float | None, float]]:
 
     cache: dict = {}
     out = []
-    metas = [folder / "meta.json" for stage in Store(store).stages()
+    built = [(stage, folder.name) for stage in Store(store).stages()
              for folder in sorted((store / stage).iterdir())
              if folder.is_dir() and not folder.name.startswith(".")]
-    for meta in metas:
-        stage, key = meta.parent.parent.name, meta.parent.name
+    for stage, key in built:
         try:
-            wall = float(json.loads(meta.read_text())["wall_s"])
-            feats, t = features(_measured_lineage(store, stage, key, cache))
+            lineage, meta = _measured_lineage(store, stage, key, cache)
+            wall = float(meta["wall_s"])
+            feats, t = features(lineage)
         except (OSError, ValueError, KeyError, TypeError):
             continue  # a half-written or foreign file: not a measurement
         out.append((feats, t, wall))
@@ -188,19 +189,15 @@ def run(store: Path, overrides: tuple[str, ...], workers: list[int]) -> dict:
         other_arm += "robot" in how
         by_stage[node.stage][0] += 1
         by_stage[node.stage][1] += seconds[name]
-    needs = {n: node.needs for n, node in graph.nodes.items()}
-    alone = frozenset(n for n, node in graph.nodes.items() if node.stage in FAN_OUT)
     order = start_order(graph)
-    total = sum(seconds.values())
-    fan = sum(seconds[n] for n in alone)
+    spans = {w: makespan(graph, seconds, w, order) for w in workers}
     return {
         "command": list(overrides), "store": str(store), "measured_artifacts": len(costs),
-        "nodes": len(graph.nodes), "build_seconds": round(total, 1),
+        "nodes": len(graph.nodes), "build_seconds": round(sum(seconds.values()), 1),
         "by_stage": {s: {"builds": c, "build_seconds": round(w, 1)} for s, (c, w) in
                      by_stage.items()},
-        "makespan_s": {str(w): round(replay(needs, seconds, order, w, alone), 1)
-                       for w in workers},
-        "floor_s": {str(w): round(fan + (total - fan) / w, 1) for w in workers},
+        "makespan_s": {str(w): round(spans[w][0], 1) for w in workers},
+        "floor_s": {str(w): round(spans[w][1], 1) for w in workers},
         "matched": dict(matched.most_common()), "nodes_from_another_arm": other_arm,
         "estimate_s": round(time.perf_counter() - start, 1)}
 

@@ -163,7 +163,8 @@ def crossover(per_seed_rows: pd.DataFrame, axis: str, levels) -> pd.DataFrame:
     ``per_seed_rows``: columns level, model, target, dataset, case, seed, torque_rmse_nm, failed
     (CAD only: model ``cad``). ``levels``: the axis's levels in order. mean_diff, ci_low,
     ci_high and n_seeds are the row minus CAD only at the crossover level (at the highest level
-    with a usable run when there is none); separated_levels lists every level where the interval is below 0."""
+    with a usable run when there is none); separated_levels lists every level where the
+    interval is below 0."""
     order = [level_text(v) for v in levels]
     ps = per_seed_rows.assign(level=[level_text(v) for v in per_seed_rows["level"]])
     cad = ps[ps["model"] == "cad"]

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import hashlib
 
-import mujoco
 import numpy as np
 import pandas as pd
 
@@ -209,6 +208,10 @@ def feedback_gains(case: dict) -> tuple[np.ndarray, np.ndarray]:
     return kp * g, kd * np.sqrt(g)
 
 
+_FIXED_RANGES: dict[str, np.ndarray] = {}
+_FIXED_RANGES_KEPT = 512  # (dof,) arrays: a few references x seeds x cases x plants per worker
+
+
 def fixed_range(plant, nominal, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     """Per joint, the range along the whole reference of the plant's noise-free compensated
     torque τ*(ref) − Ĉ(q_ref, q̇_ref)q̇_ref − ĝ(q_ref): the denominator of torque_nrmse_fixed.
@@ -239,12 +242,10 @@ def fixed_range(plant, nominal, q_ref, qd_ref, qdd_ref) -> np.ndarray:
     return _FIXED_RANGES[key].copy()
 
 
-_FIXED_RANGES: dict[str, np.ndarray] = {}
-_FIXED_RANGES_KEPT = 512  # (dof,) arrays: a few references x seeds x cases x plants per worker
-
-
 def _model_bytes(model) -> bytes:
     """A MuJoCo model's parameters as MJB bytes (what it computes with, not its state)."""
+    import mujoco  # here, not at the top: every command imports this module, few evaluate
+
     buf = np.empty(mujoco.mj_sizeModel(model), dtype=np.uint8)
     mujoco.mj_saveModel(model, None, buf)
     return buf.tobytes()
