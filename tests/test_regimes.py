@@ -416,7 +416,7 @@ def test_a_tiny_regime_map_builds_its_csvs_figures_and_report(tmp_path):
     folder = (tmp_path / "report" / "latest").resolve()
     assert folder.name.startswith("tiny-regimes-yaw_pitch_pitch-")
     axis = pd.read_csv(folder / "payload.csv")
-    assert list(axis.columns[:8]) == list(report.AXIS_HEAD)
+    assert list(axis.columns[:len(report.AXIS_HEAD)]) == list(report.AXIS_HEAD)
     assert set(axis["level"].astype(str)) == {"0.05", "0.5"} and "payload_mass" in axis
     assert len(axis) == 2 * (2 * 2 + 2)  # levels x (datasets x learners + cad, oracle)
     assert axis["torque_rmse_nm"].notna().all()
